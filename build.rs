@@ -1,0 +1,25 @@
+//! Build script: generates the C header with cbindgen into OUT_DIR (the test suite compares it
+//! with the committed `include/mrisph.h`) and, when `MRISPH_UPDATE_HEADER` is set, rewrites the
+//! committed header.
+
+use std::path::PathBuf;
+
+fn main() {
+    println!("cargo::rerun-if-changed=src");
+    println!("cargo::rerun-if-changed=cbindgen.toml");
+    println!("cargo::rerun-if-env-changed=MRISPH_UPDATE_HEADER");
+
+    let crate_dir = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("CARGO_MANIFEST_DIR"));
+    let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("OUT_DIR"));
+    let config = cbindgen::Config::from_file(crate_dir.join("cbindgen.toml"))
+        .expect("cbindgen.toml must be a valid cbindgen configuration");
+    let bindings = cbindgen::Builder::new()
+        .with_crate(&crate_dir)
+        .with_config(config)
+        .generate()
+        .expect("cbindgen could not generate the C header");
+    bindings.write_to_file(out_dir.join("mrisph.h"));
+    if std::env::var_os("MRISPH_UPDATE_HEADER").is_some() {
+        bindings.write_to_file(crate_dir.join("include").join("mrisph.h"));
+    }
+}

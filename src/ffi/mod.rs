@@ -1,0 +1,275 @@
+//! The C ABI: a thin layer that validates, catches panics, converts and forwards.
+//!
+//! Nothing here computes physics. Every exported function returns a status code (`MRISPH_OK` or
+//! one of the `MRISPH_ERROR_*` codes) except destroy functions, which accept NULL, and the
+//! version/message getters. On failure `mrisph_last_error_message` tells the cause in words.
+//! Panics never cross the boundary: they become `MRISPH_ERROR_INTERNAL`.
+
+mod operators;
+mod particles;
+
+use std::cell::RefCell;
+use std::ffi::{c_char, c_int, CStr, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use crate::error::Error;
+
+pub use operators::*;
+pub use particles::*;
+
+/// Major version of the library (semantic versioning).
+pub const MRISPH_VERSION_MAJOR: c_int = 0;
+/// Minor version of the library.
+pub const MRISPH_VERSION_MINOR: c_int = 1;
+/// Patch version of the library.
+pub const MRISPH_VERSION_PATCH: c_int = 0;
+
+/// Success.
+pub const MRISPH_OK: c_int = 0;
+/// A required pointer argument (handle, buffer or out-parameter) was NULL.
+pub const MRISPH_ERROR_NULL_POINTER: c_int = 1;
+/// An argument is out of range: unknown mode, order or code, non-finite or non-positive value,
+/// an empty particle set, a periodic box too small for the smoothing length.
+pub const MRISPH_ERROR_INVALID_ARGUMENT: c_int = 2;
+/// A buffer length does not match what the call needs (too short, too long, or overflowing).
+pub const MRISPH_ERROR_BUFFER_SIZE: c_int = 3;
+/// An internal error (a caught panic: a bug in mrisph, please report it). The handle is still
+/// safe to destroy.
+pub const MRISPH_ERROR_INTERNAL: c_int = 4;
+
+/// Multi-resolution mode: every operation on the largest smoothing length.
+pub const MRISPH_MR_FIXED: c_int = 0;
+/// Multi-resolution mode: every operation on the pair mean (h_i + h_j) / 2.
+pub const MRISPH_MR_VARIABLE: c_int = 1;
+/// Multi-resolution mode: kernel sums on the largest smoothing length, derivatives on the pair
+/// mean (the method's proposal).
+pub const MRISPH_MR_HYBRID: c_int = 2;
+
+/// Operator order: standard (zeroth-order) SPH operators.
+pub const MRISPH_OPERATOR_ZEROTH_ORDER: c_int = 0;
+/// Operator order: high-order Taylor-series-consistent operators.
+pub const MRISPH_OPERATOR_HIGH_ORDER: c_int = 1;
+
+/// Least-squares weight V_j |dW/dr| of the source paper (default).
+pub const MRISPH_WEIGHT_PAPER: c_int = 0;
+/// Least-squares weight V_j |dW/dr| / r (Bonet-Lok-like, about 15 % more accurate).
+pub const MRISPH_WEIGHT_OVER_R: c_int = 1;
+
+/// A failure on its way out of the ABI: a status code and a message.
+#[derive(Debug)]
+pub(crate) struct Failure {
+    status: c_int,
+    message: String,
+}
+
+impl Failure {
+    pub(crate) fn new(status: c_int, message: impl Into<String>) -> Self {
+        Self {
+            status,
+            message: message.into(),
+        }
+    }
+
+    pub(crate) fn null(what: &str) -> Self {
+        Self::new(MRISPH_ERROR_NULL_POINTER, format!("{what} is NULL"))
+    }
+
+    pub(crate) fn invalid(message: impl Into<String>) -> Self {
+        Self::new(MRISPH_ERROR_INVALID_ARGUMENT, message)
+    }
+}
+
+impl From<Error> for Failure {
+    fn from(e: Error) -> Self {
+        let status = match &e {
+            Error::InvalidArgument(_) | Error::InvalidParticle { .. } => {
+                MRISPH_ERROR_INVALID_ARGUMENT
+            }
+            Error::LengthMismatch { .. } => MRISPH_ERROR_BUFFER_SIZE,
+        };
+        Self::new(status, e.to_string())
+    }
+}
+
+thread_local! {
+    static LAST_ERROR: RefCell<CString> = RefCell::new(c"no error".to_owned());
+}
+
+fn set_last_error(message: &str) {
+    let c = CString::new(message.replace('\0', " ")).unwrap_or_default();
+    LAST_ERROR.with(|e| *e.borrow_mut() = c);
+}
+
+/// Runs `f`, turning its failure or panic into a status code and the thread's last error.
+pub(crate) fn guard<F: FnOnce() -> Result<(), Failure>>(function: &str, f: F) -> c_int {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(Ok(())) => MRISPH_OK,
+        Ok(Err(failure)) => {
+            set_last_error(&format!("{function}: {}", failure.message));
+            failure.status
+        }
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            set_last_error(&format!(
+                "{function}: internal error (please report): {what}"
+            ));
+            MRISPH_ERROR_INTERNAL
+        }
+    }
+}
+
+/// Borrows `len` values from a C buffer; NULL is accepted only when `len` is 0.
+///
+/// # Safety
+/// A non-NULL `ptr` must point to `len` readable values that stay valid and unmodified for `'a`.
+pub(crate) unsafe fn input_slice<'a, T>(
+    ptr: *const T,
+    len: usize,
+    what: &str,
+) -> Result<&'a [T], Failure> {
+    check_buffer(ptr, len, what)?;
+    if len == 0 {
+        return Ok(&[]);
+    }
+    // SAFETY: non-null, aligned, length bounded (checked above); validity is the caller's contract.
+    Ok(unsafe { std::slice::from_raw_parts(ptr, len) })
+}
+
+/// Borrows `len` writable values from a C buffer; NULL is accepted only when `len` is 0.
+///
+/// # Safety
+/// A non-NULL `ptr` must point to `len` writable values not aliased elsewhere for `'a`.
+pub(crate) unsafe fn output_slice<'a, T>(
+    ptr: *mut T,
+    len: usize,
+    what: &str,
+) -> Result<&'a mut [T], Failure> {
+    check_buffer(ptr, len, what)?;
+    if len == 0 {
+        return Ok(&mut []);
+    }
+    // SAFETY: as for `input_slice`, and the caller guarantees exclusive access.
+    Ok(unsafe { std::slice::from_raw_parts_mut(ptr, len) })
+}
+
+fn check_buffer<T>(ptr: *const T, len: usize, what: &str) -> Result<(), Failure> {
+    if ptr.is_null() {
+        return if len == 0 {
+            Ok(())
+        } else {
+            Err(Failure::null(what))
+        };
+    }
+    if !ptr.is_aligned() {
+        return Err(Failure::invalid(format!(
+            "{what} is not aligned for its type"
+        )));
+    }
+    if len > isize::MAX as usize / std::mem::size_of::<T>().max(1) {
+        return Err(Failure::new(
+            MRISPH_ERROR_BUFFER_SIZE,
+            format!("{what}: length {len} is larger than any buffer can be"),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks that a caller's buffer length equals what the call needs.
+pub(crate) fn expect_len(what: &str, given: usize, needed: usize) -> Result<(), Failure> {
+    if given != needed {
+        return Err(Failure::new(
+            MRISPH_ERROR_BUFFER_SIZE,
+            format!("{what} has length {given}; this call needs exactly {needed}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Writes through an out-parameter after checking it for NULL.
+///
+/// # Safety
+/// A non-NULL `ptr` must be valid for a write of `T`.
+pub(crate) unsafe fn write_out<T>(ptr: *mut T, value: T, what: &str) -> Result<(), Failure> {
+    if ptr.is_null() {
+        return Err(Failure::null(what));
+    }
+    // SAFETY: non-null; validity is the caller's contract.
+    unsafe { ptr.write(value) };
+    Ok(())
+}
+
+/// Gives the library version at run time (compare with the `MRISPH_VERSION_*` macros).
+/// Any of the pointers may be NULL, in which case that part is not written.
+///
+/// # Safety
+/// Non-NULL pointers must be valid for writing an `int`.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_version(major: *mut c_int, minor: *mut c_int, patch: *mut c_int) {
+    for (ptr, value) in [
+        (major, MRISPH_VERSION_MAJOR),
+        (minor, MRISPH_VERSION_MINOR),
+        (patch, MRISPH_VERSION_PATCH),
+    ] {
+        if !ptr.is_null() {
+            // SAFETY: non-null and, by contract, writable.
+            unsafe { ptr.write(value) };
+        }
+    }
+}
+
+/// The calling thread's last failure in words (a NUL-terminated UTF-8 string owned by mrisph,
+/// valid until the next failing call on the same thread; "no error" before any failure).
+/// Successful calls leave it unchanged. Never returns NULL.
+#[no_mangle]
+pub extern "C" fn mrisph_last_error_message() -> *const c_char {
+    LAST_ERROR.with(|e| e.borrow().as_ptr())
+}
+
+/// A static, NUL-terminated name of a status code ("MRISPH_OK", "MRISPH_ERROR_NULL_POINTER", ...;
+/// "unknown status" for a value that is not one). Never returns NULL.
+#[no_mangle]
+pub extern "C" fn mrisph_status_name(status: c_int) -> *const c_char {
+    let name: &'static CStr = match status {
+        MRISPH_OK => c"MRISPH_OK",
+        MRISPH_ERROR_NULL_POINTER => c"MRISPH_ERROR_NULL_POINTER",
+        MRISPH_ERROR_INVALID_ARGUMENT => c"MRISPH_ERROR_INVALID_ARGUMENT",
+        MRISPH_ERROR_BUFFER_SIZE => c"MRISPH_ERROR_BUFFER_SIZE",
+        MRISPH_ERROR_INTERNAL => c"MRISPH_ERROR_INTERNAL",
+        _ => c"unknown status",
+    };
+    name.as_ptr()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn version_macros_match_the_crate_version() {
+        assert_eq!(
+            MRISPH_VERSION_MAJOR.to_string(),
+            env!("CARGO_PKG_VERSION_MAJOR")
+        );
+        assert_eq!(
+            MRISPH_VERSION_MINOR.to_string(),
+            env!("CARGO_PKG_VERSION_MINOR")
+        );
+        assert_eq!(
+            MRISPH_VERSION_PATCH.to_string(),
+            env!("CARGO_PKG_VERSION_PATCH")
+        );
+    }
+
+    #[test]
+    fn a_panic_becomes_a_status() {
+        let status = guard("test", || panic!("boom"));
+        assert_eq!(status, MRISPH_ERROR_INTERNAL);
+        // SAFETY: the returned pointer is a valid C string owned by the thread-local.
+        let msg = unsafe { CStr::from_ptr(mrisph_last_error_message()) };
+        assert!(msg.to_str().unwrap().contains("boom"));
+    }
+}

@@ -1,0 +1,311 @@
+//! C ABI for particle sets and their operator settings.
+
+use std::ffi::c_int;
+
+use super::{
+    expect_len, guard, input_slice, output_slice, write_out, Failure, MRISPH_WEIGHT_OVER_R,
+    MRISPH_WEIGHT_PAPER,
+};
+use crate::operators::{OperatorSettings, TaylorWeight};
+use crate::particles::{ParticleSet, PeriodicBox};
+
+/// An opaque particle set: positions, spacings, an optional periodic box, the operator settings
+/// (smoothing ratio, least-squares weight, condition limit) and a thread pool of its own.
+pub struct MrisphParticles {
+    pub(crate) set: ParticleSet,
+    pub(crate) settings: OperatorSettings,
+    pub(crate) pool: rayon::ThreadPool,
+    pub(crate) threads: usize,
+}
+
+/// A pool with exactly `threads` worker threads.
+pub(crate) fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, Failure> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("mrisph-{i}"))
+        .build()
+        .map_err(|e| Failure::invalid(format!("cannot start {threads} threads: {e}")))
+}
+
+/// Resolves a requested thread count: 0 means every core the process may use.
+pub(crate) fn resolve_threads(threads: usize) -> Result<usize, Failure> {
+    const MAX_THREADS: usize = 1024;
+    let n = if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        threads
+    };
+    if n > MAX_THREADS {
+        return Err(Failure::invalid(format!(
+            "thread count {threads} exceeds the limit of {MAX_THREADS}"
+        )));
+    }
+    Ok(n)
+}
+
+/// # Safety
+/// `p` must be NULL or a live handle from `mrisph_particles_create`.
+pub(crate) unsafe fn particles_ref<'a>(
+    p: *const MrisphParticles,
+) -> Result<&'a MrisphParticles, Failure> {
+    // SAFETY: by contract, non-null pointers are live handles.
+    unsafe { p.as_ref() }.ok_or_else(|| Failure::null("particle set handle"))
+}
+
+/// # Safety
+/// As for `particles_ref`, and no other reference to the handle may be live.
+unsafe fn particles_mut<'a>(p: *mut MrisphParticles) -> Result<&'a mut MrisphParticles, Failure> {
+    // SAFETY: by contract, non-null pointers are live, unaliased handles.
+    unsafe { p.as_mut() }.ok_or_else(|| Failure::null("particle set handle"))
+}
+
+/// Creates an empty, non-periodic particle set with default settings (smoothing ratio 1.3,
+/// the paper's least-squares weight, condition limit 1e6, 1 thread) and stores it in `*out`.
+/// `*out` is set to NULL first, so it is NULL on failure. Destroy with
+/// `mrisph_particles_destroy`.
+///
+/// # Safety
+/// `out` must be NULL or valid for writing a pointer.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_particles_create(out: *mut *mut MrisphParticles) -> c_int {
+    guard("mrisph_particles_create", || {
+        // SAFETY: by contract `out` is writable when non-null.
+        unsafe { write_out(out, std::ptr::null_mut(), "out")? };
+        let handle = Box::new(MrisphParticles {
+            set: ParticleSet::new(),
+            settings: OperatorSettings::default(),
+            pool: thread_pool(1)?,
+            threads: 1,
+        });
+        // SAFETY: checked non-null above.
+        unsafe { *out = Box::into_raw(handle) };
+        Ok(())
+    })
+}
+
+/// Destroys a particle set. NULL is a no-op. Passing a handle twice is undefined behaviour.
+///
+/// # Safety
+/// `p` must be NULL or a live handle from `mrisph_particles_create`, not used afterwards.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_particles_destroy(p: *mut MrisphParticles) {
+    if p.is_null() {
+        return;
+    }
+    let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        // SAFETY: by contract a live handle created by Box::into_raw.
+        drop(unsafe { Box::from_raw(p) });
+    }));
+}
+
+/// Appends `n` >= 1 particles: `positions` holds 2n values x0, y0, x1, y1, ... and `spacing` n
+/// positive spacings (a particle's initial lattice spacing d; its volume is d^2 and smoothing
+/// length k d). Non-finite coordinates and non-positive or non-finite spacings are rejected
+/// (`MRISPH_ERROR_INVALID_ARGUMENT`, the message names the first bad particle); on any error no
+/// particle is added. Particles keep the order in which they were added.
+///
+/// # Safety
+/// `p` must be NULL or a live handle; `positions` and `spacing` must be NULL or hold 2n and n
+/// readable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_particles_add(
+    p: *mut MrisphParticles,
+    n: usize,
+    positions: *const f64,
+    spacing: *const f64,
+) -> c_int {
+    guard("mrisph_particles_add", || {
+        // SAFETY: contract of this function.
+        let handle = unsafe { particles_mut(p)? };
+        if n == 0 {
+            return Err(Failure::invalid("n must be at least 1"));
+        }
+        let two_n = n
+            .checked_mul(2)
+            .ok_or_else(|| Failure::new(super::MRISPH_ERROR_BUFFER_SIZE, "n is too large"))?;
+        // SAFETY: contract of this function.
+        let positions = unsafe { input_slice(positions, two_n, "positions")? };
+        // SAFETY: contract of this function.
+        let spacing = unsafe { input_slice(spacing, n, "spacing")? };
+        handle.set.add(positions, spacing)?;
+        Ok(())
+    })
+}
+
+/// Makes the set periodic on [x_min, x_max) x [y_min, y_max) (minimum-image distances; particles
+/// outside the box count as their periodic images). The corners must be finite with
+/// x_max > x_min and y_max > y_min. The box must be at least twice the largest interaction
+/// radius 2 h_large in each direction; that is checked when operators run.
+///
+/// # Safety
+/// `p` must be NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_particles_set_periodic(
+    p: *mut MrisphParticles,
+    x_min: f64,
+    y_min: f64,
+    x_max: f64,
+    y_max: f64,
+) -> c_int {
+    guard("mrisph_particles_set_periodic", || {
+        // SAFETY: contract of this function.
+        let handle = unsafe { particles_mut(p)? };
+        let b = PeriodicBox::new([x_min, y_min], [x_max, y_max])?;
+        handle.set.set_periodic(Some(b));
+        Ok(())
+    })
+}
+
+/// Stores the number of particles in `*n`.
+///
+/// # Safety
+/// `p` must be NULL or a live handle; `n` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_particles_len(p: *const MrisphParticles, n: *mut usize) -> c_int {
+    guard("mrisph_particles_len", || {
+        // SAFETY: contract of this function.
+        let handle = unsafe { particles_ref(p)? };
+        // SAFETY: contract of this function.
+        unsafe { write_out(n, handle.set.len(), "n") }
+    })
+}
+
+/// Copies the positions (x0, y0, x1, y1, ...) into `out`, whose length `len` must be exactly
+/// twice the number of particles.
+///
+/// # Safety
+/// `p` must be NULL or a live handle; `out` NULL or `len` writable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_particles_get_positions(
+    p: *const MrisphParticles,
+    out: *mut f64,
+    len: usize,
+) -> c_int {
+    guard("mrisph_particles_get_positions", || {
+        // SAFETY: contract of this function.
+        let handle = unsafe { particles_ref(p)? };
+        let set = &handle.set;
+        expect_len("out", len, 2 * set.len())?;
+        // SAFETY: contract of this function.
+        let out = unsafe { output_slice(out, len, "out")? };
+        for (o, (&x, &y)) in out.chunks_exact_mut(2).zip(set.x().iter().zip(set.y())) {
+            o[0] = x;
+            o[1] = y;
+        }
+        Ok(())
+    })
+}
+
+/// Copies the spacings into `out`, whose length `len` must equal the number of particles.
+///
+/// # Safety
+/// `p` must be NULL or a live handle; `out` NULL or `len` writable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_particles_get_spacing(
+    p: *const MrisphParticles,
+    out: *mut f64,
+    len: usize,
+) -> c_int {
+    guard("mrisph_particles_get_spacing", || {
+        // SAFETY: contract of this function.
+        let handle = unsafe { particles_ref(p)? };
+        expect_len("out", len, handle.set.len())?;
+        // SAFETY: contract of this function.
+        let out = unsafe { output_slice(out, len, "out")? };
+        out.copy_from_slice(handle.set.spacing());
+        Ok(())
+    })
+}
+
+/// Sets the smoothing ratio k = h / d (default 1.3, accepted range [1.0, 2.0]).
+///
+/// # Safety
+/// `p` must be NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_particles_set_smoothing_ratio(
+    p: *mut MrisphParticles,
+    k: f64,
+) -> c_int {
+    guard("mrisph_particles_set_smoothing_ratio", || {
+        // SAFETY: contract of this function.
+        let handle = unsafe { particles_mut(p)? };
+        let settings = OperatorSettings {
+            smoothing_ratio: k,
+            ..handle.settings
+        };
+        settings.validate()?;
+        handle.settings = settings;
+        Ok(())
+    })
+}
+
+/// Chooses the least-squares weight of the high-order operators: `MRISPH_WEIGHT_PAPER`
+/// (default) or `MRISPH_WEIGHT_OVER_R`.
+///
+/// # Safety
+/// `p` must be NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_particles_set_taylor_weight(
+    p: *mut MrisphParticles,
+    weight: c_int,
+) -> c_int {
+    guard("mrisph_particles_set_taylor_weight", || {
+        // SAFETY: contract of this function.
+        let handle = unsafe { particles_mut(p)? };
+        handle.settings.weight = match weight {
+            MRISPH_WEIGHT_PAPER => TaylorWeight::Paper,
+            MRISPH_WEIGHT_OVER_R => TaylorWeight::OverR,
+            other => {
+                return Err(Failure::invalid(format!(
+                    "unknown weight {other} (expected MRISPH_WEIGHT_PAPER or MRISPH_WEIGHT_OVER_R)"
+                )))
+            }
+        };
+        Ok(())
+    })
+}
+
+/// Sets the largest accepted condition number (1-norm) of a particle's scaled moment matrix
+/// before its high-order stencil falls back to a lower order (default 1e6; must be >= 1).
+///
+/// # Safety
+/// `p` must be NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_particles_set_max_condition(
+    p: *mut MrisphParticles,
+    max_condition: f64,
+) -> c_int {
+    guard("mrisph_particles_set_max_condition", || {
+        // SAFETY: contract of this function.
+        let handle = unsafe { particles_mut(p)? };
+        let settings = OperatorSettings {
+            max_condition,
+            ..handle.settings
+        };
+        settings.validate()?;
+        handle.settings = settings;
+        Ok(())
+    })
+}
+
+/// Sets the number of worker threads this handle's operators use (default 1; 0 means every core
+/// the process may use). Results are bitwise identical whatever the count.
+///
+/// # Safety
+/// `p` must be NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_particles_set_threads(
+    p: *mut MrisphParticles,
+    threads: usize,
+) -> c_int {
+    guard("mrisph_particles_set_threads", || {
+        // SAFETY: contract of this function.
+        let handle = unsafe { particles_mut(p)? };
+        let n = resolve_threads(threads)?;
+        if n != handle.threads {
+            handle.pool = thread_pool(n)?;
+            handle.threads = n;
+        }
+        Ok(())
+    })
+}

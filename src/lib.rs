@@ -1,0 +1,47 @@
+//! # mrisph
+//!
+//! Multi-resolution incompressible SPH (ISPH) with high-order, Taylor-series-consistent
+//! differential operators, after Tsujimoto, Shimizu, Khayyer and Gotoh. Particles of several
+//! sizes coexist; the multi-resolution (MR) mode chooses the smoothing length of each pair and
+//! each operation (fixed, variable, or the hybrid the method proposes: see [`mr`]).
+//!
+//! The crate is a Rust library and, through [`ffi`], a C ABI (header `include/mrisph.h`).
+//!
+//! ```
+//! use mrisph::{evaluate, Derivative, MrMode, OperatorOrder, OperatorSettings, ParticleSet};
+//!
+//! // A 20 x 20 lattice of spacing 0.05 carrying phi = x^2 + y^2, whose Laplacian is 4.
+//! let mut particles = ParticleSet::new();
+//! let (mut pos, mut spacing) = (Vec::new(), Vec::new());
+//! for j in 0..20 {
+//!     for i in 0..20 {
+//!         pos.extend([(i as f64 + 0.5) * 0.05, (j as f64 + 0.5) * 0.05]);
+//!         spacing.push(0.05);
+//!     }
+//! }
+//! particles.add(&pos, &spacing).unwrap();
+//! let phi: Vec<f64> = pos.chunks(2).map(|p| p[0] * p[0] + p[1] * p[1]).collect();
+//! let mut lap = vec![0.0; phi.len()];
+//! evaluate(&particles, &OperatorSettings::default(), MrMode::Variable, OperatorOrder::High,
+//!          Derivative::Laplacian, &phi, &mut lap).unwrap();
+//! assert!((lap[210] - 4.0).abs() < 1e-9);
+//! ```
+
+pub mod error;
+pub mod ffi;
+pub mod kernel;
+pub mod layout;
+pub mod mr;
+pub mod neighbours;
+pub mod operators;
+pub mod parallel;
+pub mod particles;
+
+pub use error::{Error, Result};
+pub use mr::{MrMode, Operation, Smoothing, SmoothingRule};
+pub use neighbours::{Neighbour, NeighbourList};
+pub use operators::{
+    evaluate, Derivative, FallbackReport, OperatorOrder, OperatorSettings, StencilLevel, Stencils,
+    TaylorWeight,
+};
+pub use particles::{ParticleSet, PeriodicBox};

@@ -1,0 +1,91 @@
+//! Small helpers for deterministic data parallelism over particles.
+//!
+//! Work is split by rayon over particle ranges; each particle's result is computed by one task
+//! in a fixed order, so results are bitwise identical whatever the number of threads. The caller
+//! chooses the thread pool (`ThreadPool::install`); nothing here touches a global pool setting.
+
+/// Particles handled sequentially by one task before splitting further.
+const GRAIN: usize = 256;
+
+/// Calls `f(i, row_i, item_i)` for every row of a CSR-like layout in parallel.
+///
+/// `offsets` has one entry more than there are rows; row `i` is `data[offsets[i]..offsets[i+1]]`
+/// (with `offsets[0]` subtracted) and `per_row[i]` is its own item.
+pub fn for_each_row_mut<T, U, F>(offsets: &[usize], data: &mut [T], per_row: &mut [U], f: &F)
+where
+    T: Send,
+    U: Send,
+    F: Fn(usize, &mut [T], &mut U) + Sync,
+{
+    let rows = per_row.len();
+    assert_eq!(
+        offsets.len(),
+        rows + 1,
+        "offsets must have one entry per row plus one"
+    );
+    assert_eq!(
+        data.len(),
+        offsets[rows] - offsets[0],
+        "data must match the offsets"
+    );
+    split(0, rows, offsets, data, per_row, f);
+}
+
+fn split<T, U, F>(lo: usize, hi: usize, offsets: &[usize], data: &mut [T], per_row: &mut [U], f: &F)
+where
+    T: Send,
+    U: Send,
+    F: Fn(usize, &mut [T], &mut U) + Sync,
+{
+    let base = offsets[lo];
+    if hi - lo <= GRAIN {
+        let mut rest = data;
+        for (i, item) in (lo..hi).zip(per_row.iter_mut()) {
+            let (row, tail) = rest.split_at_mut(offsets[i + 1] - offsets[i]);
+            rest = tail;
+            f(i, row, item);
+        }
+        return;
+    }
+    let mid = lo + (hi - lo) / 2;
+    let (data_lo, data_hi) = data.split_at_mut(offsets[mid] - base);
+    let (rows_lo, rows_hi) = per_row.split_at_mut(mid - lo);
+    rayon::join(
+        || split(lo, mid, offsets, data_lo, rows_lo, f),
+        || split(mid, hi, offsets, data_hi, rows_hi, f),
+    );
+}
+
+/// Turns per-row counts into offsets (an exclusive prefix sum with the total appended).
+pub fn counts_to_offsets(counts: &[usize], offsets: &mut Vec<usize>) {
+    offsets.clear();
+    offsets.reserve(counts.len() + 1);
+    let mut total = 0usize;
+    offsets.push(0);
+    for &c in counts {
+        total += c;
+        offsets.push(total);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_are_visited_once_with_their_items() {
+        let counts: Vec<usize> = (0..1000).map(|i| i % 7).collect();
+        let mut offsets = Vec::new();
+        counts_to_offsets(&counts, &mut offsets);
+        let mut data = vec![0usize; offsets[1000]];
+        let mut items = vec![0usize; 1000];
+        for_each_row_mut(&offsets, &mut data, &mut items, &|i, row, item| {
+            *item = row.len();
+            row.iter_mut().for_each(|v| *v = i);
+        });
+        assert_eq!(items, counts);
+        for i in 0..1000 {
+            assert!(data[offsets[i]..offsets[i + 1]].iter().all(|&v| v == i));
+        }
+    }
+}

@@ -1,0 +1,200 @@
+//! Particle sets: 2D positions and one spacing per particle, with an optional periodic box.
+//!
+//! The set is a structure of arrays. A particle's spacing d_i is its initial lattice spacing; its
+//! volume is V_i = d_i^2 and its smoothing length h_i = k d_i (see [`crate::mr::Smoothing`]).
+//! Particles keep the order in which they were added.
+
+use crate::error::{Error, Result};
+
+/// An axis-aligned periodic box [x_min, x_max) x [y_min, y_max).
+///
+/// Distances are taken by the minimum-image convention; positions outside the box are treated as
+/// their periodic images (no ghost particles are made).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeriodicBox {
+    /// Lower corner (x_min, y_min).
+    pub min: [f64; 2],
+    /// Upper corner (x_max, y_max).
+    pub max: [f64; 2],
+}
+
+impl PeriodicBox {
+    /// A box from its corners; the extent must be finite and positive in both directions.
+    pub fn new(min: [f64; 2], max: [f64; 2]) -> Result<Self> {
+        for d in 0..2 {
+            if !(min[d].is_finite() && max[d].is_finite()) {
+                return Err(Error::InvalidArgument(
+                    "periodic box corners must be finite".into(),
+                ));
+            }
+            if max[d] - min[d] <= 0.0 || !(max[d] - min[d]).is_finite() {
+                return Err(Error::InvalidArgument(format!(
+                    "periodic box must have max > min in each direction (got {} .. {} in direction {})",
+                    min[d], max[d], d
+                )));
+            }
+        }
+        Ok(Self { min, max })
+    }
+
+    /// Side lengths (L_x, L_y).
+    pub fn lengths(&self) -> [f64; 2] {
+        [self.max[0] - self.min[0], self.max[1] - self.min[1]]
+    }
+
+    /// The minimum image of a separation vector component along direction `dim`.
+    #[inline]
+    pub fn minimum_image(&self, delta: f64, dim: usize) -> f64 {
+        let l = self.max[dim] - self.min[dim];
+        delta - l * (delta / l).round()
+    }
+
+    /// A coordinate wrapped into [min, max) along direction `dim`.
+    #[inline]
+    pub fn wrap(&self, x: f64, dim: usize) -> f64 {
+        let l = self.max[dim] - self.min[dim];
+        let w = self.min[dim] + (x - self.min[dim]).rem_euclid(l);
+        // rem_euclid can round up to exactly l for tiny negative offsets.
+        if w >= self.max[dim] {
+            self.min[dim]
+        } else {
+            w
+        }
+    }
+}
+
+/// A set of particles: positions and spacings, in insertion order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ParticleSet {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    spacing: Vec<f64>,
+    periodic: Option<PeriodicBox>,
+}
+
+impl ParticleSet {
+    /// An empty, non-periodic set.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Appends particles from interleaved positions `[x0, y0, x1, y1, ...]` and spacings.
+    ///
+    /// Every coordinate must be finite and every spacing finite and positive; on error nothing is
+    /// added.
+    pub fn add(&mut self, positions: &[f64], spacing: &[f64]) -> Result<()> {
+        if positions.len() != 2 * spacing.len() {
+            return Err(Error::LengthMismatch {
+                what: "positions (2 per particle)",
+                expected: 2 * spacing.len(),
+                actual: positions.len(),
+            });
+        }
+        let base = self.len();
+        for (k, (p, &d)) in positions.chunks_exact(2).zip(spacing).enumerate() {
+            if !(p[0].is_finite() && p[1].is_finite()) {
+                return Err(Error::InvalidParticle {
+                    index: base + k,
+                    reason: format!("position ({}, {}) is not finite", p[0], p[1]),
+                });
+            }
+            if !(d.is_finite() && d > 0.0) {
+                return Err(Error::InvalidParticle {
+                    index: base + k,
+                    reason: format!("spacing {d} is not a finite positive number"),
+                });
+            }
+        }
+        self.x.reserve(spacing.len());
+        self.y.reserve(spacing.len());
+        for p in positions.chunks_exact(2) {
+            self.x.push(p[0]);
+            self.y.push(p[1]);
+        }
+        self.spacing.extend_from_slice(spacing);
+        Ok(())
+    }
+
+    /// Makes the set periodic in both directions (or non-periodic with `None`).
+    pub fn set_periodic(&mut self, periodic: Option<PeriodicBox>) {
+        self.periodic = periodic;
+    }
+
+    /// The periodic box, if any.
+    pub fn periodic(&self) -> Option<&PeriodicBox> {
+        self.periodic.as_ref()
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.spacing.len()
+    }
+
+    /// True when the set holds no particle.
+    pub fn is_empty(&self) -> bool {
+        self.spacing.is_empty()
+    }
+
+    /// x coordinates.
+    pub fn x(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// y coordinates.
+    pub fn y(&self) -> &[f64] {
+        &self.y
+    }
+
+    /// Spacings d_i.
+    pub fn spacing(&self) -> &[f64] {
+        &self.spacing
+    }
+
+    /// Mutable positions (x, y), for the time stepper; spacings never change.
+    pub fn positions_mut(&mut self) -> (&mut [f64], &mut [f64]) {
+        (&mut self.x, &mut self.y)
+    }
+
+    /// The separation x_ij = r_j - r_i, by minimum image in a periodic set.
+    #[inline]
+    pub fn separation(&self, i: usize, j: usize) -> [f64; 2] {
+        let mut dx = self.x[j] - self.x[i];
+        let mut dy = self.y[j] - self.y[i];
+        if let Some(b) = &self.periodic {
+            dx = b.minimum_image(dx, 0);
+            dy = b.minimum_image(dy, 1);
+        }
+        [dx, dy]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn add_validates_and_leaves_set_untouched_on_error() {
+        let mut p = ParticleSet::new();
+        p.add(&[0.0, 0.0, 1.0, 1.0], &[0.1, 0.1]).unwrap();
+        assert_eq!(p.len(), 2);
+        let err = p.add(&[0.0, f64::NAN], &[0.1]).unwrap_err();
+        assert!(matches!(err, Error::InvalidParticle { index: 2, .. }));
+        let err = p.add(&[0.0, 0.0, 2.0, 2.0], &[0.1, -1.0]).unwrap_err();
+        assert!(matches!(err, Error::InvalidParticle { index: 3, .. }));
+        assert!(p.add(&[0.0], &[0.1]).is_err());
+        assert_eq!(p.len(), 2);
+    }
+
+    #[test]
+    fn minimum_image_and_wrap() {
+        let b = PeriodicBox::new([0.0, -1.0], [1.0, 1.0]).unwrap();
+        assert!((b.minimum_image(0.9, 0) + 0.1).abs() < 1e-15);
+        assert!((b.minimum_image(-0.6, 0) - 0.4).abs() < 1e-15);
+        assert!((b.minimum_image(1.5, 1) + 0.5).abs() < 1e-15);
+        assert!((b.wrap(-0.25, 0) - 0.75).abs() < 1e-15);
+        assert!((b.wrap(3.25, 0) - 0.25).abs() < 1e-15);
+        assert!(b.wrap(-1e-300, 0) < 1.0);
+        assert!(PeriodicBox::new([0.0, 0.0], [0.0, 1.0]).is_err());
+        assert!(PeriodicBox::new([0.0, 0.0], [f64::INFINITY, 1.0]).is_err());
+    }
+}
