@@ -1,0 +1,546 @@
+//! The C ABI driven from Rust: every function with bad input returns its documented status and
+//! a message, never crashes, and leaves the handle as it was.
+
+use std::ffi::CStr;
+use std::ptr::{null, null_mut};
+
+use mrisph::ffi::*;
+
+fn last_error() -> String {
+    // SAFETY: the library returns a valid NUL-terminated string.
+    unsafe { CStr::from_ptr(mrisph_last_error_message()) }
+        .to_str()
+        .unwrap()
+        .to_owned()
+}
+
+/// Asserts a failing status and that the message names the function and mentions `needle`.
+fn expect_failure(status: i32, expected: i32, function: &str, needle: &str) {
+    assert_eq!(status, expected, "{function}: {}", last_error());
+    let msg = last_error();
+    assert!(
+        msg.starts_with(function),
+        "message {msg:?} should name {function}"
+    );
+    assert!(
+        msg.contains(needle),
+        "message {msg:?} should mention {needle:?}"
+    );
+}
+
+/// A handle holding a 10 x 10 lattice of spacing 0.1.
+fn lattice() -> *mut MrisphParticles {
+    let mut p = null_mut();
+    // SAFETY: valid out-pointer.
+    assert_eq!(unsafe { mrisph_particles_create(&mut p) }, MRISPH_OK);
+    let mut pos = Vec::new();
+    for j in 0..10 {
+        for i in 0..10 {
+            pos.extend([i as f64 * 0.1, j as f64 * 0.1]);
+        }
+    }
+    let spacing = vec![0.1; 100];
+    // SAFETY: buffers of 200 and 100 doubles.
+    assert_eq!(
+        unsafe { mrisph_particles_add(p, 100, pos.as_ptr(), spacing.as_ptr()) },
+        MRISPH_OK
+    );
+    p
+}
+
+fn len(p: *const MrisphParticles) -> usize {
+    let mut n = usize::MAX;
+    // SAFETY: live handle, valid out-pointer.
+    assert_eq!(unsafe { mrisph_particles_len(p, &mut n) }, MRISPH_OK);
+    n
+}
+
+#[test]
+fn version_agrees_with_macros() {
+    let (mut a, mut b, mut c) = (-1, -1, -1);
+    // SAFETY: valid pointers.
+    unsafe { mrisph_version(&mut a, &mut b, &mut c) };
+    assert_eq!(
+        (a, b, c),
+        (
+            MRISPH_VERSION_MAJOR,
+            MRISPH_VERSION_MINOR,
+            MRISPH_VERSION_PATCH
+        )
+    );
+    // SAFETY: NULL pointers are documented as allowed.
+    unsafe { mrisph_version(null_mut(), null_mut(), null_mut()) };
+}
+
+#[test]
+fn create_and_destroy() {
+    // SAFETY: NULL out-pointer and NULL handle are documented.
+    unsafe {
+        expect_failure(
+            mrisph_particles_create(null_mut()),
+            MRISPH_ERROR_NULL_POINTER,
+            "mrisph_particles_create",
+            "NULL",
+        );
+        mrisph_particles_destroy(null_mut());
+    }
+    let p = lattice();
+    assert_eq!(len(p), 100);
+    // SAFETY: live handle, destroyed once.
+    unsafe { mrisph_particles_destroy(p) };
+}
+
+#[test]
+fn add_rejects_bad_input_and_leaves_the_set_untouched() {
+    let p = lattice();
+    let good_pos = [0.5, 0.5, 0.6, 0.6];
+    let good_d = [0.1, 0.1];
+    let cases: Vec<(Vec<f64>, Vec<f64>, i32, &str)> = vec![
+        (
+            vec![f64::NAN, 0.0, 0.0, 0.0],
+            good_d.to_vec(),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "particle 100",
+        ),
+        (
+            vec![0.0, 0.0, 0.0, f64::INFINITY],
+            good_d.to_vec(),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "particle 101",
+        ),
+        (
+            good_pos.to_vec(),
+            vec![0.1, 0.0],
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "spacing",
+        ),
+        (
+            good_pos.to_vec(),
+            vec![-0.1, 0.1],
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "spacing",
+        ),
+        (
+            good_pos.to_vec(),
+            vec![f64::NAN, 0.1],
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "spacing",
+        ),
+    ];
+    for (pos, d, status, needle) in cases {
+        // SAFETY: buffers of 2n and n doubles.
+        let s = unsafe { mrisph_particles_add(p, 2, pos.as_ptr(), d.as_ptr()) };
+        expect_failure(s, status, "mrisph_particles_add", needle);
+        assert_eq!(len(p), 100);
+    }
+    // SAFETY: NULL buffers and handles are documented errors.
+    unsafe {
+        let s = mrisph_particles_add(p, 2, null(), good_d.as_ptr());
+        expect_failure(
+            s,
+            MRISPH_ERROR_NULL_POINTER,
+            "mrisph_particles_add",
+            "positions",
+        );
+        let s = mrisph_particles_add(p, 2, good_pos.as_ptr(), null());
+        expect_failure(
+            s,
+            MRISPH_ERROR_NULL_POINTER,
+            "mrisph_particles_add",
+            "spacing",
+        );
+        let s = mrisph_particles_add(null_mut(), 2, good_pos.as_ptr(), good_d.as_ptr());
+        expect_failure(
+            s,
+            MRISPH_ERROR_NULL_POINTER,
+            "mrisph_particles_add",
+            "handle",
+        );
+        let s = mrisph_particles_add(p, 0, good_pos.as_ptr(), good_d.as_ptr());
+        expect_failure(
+            s,
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "mrisph_particles_add",
+            "at least 1",
+        );
+        let s = mrisph_particles_add(p, usize::MAX, good_pos.as_ptr(), good_d.as_ptr());
+        expect_failure(s, MRISPH_ERROR_BUFFER_SIZE, "mrisph_particles_add", "large");
+        let s = mrisph_particles_len(null(), null_mut());
+        expect_failure(
+            s,
+            MRISPH_ERROR_NULL_POINTER,
+            "mrisph_particles_len",
+            "handle",
+        );
+        let s = mrisph_particles_len(p, null_mut());
+        expect_failure(
+            s,
+            MRISPH_ERROR_NULL_POINTER,
+            "mrisph_particles_len",
+            "n is NULL",
+        );
+    }
+    assert_eq!(len(p), 100);
+    // SAFETY: live handle.
+    unsafe { mrisph_particles_destroy(p) };
+}
+
+#[test]
+fn settings_reject_out_of_range_values() {
+    let p = lattice();
+    // SAFETY: live handle; NULL handles are documented errors.
+    unsafe {
+        for k in [f64::NAN, 0.5, 2.5, f64::INFINITY] {
+            let s = mrisph_particles_set_smoothing_ratio(p, k);
+            expect_failure(
+                s,
+                MRISPH_ERROR_INVALID_ARGUMENT,
+                "mrisph_particles_set_smoothing_ratio",
+                "smoothing ratio",
+            );
+        }
+        assert_eq!(mrisph_particles_set_smoothing_ratio(p, 1.5), MRISPH_OK);
+        let s = mrisph_particles_set_taylor_weight(p, 7);
+        expect_failure(
+            s,
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "mrisph_particles_set_taylor_weight",
+            "unknown weight 7",
+        );
+        assert_eq!(
+            mrisph_particles_set_taylor_weight(p, MRISPH_WEIGHT_OVER_R),
+            MRISPH_OK
+        );
+        for c in [0.5, f64::NAN, f64::INFINITY, -1.0] {
+            let s = mrisph_particles_set_max_condition(p, c);
+            expect_failure(
+                s,
+                MRISPH_ERROR_INVALID_ARGUMENT,
+                "mrisph_particles_set_max_condition",
+                "condition",
+            );
+        }
+        let s = mrisph_particles_set_threads(p, 1 << 20);
+        expect_failure(
+            s,
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "mrisph_particles_set_threads",
+            "limit",
+        );
+        assert_eq!(mrisph_particles_set_threads(p, 2), MRISPH_OK);
+        for (x0, y0, x1, y1) in [
+            (0.0, 0.0, 0.0, 1.0),
+            (0.0, 0.0, 1.0, -1.0),
+            (f64::NAN, 0.0, 1.0, 1.0),
+            (0.0, 0.0, f64::INFINITY, 1.0),
+        ] {
+            let s = mrisph_particles_set_periodic(p, x0, y0, x1, y1);
+            expect_failure(
+                s,
+                MRISPH_ERROR_INVALID_ARGUMENT,
+                "mrisph_particles_set_periodic",
+                "periodic box",
+            );
+        }
+        let s = mrisph_particles_set_smoothing_ratio(null_mut(), 1.3);
+        expect_failure(
+            s,
+            MRISPH_ERROR_NULL_POINTER,
+            "mrisph_particles_set_smoothing_ratio",
+            "handle",
+        );
+        let s = mrisph_particles_set_taylor_weight(null_mut(), 0);
+        expect_failure(
+            s,
+            MRISPH_ERROR_NULL_POINTER,
+            "mrisph_particles_set_taylor_weight",
+            "handle",
+        );
+        let s = mrisph_particles_set_max_condition(null_mut(), 10.0);
+        expect_failure(
+            s,
+            MRISPH_ERROR_NULL_POINTER,
+            "mrisph_particles_set_max_condition",
+            "handle",
+        );
+        let s = mrisph_particles_set_threads(null_mut(), 1);
+        expect_failure(
+            s,
+            MRISPH_ERROR_NULL_POINTER,
+            "mrisph_particles_set_threads",
+            "handle",
+        );
+        let s = mrisph_particles_set_periodic(null_mut(), 0.0, 0.0, 1.0, 1.0);
+        expect_failure(
+            s,
+            MRISPH_ERROR_NULL_POINTER,
+            "mrisph_particles_set_periodic",
+            "handle",
+        );
+        mrisph_particles_destroy(p);
+    }
+}
+
+type DerivativeFn = unsafe extern "C" fn(
+    *const MrisphParticles,
+    i32,
+    i32,
+    *const f64,
+    usize,
+    *mut f64,
+    usize,
+) -> i32;
+
+#[test]
+fn operators_reject_bad_input_and_do_not_write() {
+    let p = lattice();
+    let phi: Vec<f64> = (0..100).map(|i| i as f64).collect();
+    let functions: [(DerivativeFn, &str, usize); 3] = [
+        (mrisph_gradient, "mrisph_gradient", 2),
+        (mrisph_laplacian, "mrisph_laplacian", 1),
+        (mrisph_hessian, "mrisph_hessian", 3),
+    ];
+    for (f, name, width) in functions {
+        let mut out = vec![-7.0; width * 100];
+        let ol = out.len();
+        let hi = MRISPH_OPERATOR_HIGH_ORDER;
+        // SAFETY: buffers sized as passed; NULLs are documented errors.
+        unsafe {
+            expect_failure(
+                f(null(), 0, hi, phi.as_ptr(), 100, out.as_mut_ptr(), ol),
+                MRISPH_ERROR_NULL_POINTER,
+                name,
+                "handle",
+            );
+            expect_failure(
+                f(p, 0, hi, null(), 100, out.as_mut_ptr(), ol),
+                MRISPH_ERROR_NULL_POINTER,
+                name,
+                "phi",
+            );
+            expect_failure(
+                f(p, 0, hi, phi.as_ptr(), 100, null_mut(), ol),
+                MRISPH_ERROR_NULL_POINTER,
+                name,
+                "out",
+            );
+            expect_failure(
+                f(p, 3, hi, phi.as_ptr(), 100, out.as_mut_ptr(), ol),
+                MRISPH_ERROR_INVALID_ARGUMENT,
+                name,
+                "unknown MR mode 3",
+            );
+            expect_failure(
+                f(p, -1, hi, phi.as_ptr(), 100, out.as_mut_ptr(), ol),
+                MRISPH_ERROR_INVALID_ARGUMENT,
+                name,
+                "unknown MR mode -1",
+            );
+            expect_failure(
+                f(p, 0, 2, phi.as_ptr(), 100, out.as_mut_ptr(), ol),
+                MRISPH_ERROR_INVALID_ARGUMENT,
+                name,
+                "unknown operator order 2",
+            );
+            expect_failure(
+                f(p, 0, hi, phi.as_ptr(), 99, out.as_mut_ptr(), ol),
+                MRISPH_ERROR_BUFFER_SIZE,
+                name,
+                "field values",
+            );
+            expect_failure(
+                f(p, 0, hi, phi.as_ptr(), 100, out.as_mut_ptr(), ol - 1),
+                MRISPH_ERROR_BUFFER_SIZE,
+                name,
+                "output buffer",
+            );
+            let mut bad = phi.clone();
+            bad[17] = f64::NAN;
+            expect_failure(
+                f(p, 0, hi, bad.as_ptr(), 100, out.as_mut_ptr(), ol),
+                MRISPH_ERROR_INVALID_ARGUMENT,
+                name,
+                "particle 17",
+            );
+        }
+        assert!(out.iter().all(|&v| v == -7.0), "{name} wrote on failure");
+    }
+    // SAFETY: buffers sized as passed.
+    unsafe {
+        let mut out = vec![0.0; 300];
+        expect_failure(
+            mrisph_hessian(
+                p,
+                0,
+                MRISPH_OPERATOR_ZEROTH_ORDER,
+                phi.as_ptr(),
+                100,
+                out.as_mut_ptr(),
+                300,
+            ),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "mrisph_hessian",
+            "high-order",
+        );
+        // An empty set.
+        let mut empty = null_mut();
+        assert_eq!(mrisph_particles_create(&mut empty), MRISPH_OK);
+        expect_failure(
+            mrisph_gradient(empty, 0, 1, null(), 0, null_mut(), 0),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "mrisph_gradient",
+            "empty",
+        );
+        expect_failure(
+            mrisph_stencil_fallbacks(empty, 0, null_mut(), null_mut()),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "mrisph_stencil_fallbacks",
+            "empty",
+        );
+        mrisph_particles_destroy(empty);
+        // A periodic box smaller than twice the interaction radius.
+        assert_eq!(
+            mrisph_particles_set_periodic(p, 0.0, 0.0, 0.4, 1.0),
+            MRISPH_OK
+        );
+        expect_failure(
+            mrisph_laplacian(p, 0, 1, phi.as_ptr(), 100, out.as_mut_ptr(), 100),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "mrisph_laplacian",
+            "periodic box",
+        );
+        mrisph_particles_destroy(p);
+    }
+}
+
+#[test]
+fn operators_compute_through_the_abi() {
+    let p = lattice();
+    // SAFETY: buffers sized as passed.
+    unsafe {
+        let mut pos = vec![0.0; 200];
+        assert_eq!(
+            mrisph_particles_get_positions(p, pos.as_mut_ptr(), 200),
+            MRISPH_OK
+        );
+        let mut d = vec![0.0; 100];
+        assert_eq!(
+            mrisph_particles_get_spacing(p, d.as_mut_ptr(), 100),
+            MRISPH_OK
+        );
+        assert!(d.iter().all(|&v| v == 0.1));
+        expect_failure(
+            mrisph_particles_get_positions(p, pos.as_mut_ptr(), 199),
+            MRISPH_ERROR_BUFFER_SIZE,
+            "mrisph_particles_get_positions",
+            "200",
+        );
+        expect_failure(
+            mrisph_particles_get_spacing(p, d.as_mut_ptr(), 101),
+            MRISPH_ERROR_BUFFER_SIZE,
+            "mrisph_particles_get_spacing",
+            "100",
+        );
+        // phi = x^2 + 3 x y: gradient (2x + 3y, 3x), Laplacian 2, Hessian (2, 3, 0).
+        let phi: Vec<f64> = pos
+            .chunks(2)
+            .map(|q| q[0] * q[0] + 3.0 * q[0] * q[1])
+            .collect();
+        for mode in [MRISPH_MR_FIXED, MRISPH_MR_VARIABLE, MRISPH_MR_HYBRID] {
+            let mut g = vec![0.0; 200];
+            assert_eq!(
+                mrisph_gradient(
+                    p,
+                    mode,
+                    MRISPH_OPERATOR_HIGH_ORDER,
+                    phi.as_ptr(),
+                    100,
+                    g.as_mut_ptr(),
+                    200
+                ),
+                MRISPH_OK
+            );
+            let mut l = vec![0.0; 100];
+            assert_eq!(
+                mrisph_laplacian(
+                    p,
+                    mode,
+                    MRISPH_OPERATOR_HIGH_ORDER,
+                    phi.as_ptr(),
+                    100,
+                    l.as_mut_ptr(),
+                    100
+                ),
+                MRISPH_OK
+            );
+            let mut h = vec![0.0; 300];
+            assert_eq!(
+                mrisph_hessian(
+                    p,
+                    mode,
+                    MRISPH_OPERATOR_HIGH_ORDER,
+                    phi.as_ptr(),
+                    100,
+                    h.as_mut_ptr(),
+                    300
+                ),
+                MRISPH_OK
+            );
+            for i in 0..100 {
+                let (x, y) = (pos[2 * i], pos[2 * i + 1]);
+                assert!((g[2 * i] - (2.0 * x + 3.0 * y)).abs() < 1e-10);
+                assert!((g[2 * i + 1] - 3.0 * x).abs() < 1e-10);
+                assert!((l[i] - 2.0).abs() < 1e-9);
+                assert!(
+                    (h[3 * i] - 2.0).abs() < 1e-9
+                        && (h[3 * i + 1] - 3.0).abs() < 1e-9
+                        && h[3 * i + 2].abs() < 1e-9
+                );
+            }
+            let (mut f1, mut f0) = (usize::MAX, usize::MAX);
+            assert_eq!(
+                mrisph_stencil_fallbacks(p, mode, &mut f1, &mut f0),
+                MRISPH_OK
+            );
+            assert_eq!((f1, f0), (0, 0));
+        }
+        // Zeroth order runs too; on the lattice interior its gradient of a linear field is
+        // close to exact, but not to round-off.
+        let lin: Vec<f64> = pos.chunks(2).map(|q| q[0]).collect();
+        let mut g = vec![0.0; 200];
+        assert_eq!(
+            mrisph_gradient(
+                p,
+                MRISPH_MR_FIXED,
+                MRISPH_OPERATOR_ZEROTH_ORDER,
+                lin.as_ptr(),
+                100,
+                g.as_mut_ptr(),
+                200
+            ),
+            MRISPH_OK
+        );
+        let centre = 5 * 10 + 5;
+        assert!((g[2 * centre] - 1.0).abs() < 0.05);
+        mrisph_particles_destroy(p);
+    }
+}
+
+#[test]
+fn status_names() {
+    for (code, name) in [
+        (MRISPH_OK, "MRISPH_OK"),
+        (MRISPH_ERROR_NULL_POINTER, "MRISPH_ERROR_NULL_POINTER"),
+        (
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "MRISPH_ERROR_INVALID_ARGUMENT",
+        ),
+        (MRISPH_ERROR_BUFFER_SIZE, "MRISPH_ERROR_BUFFER_SIZE"),
+        (MRISPH_ERROR_INTERNAL, "MRISPH_ERROR_INTERNAL"),
+        (12345, "unknown status"),
+    ] {
+        // SAFETY: a static C string.
+        let got = unsafe { CStr::from_ptr(mrisph_status_name(code)) };
+        assert_eq!(got.to_str().unwrap(), name);
+    }
+}
