@@ -1,0 +1,59 @@
+# Builds the C/C++ drivers of mrisph against the library and registers them with ctest.
+#
+#   cmake -S c_examples -B target/ctest -DCMAKE_BUILD_TYPE=Release
+#   cmake --build target/ctest
+#   ctest --test-dir target/ctest --output-on-failure
+#
+# The library is built by cargo (release profile) as part of the build.
+cmake_minimum_required(VERSION 3.16)
+project(mrisph_examples C CXX)
+
+get_filename_component(MRISPH_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/.." ABSOLUTE)
+set(MRISPH_TARGET_DIR "${MRISPH_ROOT}/target" CACHE PATH "cargo target directory")
+set(MRISPH_LIBRARY "${MRISPH_TARGET_DIR}/release/${CMAKE_SHARED_LIBRARY_PREFIX}mrisph${CMAKE_SHARED_LIBRARY_SUFFIX}")
+find_program(CARGO cargo REQUIRED)
+
+add_custom_target(mrisph_cargo ALL
+  COMMAND "${CARGO}" build --release --locked --lib --manifest-path "${MRISPH_ROOT}/Cargo.toml"
+          --target-dir "${MRISPH_TARGET_DIR}"
+  BYPRODUCTS "${MRISPH_LIBRARY}"
+  WORKING_DIRECTORY "${MRISPH_ROOT}"
+  COMMENT "Building libmrisph with cargo (release)"
+  USES_TERMINAL)
+
+add_library(mrisph SHARED IMPORTED GLOBAL)
+set_target_properties(mrisph PROPERTIES
+  IMPORTED_LOCATION "${MRISPH_LIBRARY}"
+  IMPORTED_NO_SONAME TRUE
+  INTERFACE_INCLUDE_DIRECTORIES "${MRISPH_ROOT}/include")
+add_dependencies(mrisph mrisph_cargo)
+
+set(STRICT_C_FLAGS -std=c99 -Wall -Wextra -Werror -pedantic)
+set(STRICT_CXX_FLAGS -Wall -Wextra -Werror -pedantic)
+
+function(mrisph_c_driver name)
+  add_executable(${name} ${name}.c)
+  target_link_libraries(${name} PRIVATE mrisph m)
+  target_compile_options(${name} PRIVATE ${STRICT_C_FLAGS})
+endfunction()
+
+enable_testing()
+
+# The discretisation benchmark (method.md §5); fails when a high-order error exceeds its bound.
+mrisph_c_driver(discretization)
+add_test(NAME discretization
+  COMMAND discretization --threads 2 "${CMAKE_CURRENT_BINARY_DIR}/discretization_out")
+
+# The README's C example.
+mrisph_c_driver(quickstart)
+add_test(NAME quickstart COMMAND quickstart)
+
+# The header compiles cleanly as C99 and as C++ (-Wall -Wextra -Werror -pedantic), and the
+# version macros agree with the run-time version.
+mrisph_c_driver(header_check)
+add_test(NAME header_c99 COMMAND header_check)
+add_executable(header_check_cxx header_check.cpp)
+target_link_libraries(header_check_cxx PRIVATE mrisph)
+target_compile_options(header_check_cxx PRIVATE ${STRICT_CXX_FLAGS})
+set_target_properties(header_check_cxx PROPERTIES CXX_STANDARD 11 CXX_STANDARD_REQUIRED ON CXX_EXTENSIONS OFF)
+add_test(NAME header_cxx COMMAND header_check_cxx)

@@ -1,0 +1,21 @@
+// Compiles include/mrisph.h as strict C++ and checks the version macros against the library.
+#include <cstdio>
+
+#include "mrisph.h"
+
+int main() {
+    int major = -1, minor = -1, patch = -1;
+    mrisph_version(&major, &minor, &patch);
+    if (major != MRISPH_VERSION_MAJOR || minor != MRISPH_VERSION_MINOR ||
+        patch != MRISPH_VERSION_PATCH) {
+        std::fprintf(stderr, "version mismatch\n");
+        return 1;
+    }
+    MrisphParticles *p = nullptr;
+    if (mrisph_particles_create(&p) != MRISPH_OK) return 1;
+    size_t n = 1;
+    if (mrisph_particles_len(p, &n) != MRISPH_OK || n != 0) return 1;
+    mrisph_particles_destroy(p);
+    std::printf("mrisph %d.%d.%d from C++\n", major, minor, patch);
+    return 0;
+}
