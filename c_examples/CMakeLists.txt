@@ -57,3 +57,10 @@ target_link_libraries(header_check_cxx PRIVATE mrisph)
 target_compile_options(header_check_cxx PRIVATE ${STRICT_CXX_FLAGS})
 set_target_properties(header_check_cxx PROPERTIES CXX_STANDARD 11 CXX_STANDARD_REQUIRED ON CXX_EXTENSIONS OFF)
 add_test(NAME header_cxx COMMAND header_check_cxx)
+
+# The Taylor-Green vortex (method.md §6) in its short form: resolution scale 0.4 (4,000
+# particles), 10 steps, every mode, with checks on the energy and the pressure error.
+mrisph_c_driver(taylor_green)
+add_test(NAME taylor_green_short
+  COMMAND taylor_green --scale 0.4 --t-end 0.01875 --threads 2 --min-energy 0.999 --max-pressure 0.03
+          --out "${CMAKE_CURRENT_BINARY_DIR}/taylor_green_out")

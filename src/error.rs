@@ -26,6 +26,22 @@ pub enum Error {
         /// The length given.
         actual: usize,
     },
+    /// The pressure Poisson equation did not reach its tolerance within the iteration limit.
+    PpeNotConverged {
+        /// Iterations used.
+        iterations: usize,
+        /// Relative residual reached.
+        residual: f64,
+        /// Relative residual required.
+        tolerance: f64,
+    },
+    /// A step produced a non-finite value (the step was rolled back).
+    NonFinite {
+        /// The field in which it appeared.
+        field: &'static str,
+        /// The first particle where it appeared, in insertion order.
+        index: usize,
+    },
 }
 
 impl fmt::Display for Error {
@@ -42,6 +58,21 @@ impl fmt::Display for Error {
             } => write!(
                 f,
                 "{what}: length {actual} given where {expected} is required"
+            ),
+            Error::PpeNotConverged {
+                iterations,
+                residual,
+                tolerance,
+            } => write!(
+                f,
+                "the pressure Poisson equation did not converge: relative residual {residual:.3e} \
+                 after {iterations} iterations (tolerance {tolerance:.3e}); the step was not taken \
+                 (raise the iteration limit, loosen the tolerance or reduce dt)"
+            ),
+            Error::NonFinite { field, index } => write!(
+                f,
+                "the step produced a non-finite {field} at particle {index}; the step was not \
+                 taken (reduce dt)"
             ),
         }
     }

@@ -36,6 +36,10 @@ pub mod neighbours;
 pub mod operators;
 pub mod parallel;
 pub mod particles;
+pub mod ppe;
+pub mod shifting;
+pub mod solver;
+pub mod taylor_green;
 
 pub use error::{Error, Result};
 pub use mr::{MrMode, Operation, Smoothing, SmoothingRule};

@@ -43,6 +43,14 @@ pub enum Operation {
 }
 
 impl Operation {
+    /// Position of the operation in [`Operation::ALL`].
+    pub fn index(self) -> usize {
+        Operation::ALL
+            .iter()
+            .position(|&op| op == self)
+            .expect("every operation is listed")
+    }
+
     /// Every operation, in the order of the table above.
     pub const ALL: [Operation; 6] = [
         Operation::Density,

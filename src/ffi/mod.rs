@@ -7,6 +7,7 @@
 
 mod operators;
 mod particles;
+mod solver;
 
 use std::cell::RefCell;
 use std::ffi::{c_char, c_int, CStr, CString};
@@ -16,6 +17,7 @@ use crate::error::Error;
 
 pub use operators::*;
 pub use particles::*;
+pub use solver::*;
 
 /// Major version of the library (semantic versioning).
 pub const MRISPH_VERSION_MAJOR: c_int = 0;
@@ -36,6 +38,12 @@ pub const MRISPH_ERROR_BUFFER_SIZE: c_int = 3;
 /// An internal error (a caught panic: a bug in mrisph, please report it). The handle is still
 /// safe to destroy.
 pub const MRISPH_ERROR_INTERNAL: c_int = 4;
+/// The pressure Poisson solver did not converge within its iteration limit; the step was not
+/// taken and every field is as before it.
+pub const MRISPH_ERROR_SOLVER: c_int = 5;
+/// A step produced a non-finite value (NaN or infinity); the step was not taken and every field
+/// is as before it.
+pub const MRISPH_ERROR_NON_FINITE: c_int = 6;
 
 /// Multi-resolution mode: every operation on the largest smoothing length.
 pub const MRISPH_MR_FIXED: c_int = 0;
@@ -86,6 +94,8 @@ impl From<Error> for Failure {
                 MRISPH_ERROR_INVALID_ARGUMENT
             }
             Error::LengthMismatch { .. } => MRISPH_ERROR_BUFFER_SIZE,
+            Error::PpeNotConverged { .. } => MRISPH_ERROR_SOLVER,
+            Error::NonFinite { .. } => MRISPH_ERROR_NON_FINITE,
         };
         Self::new(status, e.to_string())
     }
@@ -239,6 +249,8 @@ pub extern "C" fn mrisph_status_name(status: c_int) -> *const c_char {
         MRISPH_ERROR_INVALID_ARGUMENT => c"MRISPH_ERROR_INVALID_ARGUMENT",
         MRISPH_ERROR_BUFFER_SIZE => c"MRISPH_ERROR_BUFFER_SIZE",
         MRISPH_ERROR_INTERNAL => c"MRISPH_ERROR_INTERNAL",
+        MRISPH_ERROR_SOLVER => c"MRISPH_ERROR_SOLVER",
+        MRISPH_ERROR_NON_FINITE => c"MRISPH_ERROR_NON_FINITE",
         _ => c"unknown status",
     };
     name.as_ptr()

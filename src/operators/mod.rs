@@ -137,6 +137,38 @@ impl Stencils {
     ) -> Result<()> {
         settings.validate()?;
         self.neighbours.build(particles, smoothing, rule)?;
+        self.compute(particles, smoothing, rule, order, settings);
+        Ok(())
+    }
+
+    /// Builds only the neighbour lists (for kernel sums); coefficients are left empty.
+    pub fn build_neighbours(
+        &mut self,
+        particles: &ParticleSet,
+        smoothing: &Smoothing,
+        rule: SmoothingRule,
+    ) -> Result<()> {
+        self.order = None;
+        self.coefficients.clear();
+        self.levels.clear();
+        self.report = FallbackReport::default();
+        self.neighbours.build(particles, smoothing, rule)
+    }
+
+    /// Computes the coefficients on the neighbour lists already built for `rule`.
+    pub fn compute(
+        &mut self,
+        particles: &ParticleSet,
+        smoothing: &Smoothing,
+        rule: SmoothingRule,
+        order: OperatorOrder,
+        settings: &OperatorSettings,
+    ) {
+        assert_eq!(
+            self.neighbours.rule(),
+            Some(rule),
+            "neighbours built for another rule"
+        );
         let n = particles.len();
         self.coefficients.clear();
         self.coefficients
@@ -180,7 +212,6 @@ impl Stencils {
                     .count(),
             },
         };
-        Ok(())
     }
 
     /// The operator order the stencils were built for.
@@ -190,12 +221,12 @@ impl Stencils {
 
     /// Number of particles covered.
     pub fn len(&self) -> usize {
-        self.levels.len()
+        self.neighbours.len()
     }
 
     /// True when no particle is covered.
     pub fn is_empty(&self) -> bool {
-        self.levels.is_empty()
+        self.neighbours.is_empty()
     }
 
     /// The neighbour lists the stencils are built on.

@@ -1,0 +1,157 @@
+//! Fickian particle shifting (Lind et al. 2012; method.md §4 step 5) and kernel-sum density.
+//!
+//! grad C_i = sum_j V_j [1 + R (W_ij / W(d_i, h_ij))^n] grad_i W_ij, R = 0.2, n = 4, and the shift
+//! dr_i = -D_i grad C_i with D_i = A h_i |u_i| dt, limited to |dr_i| <= 0.1 h_i. An optional
+//! second, light term on the pairs' own scale (h_ij = (h_i + h_j)/2) keeps fine particles
+//! regular where the main term runs on the wide h_large kernel (see `ShiftingSettings`).
+
+use rayon::prelude::*;
+
+use crate::kernel::{dw_dr_over_r, w};
+use crate::mr::{Smoothing, SmoothingRule};
+use crate::neighbours::NeighbourList;
+use crate::particles::ParticleSet;
+
+/// Settings of particle shifting, with documented defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShiftingSettings {
+    /// A in D_i = A h_i |u_i| dt (default 2, Skillen et al. 2013); 0 disables shifting.
+    pub coefficient: f64,
+    /// Smoothing rule of the main term; `None` takes the MR mode's table (method.md §2).
+    pub rule: Option<SmoothingRule>,
+    /// A_own of the own-scale term -A_own h_i |u_i| dt grad C_i evaluated with the pair mean
+    /// (h_i + h_j)/2, added where the main term runs on h_large while the derivatives use the
+    /// pair mean (the hybrid mode). Default 1: without it the paper's hybrid lets fine particles
+    /// clump until the PPE fails (t = 0.15 s at resolution 0.4); 0 gives the paper's exact form.
+    pub own_scale_coefficient: f64,
+    /// Largest shift as a fraction of h_i (default 0.1).
+    pub max_fraction: f64,
+    /// Anti-clumping weight R (default 0.2).
+    pub anti_clumping_weight: f64,
+    /// Anti-clumping exponent n (default 4).
+    pub anti_clumping_exponent: i32,
+}
+
+impl Default for ShiftingSettings {
+    fn default() -> Self {
+        Self {
+            coefficient: 2.0,
+            rule: None,
+            own_scale_coefficient: 1.0,
+            max_fraction: 0.1,
+            anti_clumping_weight: 0.2,
+            anti_clumping_exponent: 4,
+        }
+    }
+}
+
+/// The concentration gradient grad C_i of every particle, at the particles' current positions,
+/// over the pairs of `pairs` (a list built for `rule` at nearby positions; separations are
+/// recomputed, pairs that moved out of range contribute zero through the kernel's support).
+#[allow(clippy::too_many_arguments)]
+pub fn concentration_gradient(
+    particles: &ParticleSet,
+    smoothing: &Smoothing,
+    rule: SmoothingRule,
+    pairs: &NeighbourList,
+    settings: &ShiftingSettings,
+    out: &mut [f64],
+) {
+    let spacing = particles.spacing();
+    let (r_ac, n_ac) = (
+        settings.anti_clumping_weight,
+        settings.anti_clumping_exponent,
+    );
+    out.par_chunks_mut(2).enumerate().for_each(|(i, g)| {
+        let (mut gx, mut gy) = (0.0, 0.0);
+        for nb in pairs.of(i) {
+            let j = nb.j;
+            let [dx, dy] = particles.separation(i, j);
+            let r = (dx * dx + dy * dy).sqrt();
+            let h = smoothing.pair(rule, i, j);
+            let wij = w(r, h);
+            if wij == 0.0 {
+                continue;
+            }
+            let w_ref = w(spacing[i], h);
+            let factor = 1.0 + r_ac * (wij / w_ref).powi(n_ac);
+            // grad_i W_ij = dW/dr (r_i - r_j) / r = -(dW/dr / r) x_ij.
+            let f = -spacing[j] * spacing[j] * factor * dw_dr_over_r(r, h);
+            gx += f * dx;
+            gy += f * dy;
+        }
+        g[0] = gx;
+        g[1] = gy;
+    });
+}
+
+/// Density by kernel summation rho_i = sum_j m_j W_ij + m_i W(0, h_ii), m = rho0 d^2, at the
+/// particles' current positions over the pairs of `pairs`.
+pub fn kernel_density(
+    particles: &ParticleSet,
+    smoothing: &Smoothing,
+    rule: SmoothingRule,
+    pairs: &NeighbourList,
+    rho0: f64,
+    out: &mut [f64],
+) {
+    let spacing = particles.spacing();
+    out.par_iter_mut().enumerate().for_each(|(i, rho)| {
+        let mut sum = spacing[i] * spacing[i] * w(0.0, smoothing.pair(rule, i, i));
+        for nb in pairs.of(i) {
+            let [dx, dy] = particles.separation(i, nb.j);
+            let r = (dx * dx + dy * dy).sqrt();
+            sum += spacing[nb.j] * spacing[nb.j] * w(r, smoothing.pair(rule, i, nb.j));
+        }
+        *rho = rho0 * sum;
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::PeriodicBox;
+
+    fn lattice(n: usize, d: f64) -> ParticleSet {
+        let mut pos = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                pos.extend([(i as f64 + 0.5) * d, (j as f64 + 0.5) * d]);
+            }
+        }
+        let mut p = ParticleSet::new();
+        p.add(&pos, &vec![d; n * n]).unwrap();
+        let l = n as f64 * d;
+        p.set_periodic(Some(PeriodicBox::new([0.0, 0.0], [l, l]).unwrap()));
+        p
+    }
+
+    /// On a periodic lattice the concentration gradient vanishes and the kernel-sum density is
+    /// rho0 within the kernel's quadrature error; a displaced particle is pushed back.
+    #[test]
+    fn lattice_is_a_fixed_point_and_displacement_is_restored() {
+        let mut p = lattice(20, 0.05);
+        let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+        let mut nl = NeighbourList::new();
+        nl.build(&p, &s, SmoothingRule::PairMean).unwrap();
+        let settings = ShiftingSettings::default();
+        let mut g = vec![0.0; 800];
+        concentration_gradient(&p, &s, SmoothingRule::PairMean, &nl, &settings, &mut g);
+        assert!(
+            g.iter().all(|v| v.abs() < 1e-9),
+            "lattice gradient not zero"
+        );
+        let mut rho = vec![0.0; 400];
+        kernel_density(&p, &s, SmoothingRule::PairMean, &nl, 1000.0, &mut rho);
+        assert!(
+            rho.iter().all(|r| (r - 1000.0).abs() < 5.0),
+            "density {}",
+            rho[0]
+        );
+        // Move particle 210 towards +x: its gradient points to +x (denser there), so the shift
+        // -D grad C moves it back.
+        p.positions_mut().0[210] += 0.01;
+        concentration_gradient(&p, &s, SmoothingRule::PairMean, &nl, &settings, &mut g);
+        assert!(g[2 * 210] > 0.0 && g[2 * 210 + 1].abs() < 1e-9);
+    }
+}

@@ -1,0 +1,711 @@
+//! The ISPH time stepper: one projection step in the three MR modes (method.md §4).
+//!
+//! A [`Solver`] owns a copy of a particle set with its velocity, pressure and density, the
+//! settings, the accumulated statistics and every buffer a step needs (reused from step to step).
+//! A step is atomic: it computes into work buffers and commits only when the PPE converged and
+//! every value is finite; otherwise it returns an error and the state is bitwise as before.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::mr::{MrMode, Operation, Smoothing, SmoothingRule};
+use crate::operators::{OperatorOrder, OperatorSettings, Stencils};
+use crate::particles::ParticleSet;
+use crate::ppe::{PpeMatrix, PpeSolverKind};
+use crate::shifting::{concentration_gradient, kernel_density, ShiftingSettings};
+
+/// How the PPE source (the density rate of the predicted velocity) is discretised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SourceForm {
+    /// Drho/Dt = -rho0 <div u*> with the high-order divergence (HS source; default).
+    HighOrder,
+    /// The classical kernel-gradient form sum_j m_j (u_i - u_j) . grad_i W_ij (zeroth order,
+    /// for comparison: method.md §7 shows it is too inaccurate).
+    KernelGradient,
+}
+
+/// Every setting of a solver, with documented defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverSettings {
+    /// Reference density rho0 in kg/m^3 (default 1000).
+    pub density: f64,
+    /// Kinematic viscosity nu in m^2/s (default 1e-6).
+    pub viscosity: f64,
+    /// Body force per unit mass (g_x, g_y) in m/s^2 (default 0, 0).
+    pub gravity: [f64; 2],
+    /// Relative residual the PPE solve must reach (default 1e-8).
+    pub ppe_tolerance: f64,
+    /// Iteration limit of the iterative PPE solver (default 2000).
+    pub ppe_max_iterations: usize,
+    /// The PPE solver (default BiCGSTAB with Jacobi).
+    pub ppe_solver: PpeSolverKind,
+    /// Discretisation of the PPE source (default high order).
+    pub source_form: SourceForm,
+    /// Smoothing rule of the PPE source; `None` takes the MR mode's table.
+    pub source_rule: Option<SmoothingRule>,
+    /// Particle shifting.
+    pub shifting: ShiftingSettings,
+    /// The differential operators (smoothing ratio, weight, condition limit).
+    pub operators: OperatorSettings,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        Self {
+            density: 1000.0,
+            viscosity: 1e-6,
+            gravity: [0.0, 0.0],
+            ppe_tolerance: 1e-8,
+            ppe_max_iterations: 2000,
+            ppe_solver: PpeSolverKind::BiCgStabJacobi,
+            source_form: SourceForm::HighOrder,
+            source_rule: None,
+            shifting: ShiftingSettings::default(),
+            operators: OperatorSettings::default(),
+        }
+    }
+}
+
+impl SolverSettings {
+    /// Checks every setting against its documented range.
+    pub fn validate(&self) -> Result<()> {
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::InvalidArgument(format!(
+                    "{name} = {v} must be finite and positive"
+                )))
+            }
+        };
+        let non_negative = |name: &str, v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(Error::InvalidArgument(format!(
+                    "{name} = {v} must be finite and non-negative"
+                )))
+            }
+        };
+        positive("density", self.density)?;
+        non_negative("viscosity", self.viscosity)?;
+        for g in self.gravity {
+            if !g.is_finite() {
+                return Err(Error::InvalidArgument(format!("gravity {g} is not finite")));
+            }
+        }
+        if !(self.ppe_tolerance.is_finite() && self.ppe_tolerance > 0.0 && self.ppe_tolerance < 1.0)
+        {
+            return Err(Error::InvalidArgument(format!(
+                "PPE tolerance {} must lie in (0, 1)",
+                self.ppe_tolerance
+            )));
+        }
+        if self.ppe_max_iterations == 0 {
+            return Err(Error::InvalidArgument(
+                "PPE iteration limit must be at least 1".into(),
+            ));
+        }
+        non_negative("shifting coefficient", self.shifting.coefficient)?;
+        non_negative(
+            "own-scale shifting coefficient",
+            self.shifting.own_scale_coefficient,
+        )?;
+        positive("shifting limit", self.shifting.max_fraction)?;
+        non_negative("anti-clumping weight", self.shifting.anti_clumping_weight)?;
+        self.operators.validate()
+    }
+}
+
+/// Accumulated wall time per phase of the step, in seconds.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PhaseTimes {
+    /// Prediction: viscous stencils at r^n, viscous term, gravity, predicted positions.
+    pub prediction: f64,
+    /// Correction, part 1: neighbour lists and stencils at r*, source, matrix assembly.
+    pub ppe_build: f64,
+    /// Correction, part 2: the PPE solve.
+    pub ppe_solve: f64,
+    /// Correction, part 3: pressure gradient, velocity and position update.
+    pub pressure_gradient: f64,
+    /// Particle shifting with the Taylor correction of velocity, and the density.
+    pub shifting: f64,
+    /// Output (files written through the library).
+    pub output: f64,
+}
+
+impl PhaseTimes {
+    /// The correction phase: PPE build + solve + pressure gradient and update.
+    pub fn correction(&self) -> f64 {
+        self.ppe_build + self.ppe_solve + self.pressure_gradient
+    }
+
+    /// Every phase.
+    pub fn total(&self) -> f64 {
+        self.prediction + self.correction() + self.shifting + self.output
+    }
+}
+
+/// Statistics a solver keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SolverStats {
+    /// Successful steps.
+    pub steps: u64,
+    /// Steps that failed and were rolled back.
+    pub failed_steps: u64,
+    /// Wall time per phase, summed over successful and failed steps.
+    pub times: PhaseTimes,
+    /// PPE iterations of the last step (successful or not).
+    pub last_ppe_iterations: usize,
+    /// Final relative PPE residual of the last step.
+    pub last_ppe_residual: f64,
+    /// PPE iterations summed over all successful steps.
+    pub total_ppe_iterations: u64,
+    /// Largest final relative PPE residual over all successful steps.
+    pub max_ppe_residual: f64,
+    /// Off-diagonal non-zeros of the last PPE matrix.
+    pub last_ppe_nonzeros: usize,
+    /// Particles whose stencils fell back to a lower order in the last step (largest over the
+    /// stencil families of the step).
+    pub last_fallbacks: usize,
+    /// Fallbacks summed over all successful steps.
+    pub total_fallbacks: u64,
+    /// The smoothing rule of the pair lists each operation actually used in the last step,
+    /// indexed by [`Operation::index`] (None for an operation the step skipped).
+    pub last_rules: [Option<SmoothingRule>; 6],
+}
+
+/// The state of one step's work, reused between steps.
+#[derive(Debug, Default)]
+struct Workspace {
+    star: ParticleSet,
+    viscous: Stencils,
+    derivative: Stencils,
+    source: Stencils,
+    kernel_sums: Stencils,
+    ppe: PpeMatrix,
+    volumes: Vec<f64>,
+    lap_u: Vec<f64>,
+    lap_v: Vec<f64>,
+    u_star: Vec<f64>,
+    v_star: Vec<f64>,
+    divergence: Vec<f64>,
+    rhs: Vec<f64>,
+    pressure: Vec<f64>,
+    grad_p: Vec<f64>,
+    u_new: Vec<f64>,
+    v_new: Vec<f64>,
+    grad_c: Vec<f64>,
+    grad_c_own: Vec<f64>,
+    grad_u: Vec<f64>,
+    grad_v: Vec<f64>,
+    density: Vec<f64>,
+    residual: Vec<f64>,
+}
+
+/// Where a family of pairs/stencils comes from for an operation at r*.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Family {
+    Derivative,
+    Source,
+    KernelSums,
+}
+
+/// An ISPH solver over one particle set.
+#[derive(Debug)]
+pub struct Solver {
+    particles: ParticleSet,
+    smoothing: Smoothing,
+    u: Vec<f64>,
+    v: Vec<f64>,
+    pressure: Vec<f64>,
+    density: Vec<f64>,
+    time: f64,
+    mode: MrMode,
+    settings: SolverSettings,
+    stats: SolverStats,
+    work: Workspace,
+}
+
+impl Solver {
+    /// A solver over a copy of `particles`, at rest, zero pressure, density rho0, time 0,
+    /// hybrid mode and default settings.
+    pub fn new(particles: &ParticleSet) -> Result<Self> {
+        if particles.is_empty() {
+            return Err(Error::InvalidArgument("the particle set is empty".into()));
+        }
+        let settings = SolverSettings::default();
+        let n = particles.len();
+        let smoothing = Smoothing::new(particles.spacing(), settings.operators.smoothing_ratio)?;
+        Ok(Self {
+            particles: particles.clone(),
+            smoothing,
+            u: vec![0.0; n],
+            v: vec![0.0; n],
+            pressure: vec![0.0; n],
+            density: vec![settings.density; n],
+            time: 0.0,
+            mode: MrMode::Hybrid,
+            settings,
+            stats: SolverStats::default(),
+            work: Workspace::default(),
+        })
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.particles.len()
+    }
+
+    /// Always false: a solver holds at least one particle.
+    pub fn is_empty(&self) -> bool {
+        self.particles.is_empty()
+    }
+
+    /// The particles at the current positions.
+    pub fn particles(&self) -> &ParticleSet {
+        &self.particles
+    }
+
+    /// Velocity components (u, v).
+    pub fn velocity(&self) -> (&[f64], &[f64]) {
+        (&self.u, &self.v)
+    }
+
+    /// Pressure (zero volume-weighted mean).
+    pub fn pressure(&self) -> &[f64] {
+        &self.pressure
+    }
+
+    /// Density by kernel summation (rho0 until the first step).
+    pub fn density(&self) -> &[f64] {
+        &self.density
+    }
+
+    /// Simulated time.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The MR mode.
+    pub fn mode(&self) -> MrMode {
+        self.mode
+    }
+
+    /// Sets the MR mode.
+    pub fn set_mode(&mut self, mode: MrMode) {
+        self.mode = mode;
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &SolverSettings {
+        &self.settings
+    }
+
+    /// Replaces the settings after validating them; on error nothing changes.
+    pub fn set_settings(&mut self, settings: SolverSettings) -> Result<()> {
+        settings.validate()?;
+        let smoothing =
+            Smoothing::new(self.particles.spacing(), settings.operators.smoothing_ratio)?;
+        self.settings = settings;
+        self.smoothing = smoothing;
+        Ok(())
+    }
+
+    /// The statistics.
+    pub fn stats(&self) -> &SolverStats {
+        &self.stats
+    }
+
+    /// Adds output time (for output written through the library).
+    pub fn record_output_time(&mut self, seconds: f64) {
+        self.stats.times.output += seconds;
+    }
+
+    /// Sets the velocity (interleaved u0, v0, u1, v1, ...); every value must be finite.
+    pub fn set_velocity(&mut self, interleaved: &[f64]) -> Result<()> {
+        self.check_field("velocity", interleaved, 2)?;
+        for (k, c) in interleaved.chunks_exact(2).enumerate() {
+            self.u[k] = c[0];
+            self.v[k] = c[1];
+        }
+        Ok(())
+    }
+
+    /// Sets the positions (interleaved); every value must be finite.
+    pub fn set_positions(&mut self, interleaved: &[f64]) -> Result<()> {
+        self.check_field("positions", interleaved, 2)?;
+        let (x, y) = self.particles.positions_mut();
+        for (k, c) in interleaved.chunks_exact(2).enumerate() {
+            x[k] = c[0];
+            y[k] = c[1];
+        }
+        Ok(())
+    }
+
+    /// Sets the pressure (the warm start of the next PPE solve); every value must be finite.
+    pub fn set_pressure(&mut self, values: &[f64]) -> Result<()> {
+        self.check_field("pressure", values, 1)?;
+        self.pressure.copy_from_slice(values);
+        Ok(())
+    }
+
+    /// Sets the density; every value must be finite and positive.
+    pub fn set_density(&mut self, values: &[f64]) -> Result<()> {
+        self.check_field("density", values, 1)?;
+        if let Some(index) = values.iter().position(|&v| v <= 0.0) {
+            return Err(Error::InvalidParticle {
+                index,
+                reason: format!("density {} is not positive", values[index]),
+            });
+        }
+        self.density.copy_from_slice(values);
+        Ok(())
+    }
+
+    fn check_field(&self, what: &'static str, values: &[f64], width: usize) -> Result<()> {
+        let n = self.len();
+        if values.len() != width * n {
+            return Err(Error::LengthMismatch {
+                what,
+                expected: width * n,
+                actual: values.len(),
+            });
+        }
+        if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+            return Err(Error::InvalidParticle {
+                index: k / width,
+                reason: format!("{what} value {} is not finite", values[k]),
+            });
+        }
+        Ok(())
+    }
+
+    /// The smoothing rule the solver uses for an operation in the current mode and settings.
+    pub fn rule(&self, op: Operation) -> SmoothingRule {
+        match op {
+            Operation::PpeSource => self.settings.source_rule.unwrap_or(self.mode.rule(op)),
+            Operation::Shifting => self.settings.shifting.rule.unwrap_or(self.mode.rule(op)),
+            _ => self.mode.rule(op),
+        }
+    }
+
+    /// Advances the flow by `dt` (one projection step). On error the state is unchanged.
+    pub fn step(&mut self, dt: f64) -> Result<()> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(Error::InvalidArgument(format!(
+                "time step {dt} must be finite and positive"
+            )));
+        }
+        let result = self.try_step(dt);
+        match result {
+            Ok(()) => {
+                self.commit(dt);
+                Ok(())
+            }
+            Err(e) => {
+                self.stats.failed_steps += 1;
+                Err(e)
+            }
+        }
+    }
+
+    /// Computes a step into the workspace; commits nothing.
+    fn try_step(&mut self, dt: f64) -> Result<()> {
+        let n = self.len();
+        let s = self.settings;
+        let rho0 = s.density;
+        let mode = self.mode;
+        let derivative_rule = mode.rule(Operation::PpeLaplacian);
+        debug_assert_eq!(derivative_rule, mode.rule(Operation::PressureGradient));
+        let viscous_rule = mode.rule(Operation::Viscosity);
+        let source_rule = self.rule(Operation::PpeSource);
+        let shifting_rule = self.rule(Operation::Shifting);
+        let density_rule = mode.rule(Operation::Density);
+        let w = &mut self.work;
+        let smoothing = &self.smoothing;
+        for buffer in [
+            &mut w.lap_u,
+            &mut w.lap_v,
+            &mut w.u_star,
+            &mut w.v_star,
+            &mut w.divergence,
+            &mut w.rhs,
+            &mut w.u_new,
+            &mut w.v_new,
+            &mut w.density,
+        ] {
+            buffer.resize(n, 0.0);
+        }
+        for buffer in [
+            &mut w.grad_p,
+            &mut w.grad_c,
+            &mut w.grad_c_own,
+            &mut w.grad_u,
+            &mut w.grad_v,
+        ] {
+            buffer.resize(2 * n, 0.0);
+        }
+        w.volumes.clear();
+        w.volumes
+            .extend(self.particles.spacing().iter().map(|d| d * d));
+
+        // 1. Prediction at r^n.
+        let t0 = Instant::now();
+        if s.viscosity > 0.0 {
+            w.viscous.build(
+                &self.particles,
+                smoothing,
+                viscous_rule,
+                OperatorOrder::High,
+                &s.operators,
+            )?;
+            w.viscous.laplacian(&self.u, &mut w.lap_u);
+            w.viscous.laplacian(&self.v, &mut w.lap_v);
+            self.stats.last_rules[Operation::Viscosity.index()] = w.viscous.neighbours().rule();
+        } else {
+            w.lap_u.fill(0.0);
+            w.lap_v.fill(0.0);
+            self.stats.last_rules[Operation::Viscosity.index()] = None;
+        }
+        let (nu, [gx, gy]) = (s.viscosity, s.gravity);
+        w.u_star
+            .par_iter_mut()
+            .zip(w.v_star.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (us, vs))| {
+                *us = self.u[i] + dt * (nu * w.lap_u[i] + gx);
+                *vs = self.v[i] + dt * (nu * w.lap_v[i] + gy);
+            });
+        if w.star.len() != n {
+            w.star = self.particles.clone();
+        }
+        {
+            let (x, y) = w.star.positions_mut();
+            let (x0, y0) = (self.particles.x(), self.particles.y());
+            for i in 0..n {
+                x[i] = x0[i] + dt * w.u_star[i];
+                y[i] = y0[i] + dt * w.v_star[i];
+            }
+        }
+        let t1 = Instant::now();
+        self.stats.times.prediction += (t1 - t0).as_secs_f64();
+
+        // 2.-3. Neighbour lists, stencils and the PPE at r*.
+        w.derivative.build(
+            &w.star,
+            smoothing,
+            derivative_rule,
+            OperatorOrder::High,
+            &s.operators,
+        )?;
+        let mut fallbacks = w.derivative.fallbacks().total();
+        let source_family =
+            if source_rule == derivative_rule && s.source_form == SourceForm::HighOrder {
+                Family::Derivative
+            } else {
+                let order = match s.source_form {
+                    SourceForm::HighOrder => OperatorOrder::High,
+                    SourceForm::KernelGradient => OperatorOrder::Zeroth,
+                };
+                w.source
+                    .build(&w.star, smoothing, source_rule, order, &s.operators)?;
+                fallbacks = fallbacks.max(w.source.fallbacks().total());
+                Family::Source
+            };
+        // Pairs for the kernel sums (shifting, density): only two rules exist, and the derivative
+        // family covers one; the other comes from the source family or a list of its own.
+        let sh = s.shifting;
+        // The own-scale term serves modes whose derivatives use the pair mean while shifting runs
+        // on h_large (the hybrid mode); elsewhere the main term already works on that scale or
+        // the derivatives do not need it.
+        let own_scale = sh.own_scale_coefficient > 0.0
+            && shifting_rule == SmoothingRule::Large
+            && derivative_rule == SmoothingRule::PairMean;
+        let other_rule = match derivative_rule {
+            SmoothingRule::Large => SmoothingRule::PairMean,
+            SmoothingRule::PairMean => SmoothingRule::Large,
+        };
+        let other_needed = [shifting_rule, density_rule].contains(&other_rule)
+            || (own_scale && other_rule == SmoothingRule::PairMean);
+        let other_family = if source_family == Family::Source && source_rule == other_rule {
+            Family::Source
+        } else {
+            if other_needed {
+                w.kernel_sums
+                    .build_neighbours(&w.star, smoothing, other_rule)?;
+            }
+            Family::KernelSums
+        };
+        {
+            let source = match source_family {
+                Family::Derivative => &w.derivative,
+                _ => &w.source,
+            };
+            source.divergence(&w.u_star, &w.v_star, &mut w.divergence);
+            self.stats.last_rules[Operation::PpeSource.index()] = source.neighbours().rule();
+        }
+        // lap p = (rho0 / dt) div u*  (Drho/Dt = -rho0 div u*).
+        let scale = rho0 / dt;
+        for (r, d) in w.rhs.iter_mut().zip(&w.divergence) {
+            *r = scale * d;
+        }
+        w.ppe.assemble(&w.derivative, &w.volumes);
+        self.stats.last_rules[Operation::PpeLaplacian.index()] = w.derivative.neighbours().rule();
+        let t2 = Instant::now();
+        self.stats.times.ppe_build += (t2 - t1).as_secs_f64();
+
+        w.pressure.clear();
+        w.pressure.extend_from_slice(&self.pressure);
+        let report = w.ppe.solve(
+            s.ppe_solver,
+            &w.rhs,
+            &mut w.pressure,
+            s.ppe_tolerance,
+            s.ppe_max_iterations,
+            &mut w.residual,
+        );
+        let t3 = Instant::now();
+        self.stats.times.ppe_solve += (t3 - t2).as_secs_f64();
+        self.stats.last_ppe_iterations = report.iterations;
+        self.stats.last_ppe_residual = report.relative_residual;
+        self.stats.last_ppe_nonzeros = report.nonzeros;
+        self.stats.last_fallbacks = fallbacks;
+        if !report.converged {
+            return Err(Error::PpeNotConverged {
+                iterations: report.iterations,
+                residual: report.relative_residual,
+                tolerance: s.ppe_tolerance,
+            });
+        }
+
+        // 4. Correction: u^{n+1} = u* - dt/rho0 grad p, r^{n+1} = r* + dt (u^{n+1} - u*).
+        w.derivative.gradient(&w.pressure, &mut w.grad_p);
+        self.stats.last_rules[Operation::PressureGradient.index()] =
+            w.derivative.neighbours().rule();
+        let c = dt / rho0;
+        for i in 0..n {
+            w.u_new[i] = w.u_star[i] - c * w.grad_p[2 * i];
+            w.v_new[i] = w.v_star[i] - c * w.grad_p[2 * i + 1];
+        }
+        {
+            let (x, y) = w.star.positions_mut();
+            for i in 0..n {
+                x[i] += dt * (w.u_new[i] - w.u_star[i]);
+                y[i] += dt * (w.v_new[i] - w.v_star[i]);
+            }
+        }
+        let t4 = Instant::now();
+        self.stats.times.pressure_gradient += (t4 - t3).as_secs_f64();
+
+        // 5. Shifting at r^{n+1} over the pairs found at r*, with the Taylor correction of
+        // velocity u' = u + (grad u) . dr (gradients from the derivative stencils at r*).
+        let pairs = |rule: SmoothingRule| {
+            if rule == derivative_rule {
+                w.derivative.neighbours()
+            } else if other_family == Family::Source {
+                w.source.neighbours()
+            } else {
+                w.kernel_sums.neighbours()
+            }
+        };
+        self.stats.last_rules[Operation::Shifting.index()] = None;
+        if sh.coefficient > 0.0 || own_scale {
+            let shift_pairs = pairs(shifting_rule);
+            self.stats.last_rules[Operation::Shifting.index()] = shift_pairs.rule();
+            concentration_gradient(
+                &w.star,
+                smoothing,
+                shifting_rule,
+                shift_pairs,
+                &sh,
+                &mut w.grad_c,
+            );
+            if own_scale {
+                concentration_gradient(
+                    &w.star,
+                    smoothing,
+                    SmoothingRule::PairMean,
+                    pairs(SmoothingRule::PairMean),
+                    &sh,
+                    &mut w.grad_c_own,
+                );
+            }
+            w.derivative.gradient(&w.u_new, &mut w.grad_u);
+            w.derivative.gradient(&w.v_new, &mut w.grad_v);
+            let h = smoothing.h();
+            let (a, a_own) = (
+                sh.coefficient,
+                if own_scale {
+                    sh.own_scale_coefficient
+                } else {
+                    0.0
+                },
+            );
+            let (x, y) = w.star.positions_mut();
+            for i in 0..n {
+                let speed = (w.u_new[i] * w.u_new[i] + w.v_new[i] * w.v_new[i]).sqrt();
+                let d = h[i] * speed * dt;
+                let mut dx = -d * (a * w.grad_c[2 * i] + a_own * w.grad_c_own[2 * i]);
+                let mut dy = -d * (a * w.grad_c[2 * i + 1] + a_own * w.grad_c_own[2 * i + 1]);
+                let len = (dx * dx + dy * dy).sqrt();
+                let limit = sh.max_fraction * h[i];
+                if len > limit {
+                    dx *= limit / len;
+                    dy *= limit / len;
+                }
+                x[i] += dx;
+                y[i] += dy;
+                w.u_new[i] += w.grad_u[2 * i] * dx + w.grad_u[2 * i + 1] * dy;
+                w.v_new[i] += w.grad_v[2 * i] * dx + w.grad_v[2 * i + 1] * dy;
+            }
+        }
+        let density_pairs = pairs(density_rule);
+        self.stats.last_rules[Operation::Density.index()] = density_pairs.rule();
+        kernel_density(
+            &w.star,
+            smoothing,
+            density_rule,
+            density_pairs,
+            rho0,
+            &mut w.density,
+        );
+        let t5 = Instant::now();
+        self.stats.times.shifting += (t5 - t4).as_secs_f64();
+
+        // Everything finite, or the step is refused.
+        let check = |field: &'static str, values: &[f64]| -> Result<()> {
+            match values.iter().position(|v| !v.is_finite()) {
+                Some(index) => Err(Error::NonFinite { field, index }),
+                None => Ok(()),
+            }
+        };
+        check("pressure", &w.pressure)?;
+        check("velocity", &w.u_new)?;
+        check("velocity", &w.v_new)?;
+        check("position", w.star.x())?;
+        check("position", w.star.y())?;
+        check("density", &w.density)?;
+        Ok(())
+    }
+
+    /// Makes the workspace's results the new state.
+    fn commit(&mut self, dt: f64) {
+        let w = &mut self.work;
+        std::mem::swap(&mut self.u, &mut w.u_new);
+        std::mem::swap(&mut self.v, &mut w.v_new);
+        std::mem::swap(&mut self.pressure, &mut w.pressure);
+        std::mem::swap(&mut self.density, &mut w.density);
+        std::mem::swap(&mut self.particles, &mut w.star);
+        self.time += dt;
+        self.stats.steps += 1;
+        self.stats.total_ppe_iterations += self.stats.last_ppe_iterations as u64;
+        self.stats.max_ppe_residual = self
+            .stats
+            .max_ppe_residual
+            .max(self.stats.last_ppe_residual);
+        self.stats.total_fallbacks += self.stats.last_fallbacks as u64;
+    }
+}

@@ -1,0 +1,192 @@
+//! Solver contracts: atomic failing steps, the MR policy as observed, settings validation.
+
+use mrisph::layout::band_layout;
+use mrisph::solver::{SolverSettings, SourceForm};
+use mrisph::taylor_green::TaylorGreen;
+use mrisph::{MrMode, Operation, ParticleSet, SmoothingRule};
+
+fn tg_solver(mode: MrMode) -> mrisph::solver::Solver {
+    let (pos, spacing) = band_layout(0.05, 0.025, 0.0);
+    let mut p = ParticleSet::new();
+    p.add(&pos, &spacing).unwrap();
+    let mut s = TaylorGreen::RE_1E6.solver(&p).unwrap();
+    s.set_mode(mode);
+    s
+}
+
+fn snapshot(s: &mrisph::solver::Solver) -> Vec<u64> {
+    let (u, v) = s.velocity();
+    let p = s.particles();
+    [p.x(), p.y(), u, v, s.pressure(), s.density(), &[s.time()]]
+        .iter()
+        .flat_map(|f| f.iter().map(|x| x.to_bits()))
+        .collect()
+}
+
+/// An iteration limit of 1 makes the step fail with a solver error and leaves the state bitwise
+/// unchanged; the same step then succeeds once the limit is restored.
+#[test]
+fn failed_step_leaves_state_unchanged_and_can_be_retried() {
+    let mut s = tg_solver(MrMode::Hybrid);
+    s.step(3.75e-3).unwrap();
+    let before = snapshot(&s);
+    let good = *s.settings();
+    s.set_settings(SolverSettings {
+        ppe_max_iterations: 1,
+        ..good
+    })
+    .unwrap();
+    let err = s.step(3.75e-3).unwrap_err();
+    assert!(
+        matches!(err, mrisph::Error::PpeNotConverged { iterations: 1, .. }),
+        "{err}"
+    );
+    assert_eq!(snapshot(&s), before, "a failed step changed the state");
+    assert_eq!(s.stats().steps, 1);
+    assert_eq!(s.stats().failed_steps, 1);
+    s.set_settings(good).unwrap();
+    s.step(3.75e-3).unwrap();
+    assert_eq!(s.stats().steps, 2);
+    // The retried step equals a step taken without the failure in between.
+    let mut reference = tg_solver(MrMode::Hybrid);
+    reference.step(3.75e-3).unwrap();
+    reference.step(3.75e-3).unwrap();
+    assert_eq!(snapshot(&s), snapshot(&reference));
+}
+
+/// Each operation used the pair lists of the smoothing rule the table of method.md §2 gives,
+/// observed from the lists the step actually used, in every mode and with the overrides.
+#[test]
+fn mr_policy_is_the_table() {
+    use SmoothingRule::{Large, PairMean};
+    for mode in MrMode::ALL {
+        let mut s = tg_solver(mode);
+        s.step(3.75e-3).unwrap();
+        let used = s.stats().last_rules;
+        for op in Operation::ALL {
+            assert_eq!(used[op.index()], Some(mode.rule(op)), "{mode:?} {op:?}");
+        }
+    }
+    let hybrid_expected = [Large, Large, Large, PairMean, PairMean, PairMean];
+    let mut s = tg_solver(MrMode::Hybrid);
+    s.step(3.75e-3).unwrap();
+    assert_eq!(s.stats().last_rules, hybrid_expected.map(Some));
+    // Overrides of the shifting and source rules.
+    let mut st = *s.settings();
+    st.shifting.rule = Some(PairMean);
+    st.source_rule = Some(PairMean);
+    s.set_settings(st).unwrap();
+    s.step(3.75e-3).unwrap();
+    let used = s.stats().last_rules;
+    assert_eq!(used[Operation::Shifting.index()], Some(PairMean));
+    assert_eq!(used[Operation::PpeSource.index()], Some(PairMean));
+    assert_eq!(used[Operation::Density.index()], Some(Large));
+    st.source_form = SourceForm::KernelGradient;
+    st.source_rule = None;
+    s.set_settings(st).unwrap();
+    s.step(3.75e-3).unwrap();
+    assert_eq!(
+        s.stats().last_rules[Operation::PpeSource.index()],
+        Some(Large)
+    );
+}
+
+/// The kernel-gradient source is far less accurate than the high-order one (method.md §7).
+#[test]
+fn kernel_gradient_source_is_the_inaccurate_baseline() {
+    let (pos, spacing) = band_layout(0.025, 0.0125, 0.0);
+    let mut p = ParticleSet::new();
+    p.add(&pos, &spacing).unwrap();
+    let tg = TaylorGreen::RE_1E6;
+    let mut errors = Vec::new();
+    for form in [SourceForm::HighOrder, SourceForm::KernelGradient] {
+        let mut s = tg.solver(&p).unwrap();
+        s.set_mode(MrMode::Variable);
+        let st = SolverSettings {
+            source_form: form,
+            ..*s.settings()
+        };
+        s.set_settings(st).unwrap();
+        for _ in 0..3 {
+            s.step(1.875e-3).unwrap();
+        }
+        errors.push(tg.figures(&s, 0.065).pressure_error);
+    }
+    println!(
+        "pressure error after 3 steps: high order {:.3e}, kernel gradient {:.3e}",
+        errors[0], errors[1]
+    );
+    assert!(errors[0] < 3e-2);
+    assert!(errors[1] > 3.0 * errors[0]);
+}
+
+/// Sparse LU and BiCGSTAB give the same pressure to the solver tolerance.
+#[test]
+fn direct_and_iterative_ppe_agree() {
+    let mut results = Vec::new();
+    for solver in [
+        mrisph::ppe::PpeSolverKind::BiCgStabJacobi,
+        mrisph::ppe::PpeSolverKind::SparseLu,
+    ] {
+        let mut s = tg_solver(MrMode::Hybrid);
+        let st = SolverSettings {
+            ppe_solver: solver,
+            ppe_tolerance: 1e-10,
+            ..*s.settings()
+        };
+        s.set_settings(st).unwrap();
+        s.step(3.75e-3).unwrap();
+        assert!(s.stats().last_ppe_residual < 1e-10);
+        results.push(s.pressure().to_vec());
+    }
+    let scale = results[0].iter().map(|v| v.abs()).fold(0.0, f64::max);
+    let diff = results[0]
+        .iter()
+        .zip(&results[1])
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        diff / scale < 1e-7,
+        "LU and BiCGSTAB differ by {}",
+        diff / scale
+    );
+}
+
+#[test]
+fn settings_and_time_step_are_validated() {
+    let mut s = tg_solver(MrMode::Fixed);
+    let good = *s.settings();
+    for bad in [
+        SolverSettings {
+            density: 0.0,
+            ..good
+        },
+        SolverSettings {
+            viscosity: -1.0,
+            ..good
+        },
+        SolverSettings {
+            ppe_tolerance: 0.0,
+            ..good
+        },
+        SolverSettings {
+            ppe_tolerance: f64::NAN,
+            ..good
+        },
+        SolverSettings {
+            ppe_max_iterations: 0,
+            ..good
+        },
+        SolverSettings {
+            gravity: [f64::INFINITY, 0.0],
+            ..good
+        },
+    ] {
+        assert!(s.set_settings(bad).is_err());
+        assert_eq!(*s.settings(), good);
+    }
+    for dt in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert!(s.step(dt).is_err());
+    }
+    assert_eq!(s.stats().steps, 0);
+}

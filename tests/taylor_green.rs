@@ -1,0 +1,129 @@
+//! The Taylor-Green vortex (method.md §6) against its exact solution, in every MR mode.
+
+use mrisph::layout::{band_layout, uniform_layout};
+use mrisph::solver::Solver;
+use mrisph::taylor_green::TaylorGreen;
+use mrisph::{MrMode, ParticleSet};
+
+/// The band layout at resolution scale 0.4: 4,000 particles, d = 0.025 / 0.0125.
+fn band_04() -> ParticleSet {
+    let (pos, spacing) = band_layout(0.025, 0.0125, 0.0);
+    let mut p = ParticleSet::new();
+    p.add(&pos, &spacing).unwrap();
+    p
+}
+
+const D_LARGE: f64 = 0.025;
+const DT: f64 = 0.15 * 0.0125; // the CFL rule, 1.875e-3 s
+
+fn solver(tg: &TaylorGreen, particles: &ParticleSet, mode: MrMode) -> Solver {
+    let mut s = tg.solver(particles).unwrap();
+    s.set_mode(mode);
+    s
+}
+
+/// From the exact state, the first step's pressure matches the exact pressure: relative L2 at
+/// most 3e-2 in every mode (an independent prototype: 1.2e-2 to 1.9e-2).
+#[test]
+fn first_step_pressure_matches_the_exact_pressure() {
+    let tg = TaylorGreen::RE_1E6;
+    let particles = band_04();
+    for mode in MrMode::ALL {
+        let mut s = solver(&tg, &particles, mode);
+        // Start the PPE from zero so the exact warm start cannot help.
+        s.set_pressure(&vec![0.0; s.len()]).unwrap();
+        s.step(DT).unwrap();
+        let f = tg.figures(&s, 2.0 * 1.3 * D_LARGE);
+        println!(
+            "{mode:?}: first-step pressure error {:.3e}",
+            f.pressure_error
+        );
+        assert!(f.pressure_error <= 3e-2, "{mode:?}: {}", f.pressure_error);
+        assert!((f.energy_ratio - 1.0).abs() < 1e-3);
+    }
+}
+
+/// A short run to t = 0.2 s keeps E_k / E_k,exact >= 0.99 and the pressure relative L2 <= 3e-2
+/// in every mode (prototype: 0.993 and 1.9e-2 to 2.3e-2 where it was stable).
+#[test]
+fn short_run_keeps_energy_and_pressure() {
+    let tg = TaylorGreen::RE_1E6;
+    let particles = band_04();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    for mode in MrMode::ALL {
+        let mut s = solver(&tg, &particles, mode);
+        let steps = (0.2 / DT).round() as usize;
+        pool.install(|| {
+            for k in 0..steps {
+                s.step(DT)
+                    .unwrap_or_else(|e| panic!("{mode:?} step {k}: {e}"));
+            }
+        });
+        let f = tg.figures(&s, 2.0 * 1.3 * D_LARGE);
+        println!(
+            "{mode:?} at t = {:.4}: Ek ratio {:.5}, velocity {:.3e}, pressure {:.3e}, band {:.3e}, mean PPE iterations {:.1}",
+            s.time(),
+            f.energy_ratio,
+            f.velocity_error,
+            f.pressure_error,
+            f.band_pressure_error,
+            s.stats().total_ppe_iterations as f64 / s.stats().steps as f64
+        );
+        assert!(
+            f.energy_ratio >= 0.99 && f.energy_ratio <= 1.0,
+            "{mode:?} energy {}",
+            f.energy_ratio
+        );
+        assert!(
+            f.pressure_error <= 3e-2,
+            "{mode:?} pressure {}",
+            f.pressure_error
+        );
+        assert!(
+            f.velocity_error <= 1e-2,
+            "{mode:?} velocity {}",
+            f.velocity_error
+        );
+    }
+}
+
+/// At Re = 100 on uniform particles (d = 0.02) the maximum speed decays as e^{-8 pi^2 nu t}
+/// to within 2 % at t = 0.5 s.
+#[test]
+fn viscous_decay_at_re_100() {
+    let tg = TaylorGreen {
+        speed: 1.0,
+        viscosity: 0.01,
+        density: 1000.0,
+    };
+    let (pos, spacing) = uniform_layout(0.02);
+    let mut particles = ParticleSet::new();
+    particles.add(&pos, &spacing).unwrap();
+    let mut s = solver(&tg, &particles, MrMode::Hybrid);
+    let dt: f64 = 0.15 * 0.02;
+    let steps = (0.5 / dt).round() as usize;
+    let max_speed = |s: &Solver| {
+        let (u, v) = s.velocity();
+        u.iter()
+            .zip(v)
+            .map(|(a, b)| (a * a + b * b).sqrt())
+            .fold(0.0, f64::max)
+    };
+    let u0 = max_speed(&s);
+    for _ in 0..steps {
+        s.step(dt).unwrap();
+    }
+    let expected = (tg.decay_rate() * s.time()).exp();
+    let ratio = max_speed(&s) / u0;
+    println!(
+        "Re 100: max speed ratio {ratio:.5}, exact {expected:.5} at t = {:.3}",
+        s.time()
+    );
+    assert!(
+        (ratio / expected - 1.0).abs() < 0.02,
+        "{ratio} vs {expected}"
+    );
+}
