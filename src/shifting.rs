@@ -143,9 +143,20 @@ mod tests {
         );
         let mut rho = vec![0.0; 400];
         kernel_density(&p, &s, SmoothingRule::PairMean, &nl, 1000.0, &mut rho);
+        // Independent reference: the kernel summed over the infinite lattice (about 1 % above
+        // rho0 for Wendland C2 at k = 1.3).
+        let (d, h) = (0.05, 1.3 * 0.05);
+        let mut lattice_sum = 0.0;
+        for a in -10i32..=10 {
+            for b in -10i32..=10 {
+                lattice_sum += d * d * w(d * f64::from(a * a + b * b).sqrt(), h);
+            }
+        }
+        let expected = 1000.0 * lattice_sum;
+        assert!((expected / 1000.0 - 1.0).abs() < 0.02);
         assert!(
-            rho.iter().all(|r| (r - 1000.0).abs() < 5.0),
-            "density {}",
+            rho.iter().all(|r| (r - expected).abs() < 1e-9 * expected),
+            "density {} vs {expected}",
             rho[0]
         );
         // Move particle 210 towards +x: its gradient points to +x (denser there), so the shift

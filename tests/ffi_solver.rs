@@ -1,0 +1,360 @@
+//! The solver's C ABI: bad input gives documented statuses and messages; a failing step leaves
+//! every field as it was; fields round-trip in insertion order.
+
+use std::ffi::CStr;
+use std::ptr::{null, null_mut};
+
+use mrisph::ffi::*;
+
+fn last_error() -> String {
+    // SAFETY: the library returns a valid NUL-terminated string.
+    unsafe { CStr::from_ptr(mrisph_last_error_message()) }
+        .to_string_lossy()
+        .into_owned()
+}
+
+fn expect(status: i32, expected: i32, needle: &str) {
+    let msg = last_error();
+    assert_eq!(status, expected, "{msg}");
+    assert!(msg.contains(needle), "{msg:?} should mention {needle:?}");
+}
+
+/// A periodic Taylor-Green solver on the band layout at resolution 0.2 (1,000 particles).
+fn tg_solver() -> (*mut MrisphSolver, usize) {
+    let (pos, spacing) = mrisph::layout::band_layout(0.05, 0.025, 0.0);
+    let n = spacing.len();
+    let mut p = null_mut();
+    let mut s = null_mut();
+    // SAFETY: buffers sized as passed; handles live until destroyed.
+    unsafe {
+        assert_eq!(mrisph_particles_create(&mut p), MRISPH_OK);
+        assert_eq!(
+            mrisph_particles_add(p, n, pos.as_ptr(), spacing.as_ptr()),
+            MRISPH_OK
+        );
+        assert_eq!(
+            mrisph_particles_set_periodic(p, 0.0, 0.0, 1.0, 1.0),
+            MRISPH_OK
+        );
+        assert_eq!(mrisph_solver_create(p, &mut s), MRISPH_OK);
+        mrisph_particles_destroy(p);
+        let tg = mrisph::taylor_green::TaylorGreen::RE_1E6;
+        let vel: Vec<f64> = pos
+            .chunks(2)
+            .flat_map(|q| tg.velocity(q[0], q[1], 0.0))
+            .collect();
+        assert_eq!(
+            mrisph_solver_set_field(s, MRISPH_FIELD_VELOCITY, vel.as_ptr(), 2 * n),
+            MRISPH_OK
+        );
+    }
+    (s, n)
+}
+
+fn all_fields(s: *const MrisphSolver, n: usize) -> Vec<u64> {
+    let mut out = Vec::new();
+    for (field, width) in [
+        (MRISPH_FIELD_POSITION, 2),
+        (MRISPH_FIELD_VELOCITY, 2),
+        (MRISPH_FIELD_PRESSURE, 1),
+        (MRISPH_FIELD_DENSITY, 1),
+        (MRISPH_FIELD_SPACING, 1),
+        (MRISPH_FIELD_SMOOTHING_LENGTH, 1),
+    ] {
+        let mut buf = vec![0.0; width * n];
+        // SAFETY: buffer of the length passed.
+        assert_eq!(
+            unsafe { mrisph_solver_get_field(s, field, buf.as_mut_ptr(), buf.len()) },
+            MRISPH_OK
+        );
+        out.extend(buf.iter().map(|v| v.to_bits()));
+    }
+    let mut t = 0.0;
+    // SAFETY: valid out-pointer.
+    assert_eq!(unsafe { mrisph_solver_time(s, &mut t) }, MRISPH_OK);
+    out.push(t.to_bits());
+    out
+}
+
+#[test]
+fn creation_errors() {
+    let mut s = null_mut();
+    // SAFETY: NULLs are documented errors.
+    unsafe {
+        expect(
+            mrisph_solver_create(null(), &mut s),
+            MRISPH_ERROR_NULL_POINTER,
+            "particle set handle",
+        );
+        assert!(s.is_null());
+        let mut p = null_mut();
+        assert_eq!(mrisph_particles_create(&mut p), MRISPH_OK);
+        expect(
+            mrisph_solver_create(p, null_mut()),
+            MRISPH_ERROR_NULL_POINTER,
+            "out",
+        );
+        expect(
+            mrisph_solver_create(p, &mut s),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "empty",
+        );
+        assert!(s.is_null());
+        mrisph_particles_destroy(p);
+        mrisph_solver_destroy(null_mut());
+    }
+}
+
+#[test]
+fn parameters_fields_and_modes_are_validated() {
+    let (s, n) = tg_solver();
+    let before = all_fields(s, n);
+    // SAFETY: live handle, buffers sized as passed, NULLs documented.
+    unsafe {
+        expect(
+            mrisph_solver_set_mr_mode(s, 9),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "unknown MR mode 9",
+        );
+        expect(
+            mrisph_solver_set_mr_mode(null_mut(), 0),
+            MRISPH_ERROR_NULL_POINTER,
+            "solver handle",
+        );
+        expect(
+            mrisph_solver_set_parameter(s, 999, 1.0),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "unknown parameter 999",
+        );
+        let bad = [
+            (MRISPH_PARAM_DENSITY, -1.0, "density"),
+            (MRISPH_PARAM_DENSITY, f64::NAN, "NaN"),
+            (MRISPH_PARAM_VISCOSITY, -1e-3, "viscosity"),
+            (MRISPH_PARAM_GRAVITY_X, f64::INFINITY, "gravity"),
+            (MRISPH_PARAM_PPE_TOLERANCE, 2.0, "tolerance"),
+            (MRISPH_PARAM_PPE_MAX_ITERATIONS, 0.0, "iteration limit"),
+            (MRISPH_PARAM_PPE_MAX_ITERATIONS, 2.5, "whole number"),
+            (
+                MRISPH_PARAM_SHIFTING_COEFFICIENT,
+                -2.0,
+                "shifting coefficient",
+            ),
+            (MRISPH_PARAM_SMOOTHING_RATIO, 3.0, "smoothing ratio"),
+            (
+                MRISPH_PARAM_SHIFTING_SMOOTHING,
+                7.0,
+                "unknown smoothing choice 7",
+            ),
+            (MRISPH_PARAM_SOURCE_FORM, 0.5, "whole number"),
+            (MRISPH_PARAM_PPE_SOLVER, 5.0, "unknown PPE solver"),
+            (MRISPH_PARAM_TAYLOR_WEIGHT, 3.0, "unknown weight"),
+            (MRISPH_PARAM_MAX_CONDITION, 0.5, "condition"),
+        ];
+        for (param, value, needle) in bad {
+            expect(
+                mrisph_solver_set_parameter(s, param, value),
+                MRISPH_ERROR_INVALID_ARGUMENT,
+                needle,
+            );
+        }
+        let mut v = 0.0;
+        assert_eq!(
+            mrisph_solver_get_parameter(s, MRISPH_PARAM_DENSITY, &mut v),
+            MRISPH_OK
+        );
+        assert_eq!(v, 1000.0);
+        assert_eq!(
+            mrisph_solver_get_parameter(s, MRISPH_PARAM_SHIFTING_OWN_SCALE, &mut v),
+            MRISPH_OK
+        );
+        assert_eq!(v, 1.0);
+        assert_eq!(
+            mrisph_solver_set_parameter(s, MRISPH_PARAM_PPE_SOLVER, 1.0),
+            MRISPH_OK
+        );
+        assert_eq!(
+            mrisph_solver_get_parameter(s, MRISPH_PARAM_PPE_SOLVER, &mut v),
+            MRISPH_OK
+        );
+        assert_eq!(v, 1.0);
+        assert_eq!(
+            mrisph_solver_set_parameter(s, MRISPH_PARAM_PPE_SOLVER, 0.0),
+            MRISPH_OK
+        );
+        expect(
+            mrisph_solver_get_parameter(s, -3, &mut v),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "unknown parameter -3",
+        );
+        expect(
+            mrisph_solver_get_parameter(s, 0, null_mut()),
+            MRISPH_ERROR_NULL_POINTER,
+            "value",
+        );
+
+        let mut len = 0;
+        expect(
+            mrisph_solver_field_len(s, 42, &mut len),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "unknown field 42",
+        );
+        assert_eq!(
+            mrisph_solver_field_len(s, MRISPH_FIELD_VELOCITY, &mut len),
+            MRISPH_OK
+        );
+        assert_eq!(len, 2 * n);
+        let mut buf = vec![0.0; 2 * n];
+        expect(
+            mrisph_solver_get_field(s, MRISPH_FIELD_VELOCITY, buf.as_mut_ptr(), 2 * n - 1),
+            MRISPH_ERROR_BUFFER_SIZE,
+            "needs exactly",
+        );
+        expect(
+            mrisph_solver_get_field(s, MRISPH_FIELD_VELOCITY, null_mut(), 2 * n),
+            MRISPH_ERROR_NULL_POINTER,
+            "out",
+        );
+        expect(
+            mrisph_solver_set_field(s, MRISPH_FIELD_SPACING, buf.as_ptr(), n),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "read only",
+        );
+        expect(
+            mrisph_solver_set_field(s, MRISPH_FIELD_PRESSURE, buf.as_ptr(), n + 1),
+            MRISPH_ERROR_BUFFER_SIZE,
+            "needs exactly",
+        );
+        buf[7] = f64::NAN;
+        expect(
+            mrisph_solver_set_field(s, MRISPH_FIELD_VELOCITY, buf.as_ptr(), 2 * n),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "particle 3",
+        );
+        buf[7] = 0.0;
+        buf[2] = -1.0;
+        expect(
+            mrisph_solver_set_field(s, MRISPH_FIELD_DENSITY, buf.as_ptr(), n),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "not positive",
+        );
+        for dt in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
+            expect(
+                mrisph_solver_step(s, dt),
+                MRISPH_ERROR_INVALID_ARGUMENT,
+                "time step",
+            );
+        }
+        expect(
+            mrisph_solver_step(null_mut(), 1e-3),
+            MRISPH_ERROR_NULL_POINTER,
+            "solver handle",
+        );
+        expect(
+            mrisph_solver_time(s, null_mut()),
+            MRISPH_ERROR_NULL_POINTER,
+            "t is NULL",
+        );
+        expect(
+            mrisph_solver_get_stats(s, null_mut()),
+            MRISPH_ERROR_NULL_POINTER,
+            "out",
+        );
+        expect(
+            mrisph_solver_set_threads(s, 1 << 20),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "limit",
+        );
+    }
+    assert_eq!(
+        all_fields(s, n),
+        before,
+        "a rejected call changed the solver"
+    );
+    // SAFETY: live handle.
+    unsafe { mrisph_solver_destroy(s) };
+}
+
+/// A step that fails (iteration limit 1) returns MRISPH_ERROR_SOLVER and leaves every field
+/// bitwise as before; with the limit restored the same step succeeds, and the stats say so.
+#[test]
+fn failed_step_is_atomic_through_the_abi() {
+    let (s, n) = tg_solver();
+    // SAFETY: live handle, valid pointers.
+    unsafe {
+        assert_eq!(mrisph_solver_set_threads(s, 2), MRISPH_OK);
+        assert_eq!(mrisph_solver_step(s, 3.75e-3), MRISPH_OK);
+        let before = all_fields(s, n);
+        assert_eq!(
+            mrisph_solver_set_parameter(s, MRISPH_PARAM_PPE_MAX_ITERATIONS, 1.0),
+            MRISPH_OK
+        );
+        expect(
+            mrisph_solver_step(s, 3.75e-3),
+            MRISPH_ERROR_SOLVER,
+            "did not converge",
+        );
+        assert_eq!(all_fields(s, n), before);
+        assert_eq!(
+            mrisph_solver_set_parameter(s, MRISPH_PARAM_PPE_MAX_ITERATIONS, 2000.0),
+            MRISPH_OK
+        );
+        assert_eq!(mrisph_solver_step(s, 3.75e-3), MRISPH_OK);
+        let mut st = MrisphStats::default();
+        assert_eq!(mrisph_solver_get_stats(s, &mut st), MRISPH_OK);
+        assert_eq!((st.steps, st.failed_steps), (2, 1));
+        assert!(st.total_ppe_iterations > 0 && st.last_ppe_residual <= 1e-8);
+        assert!(st.time_ppe_solve > 0.0 && st.time_prediction > 0.0 && st.time_shifting > 0.0);
+        assert!(
+            (st.time_correction
+                - (st.time_ppe_build + st.time_ppe_solve + st.time_pressure_gradient))
+                .abs()
+                < 1e-12
+        );
+        assert!(st.last_ppe_nonzeros > 0);
+        let mut t = 0.0;
+        assert_eq!(mrisph_solver_time(s, &mut t), MRISPH_OK);
+        assert!((t - 7.5e-3).abs() < 1e-15);
+        mrisph_solver_destroy(s);
+    }
+}
+
+/// Fields come back in the order the particles were added; spacing and h = k d are read back.
+#[test]
+fn fields_round_trip() {
+    let (s, n) = tg_solver();
+    let (pos, spacing) = mrisph::layout::band_layout(0.05, 0.025, 0.0);
+    // SAFETY: live handle, buffers sized as passed.
+    unsafe {
+        let mut buf = vec![0.0; 2 * n];
+        assert_eq!(
+            mrisph_solver_get_field(s, MRISPH_FIELD_POSITION, buf.as_mut_ptr(), 2 * n),
+            MRISPH_OK
+        );
+        assert_eq!(buf, pos);
+        let mut d = vec![0.0; n];
+        assert_eq!(
+            mrisph_solver_get_field(s, MRISPH_FIELD_SPACING, d.as_mut_ptr(), n),
+            MRISPH_OK
+        );
+        assert_eq!(d, spacing);
+        assert_eq!(
+            mrisph_solver_get_field(s, MRISPH_FIELD_SMOOTHING_LENGTH, d.as_mut_ptr(), n),
+            MRISPH_OK
+        );
+        assert!(d
+            .iter()
+            .zip(&spacing)
+            .all(|(h, s)| (h - 1.3 * s).abs() < 1e-15));
+        let p: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        assert_eq!(
+            mrisph_solver_set_field(s, MRISPH_FIELD_PRESSURE, p.as_ptr(), n),
+            MRISPH_OK
+        );
+        assert_eq!(
+            mrisph_solver_get_field(s, MRISPH_FIELD_PRESSURE, d.as_mut_ptr(), n),
+            MRISPH_OK
+        );
+        assert_eq!(d, p);
+        mrisph_solver_destroy(s);
+    }
+}
