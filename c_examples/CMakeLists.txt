@@ -6,16 +6,19 @@
 #
 # The library is built by cargo (release profile) as part of the build.
 cmake_minimum_required(VERSION 3.16)
-project(mrisph_examples C CXX)
+project(mrisph_examples C CXX Fortran)
 
 get_filename_component(MRISPH_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/.." ABSOLUTE)
 set(MRISPH_TARGET_DIR "${MRISPH_ROOT}/target" CACHE PATH "cargo target directory")
 set(MRISPH_LIBRARY "${MRISPH_TARGET_DIR}/release/${CMAKE_SHARED_LIBRARY_PREFIX}mrisph${CMAKE_SHARED_LIBRARY_SUFFIX}")
 find_program(CARGO cargo REQUIRED)
 
+# The library carries the soname libmrisph.so.0; the link beside it lets the drivers find it.
 add_custom_target(mrisph_cargo ALL
   COMMAND "${CARGO}" build --release --locked --lib --manifest-path "${MRISPH_ROOT}/Cargo.toml"
           --target-dir "${MRISPH_TARGET_DIR}"
+  COMMAND "${CMAKE_COMMAND}" -E create_symlink "${CMAKE_SHARED_LIBRARY_PREFIX}mrisph${CMAKE_SHARED_LIBRARY_SUFFIX}"
+          "${MRISPH_TARGET_DIR}/release/${CMAKE_SHARED_LIBRARY_PREFIX}mrisph${CMAKE_SHARED_LIBRARY_SUFFIX}.0"
   BYPRODUCTS "${MRISPH_LIBRARY}"
   WORKING_DIRECTORY "${MRISPH_ROOT}"
   COMMENT "Building libmrisph with cargo (release)"
@@ -24,7 +27,7 @@ add_custom_target(mrisph_cargo ALL
 add_library(mrisph SHARED IMPORTED GLOBAL)
 set_target_properties(mrisph PROPERTIES
   IMPORTED_LOCATION "${MRISPH_LIBRARY}"
-  IMPORTED_NO_SONAME TRUE
+  IMPORTED_SONAME "${CMAKE_SHARED_LIBRARY_PREFIX}mrisph${CMAKE_SHARED_LIBRARY_SUFFIX}.0"
   INTERFACE_INCLUDE_DIRECTORIES "${MRISPH_ROOT}/include")
 add_dependencies(mrisph mrisph_cargo)
 
@@ -64,3 +67,31 @@ mrisph_c_driver(taylor_green)
 add_test(NAME taylor_green_short
   COMMAND taylor_green --scale 0.4 --t-end 0.01875 --threads 2 --min-energy 0.999 --max-pressure 0.03
           --out "${CMAKE_CURRENT_BINARY_DIR}/taylor_green_out")
+
+# C++17 with RAII handles.
+add_executable(taylor_green_cxx cpp/taylor_green.cpp)
+target_link_libraries(taylor_green_cxx PRIVATE mrisph)
+target_compile_options(taylor_green_cxx PRIVATE ${STRICT_CXX_FLAGS})
+set_target_properties(taylor_green_cxx PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON CXX_EXTENSIONS OFF)
+add_test(NAME cxx_taylor_green COMMAND taylor_green_cxx)
+
+# Fortran through iso_c_binding: the module in include/mrisph.f90, a short Taylor-Green case
+# with its figures of merit checked, and a wrong mode that must give a status and a message.
+add_executable(taylor_green_fortran "${MRISPH_ROOT}/include/mrisph.f90" fortran/taylor_green.f90)
+target_link_libraries(taylor_green_fortran PRIVATE mrisph)
+target_compile_options(taylor_green_fortran PRIVATE -std=f2008 -Wall -Wextra -Werror)
+add_test(NAME fortran_taylor_green COMMAND taylor_green_fortran)
+
+# VTK output read back with the VTK library's own readers (Python vtk), arrays compared with
+# mrisph_solver_get_field; a bad path must give MRISPH_ERROR_IO.
+mrisph_c_driver(vtk_output)
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_test(NAME vtk_readback
+  COMMAND "${CMAKE_COMMAND}" -E env "PYTHON=${Python3_EXECUTABLE}"
+          sh "${CMAKE_CURRENT_SOURCE_DIR}/vtk_check.sh" "$<TARGET_FILE:vtk_output>" "${CMAKE_CURRENT_BINARY_DIR}/vtk_out")
+
+# Installing: a prefix with the library, headers, pkg-config and CMake package files; a tiny
+# out-of-tree C program built against it both ways and run from another directory.
+add_test(NAME install_consumer
+  COMMAND sh "${CMAKE_CURRENT_SOURCE_DIR}/install/test-install.sh" "${CMAKE_CURRENT_BINARY_DIR}/install_test")
+set_tests_properties(install_consumer PROPERTIES TIMEOUT 900)

@@ -18,7 +18,9 @@
  *   --max-error E   one bound for every high-order case (see below)
  *
  * Writes OUTDIR/<order>_<mode>_<dGdx|lapG>.csv (x, y, spacing, numerical, exact) for the
- * particles inside the square, and prints the error table.
+ * particles inside the square, OUTDIR/error_<dGdx|lapG>_<order>.png (numerical minus exact,
+ * fixed and variable mode side by side on one symmetric colour scale), and prints the error
+ * table.
  *
  * Exit status: 0 when every high-order relative L2 error over the square is within its bound,
  * 1 when one exceeds it, 2 on a usage or library error. The default bounds are 1.5 times the
@@ -224,6 +226,17 @@ int main(int argc, char **argv) {
     printf("%-8s %-9s %-6s | %10s %10s | %10s %10s | %10s\n", "order", "mode", "field", "L2 square",
            "max square", "L2 band", "max band", "bound");
     printf("---------------------------+-----------------------+-----------------------+-----------\n");
+    /* The particles inside the square, for the maps; errors kept per case. */
+    size_t n_in = 0;
+    for (size_t i = 0; i < n; ++i)
+        n_in += pos[2 * i] >= 0 && pos[2 * i] <= 1 && pos[2 * i + 1] >= 0 && pos[2 * i + 1] <= 1;
+    double *pos_in = malloc(2 * n_in * sizeof(double)), *d_in = malloc(n_in * sizeof(double));
+    double *err_in[2][2][2]; /* [order][mode][field] */
+    if (!pos_in || !d_in) return 2;
+    for (size_t i = 0, k = 0; i < n; ++i) {
+        if (!(pos[2 * i] >= 0 && pos[2 * i] <= 1 && pos[2 * i + 1] >= 0 && pos[2 * i + 1] <= 1)) continue;
+        pos_in[2 * k] = pos[2 * i], pos_in[2 * k + 1] = pos[2 * i + 1], d_in[k++] = d[i];
+    }
     int failures = 0;
     const int orders[2] = {MRISPH_OPERATOR_ZEROTH_ORDER, MRISPH_OPERATOR_HIGH_ORDER};
     const char *order_names[2] = {"zeroth", "high"};
@@ -254,14 +267,45 @@ int main(int argc, char **argv) {
                 char name[64];
                 snprintf(name, sizeof name, "%s_%s_%s", order_names[o], mode_names[m], field_name);
                 if (write_csv(outdir, name, n, pos, d, num, exact) != 0) return 2;
+                double *e = err_in[o][m][field] = malloc(n_in * sizeof(double));
+                if (!e) return 2;
+                for (size_t i = 0, k = 0; i < n; ++i) {
+                    double x = pos[2 * i], y = pos[2 * i + 1];
+                    if (x >= 0 && x <= 1 && y >= 0 && y <= 1) e[k++] = num[i] - exact[i];
+                }
             }
         }
     }
+    /* Error maps: per field and order, fixed and variable side by side on one scale. */
+    const char *field_names[2] = {"dGdx", "lapG"};
+    for (int o = 0; o < 2; ++o) {
+        for (int field = 0; field < 2; ++field) {
+            double emax = 0;
+            for (int m = 0; m < 2; ++m)
+                for (size_t k = 0; k < n_in; ++k)
+                    if (fabs(err_in[o][m][field][k]) > emax) emax = fabs(err_in[o][m][field][k]);
+            if (!(emax > 0)) emax = 1e-300;
+            char titles[2][64], path[4096], label[64];
+            MrisphPanel panels[2];
+            for (int m = 0; m < 2; ++m) {
+                snprintf(titles[m], sizeof titles[m], "%s order, %s", order_names[o], mode_names[m]);
+                MrisphPanel panel = {titles[m], n_in, pos_in, d_in, err_in[o][m][field]};
+                panels[m] = panel;
+            }
+            snprintf(path, sizeof path, "%s/error_%s_%s.png", outdir, field_names[field], order_names[o]);
+            snprintf(label, sizeof label, "%s error", field_names[field]);
+            CHECK(mrisph_write_png(path, 2, panels, MRISPH_COLOUR_MAP_DIVERGING, -emax, emax, label, 400));
+            for (int m = 0; m < 2; ++m) free(err_in[o][m][field]);
+        }
+    }
+    free(pos_in);
+    free(d_in);
+
     size_t first = 0, zeroth = 0;
     CHECK(mrisph_stencil_fallbacks(p, MRISPH_MR_VARIABLE, &first, &zeroth));
     printf("\nhigh-order stencil fallbacks (variable mode): %zu first order, %zu zeroth order\n",
            first, zeroth);
-    printf("CSV files written to %s\n", outdir);
+    printf("CSV files and PNG error maps written to %s\n", outdir);
 
     mrisph_particles_destroy(p);
     free(pos);

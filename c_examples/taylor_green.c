@@ -16,6 +16,7 @@
  *   --threads N      worker threads (default 0: every core)
  *   --own-scale A    hybrid mode's own-scale shifting coefficient (default: the library's)
  *   --out DIR        output directory (default output/taylor_green)
+ *   --vtk-interval I write the VTK series every I simulated seconds (default 0.1; 0: none)
  *   --min-energy R   fail (exit 1) if E_k/E_k,exact at the end is below R (default: no check)
  *   --max-pressure E fail (exit 1) if the pressure relative L2 at the end exceeds E
  *
@@ -25,6 +26,10 @@
  * maximum pressure error in the interface bands |y - 0.25|, |y - 0.75| < 2 h_large (over the
  * largest exact |p|). It prints them, and the per-phase wall time per step and in total in the
  * layout of the source paper's Table 1, and writes the same numbers to DIR/summary.json.
+ * It also writes DIR/pressure_t<time>.png (one panel per mode, fixed diverging scale
+ * +-(rho0 U^2 / 2) e^{2bt}), DIR/pressure_error_t<time>.png (|p - p_exact|, 0 to 5 % of that
+ * amplitude) and, per mode, the VTK series DIR/<mode>.pvd with DIR/<mode>_NNNNNN.vtp for ParaView.
+ * Progress goes to stdout: one updating line on a terminal, plain lines otherwise.
  * Exit status: 0 on success, 1 when a check fails, 2 on a usage or library error (a failed step
  * included).
  */
@@ -36,6 +41,7 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "mrisph.h"
 
@@ -52,6 +58,7 @@ typedef struct {
     int ran, failed;
     size_t n_figures;
     Figures figures[3];
+    double *positions[3], *pressure[3], *exact[3]; /* per recorded time, for the PNG maps */
     MrisphStats stats;
     double output_seconds, wall_seconds;
     size_t steps;
@@ -149,10 +156,32 @@ static Figures figures(size_t n, const double *pos, const double *vel, const dou
     } while (0)
 
 typedef struct {
-    double scale, t_end, dt, own_scale;
+    double scale, t_end, dt, own_scale, vtk_interval;
     long threads;
     const char *out;
 } Options;
+
+/* The library's messages (warnings and errors) go to stderr with the mode's name. */
+static void log_to_stderr(int level, const char *message, void *user_data) {
+    fprintf(stderr, "[%s] mrisph %s: %s\n", (const char *)user_data,
+            level == MRISPH_LOG_ERROR ? "error" : "warning", message);
+}
+
+/* Progress: an updating line on a terminal, a plain line every 5 % otherwise. */
+static void progress(const char *mode, size_t k, size_t steps, double t, double elapsed, int last) {
+    static int tty = -1;
+    if (tty < 0) tty = isatty(STDOUT_FILENO);
+    double rate = elapsed > 0 ? (double)k / elapsed : 0.0;
+    double left = rate > 0 ? (double)(steps - k) / rate : 0.0;
+    if (tty) {
+        printf("\r[%s] step %zu / %zu  t = %.3f s  %.2f steps/s  %.0f s left   ", mode, k, steps, t, rate, left);
+        if (last) printf("\n");
+        fflush(stdout);
+    } else if (last || k % (steps / 20 > 0 ? steps / 20 : 1) == 0) {
+        printf("[%s] step %zu / %zu, t = %.3f s, %.2f steps/s, %.0f s left\n", mode, k, steps, t, rate, left);
+        fflush(stdout);
+    }
+}
 
 static int write_pressure_csv(const char *dir, const char *mode, double t, size_t n,
                               const double *pos, const double *d, const double *p,
@@ -201,6 +230,17 @@ static int run_mode(ModeRun *run, const Options *o, size_t n, const double *pos0
     }
     CHECK(mrisph_solver_set_field(s, MRISPH_FIELD_VELOCITY, vel, 2 * n));
     CHECK(mrisph_solver_set_field(s, MRISPH_FIELD_PRESSURE, pr, n));
+    CHECK(mrisph_solver_set_log_callback(s, log_to_stderr, (void *)run->name, MRISPH_LOG_WARNING));
+    MrisphVtkSeries *series = NULL;
+    size_t vtk_every = 0;
+    if (o->vtk_interval > 0) {
+        char pvd[4096];
+        snprintf(pvd, sizeof pvd, "%s/%s.pvd", o->out, run->name);
+        CHECK(mrisph_vtk_series_create(pvd, &series));
+        vtk_every = (size_t)floor(o->vtk_interval / dt + 0.5);
+        if (vtk_every == 0) vtk_every = 1;
+        CHECK(mrisph_vtk_series_write(series, s));
+    }
 
     const double outputs[2] = {1.0, 2.0};
     double start = now();
@@ -214,21 +254,31 @@ static int run_mode(ModeRun *run, const Options *o, size_t n, const double *pos0
         double t = (double)k * dt;
         int record = k == steps;
         for (int m = 0; m < 2; ++m) record |= fabs(t - outputs[m]) < 0.5 * dt;
-        if (k % 200 == 0) {
-            printf("[%s] step %zu / %zu, t = %.3f s, %.1f s elapsed\n", run->name, k, steps, t, now() - start);
-            fflush(stdout);
-        }
+        progress(run->name, k, steps, t, now() - start, k == steps);
+        if (series && (k % vtk_every == 0 || k == steps)) CHECK(mrisph_vtk_series_write(series, s));
         if (!record || run->n_figures >= 3) continue;
         double t0 = now();
         CHECK(mrisph_solver_get_field(s, MRISPH_FIELD_POSITION, pos, 2 * n));
         CHECK(mrisph_solver_get_field(s, MRISPH_FIELD_VELOCITY, vel, 2 * n));
         CHECK(mrisph_solver_get_field(s, MRISPH_FIELD_PRESSURE, pr, n));
         Figures f = figures(n, pos, vel, pr, d, t, band, pe, pm);
+        size_t slot = run->n_figures;
+        run->positions[slot] = malloc(2 * n * sizeof(double));
+        run->pressure[slot] = malloc(n * sizeof(double));
+        run->exact[slot] = malloc(n * sizeof(double));
+        if (!run->positions[slot] || !run->pressure[slot] || !run->exact[slot]) return -1;
+        for (size_t i = 0; i < n; ++i) {
+            run->positions[slot][2 * i] = wrap(pos[2 * i]);
+            run->positions[slot][2 * i + 1] = wrap(pos[2 * i + 1]);
+            run->pressure[slot][i] = pm[i];
+            run->exact[slot][i] = pe[i];
+        }
         run->figures[run->n_figures++] = f;
         if (write_pressure_csv(o->out, run->name, t, n, pos, d, pm, pe) != 0) return -1;
         run->output_seconds += now() - t0;
     }
     run->wall_seconds = now() - start;
+    mrisph_vtk_series_destroy(series);
     CHECK(mrisph_solver_get_stats(s, &run->stats));
     run->steps = (size_t)run->stats.steps;
     run->ran = 1;
@@ -332,15 +382,57 @@ static int write_summary(const char *dir, const ModeRun *runs, int count, size_t
     return fclose(f) == 0 ? 0 : -1;
 }
 
+/* Pressure and pressure-error maps at each recorded time, one panel per mode. */
+static int write_maps(const char *dir, ModeRun *runs, size_t n, const double *d) {
+    for (size_t k = 0; k < 3; ++k) {
+        MrisphPanel panels[3], errors[3];
+        double *err[3] = {NULL, NULL, NULL};
+        char titles[3][64];
+        size_t count = 0;
+        double t = 0;
+        for (int r = 0; r < 3; ++r) {
+            if (!runs[r].ran || runs[r].n_figures <= k) continue;
+            t = runs[r].figures[k].time;
+            snprintf(titles[count], sizeof titles[count], "%s, t = %.2f s", runs[r].name, t);
+            err[count] = malloc(n * sizeof(double));
+            if (!err[count]) return -1;
+            for (size_t i = 0; i < n; ++i) err[count][i] = fabs(runs[r].pressure[k][i] - runs[r].exact[k][i]);
+            MrisphPanel p = {titles[count], n, runs[r].positions[k], d, runs[r].pressure[k]};
+            panels[count] = p;
+            errors[count] = p;
+            errors[count].values = err[count];
+            ++count;
+        }
+        if (!count) break;
+        double amplitude = 0.5 * RHO0 * U0 * U0 * exp(-16.0 * PI * PI * NU * t);
+        char path[4096];
+        snprintf(path, sizeof path, "%s/pressure_t%.3f.png", dir, t);
+        int status = mrisph_write_png(path, count, panels, MRISPH_COLOUR_MAP_DIVERGING, -amplitude,
+                                      amplitude, "p [Pa]", 400);
+        if (status == MRISPH_OK) {
+            snprintf(path, sizeof path, "%s/pressure_error_t%.3f.png", dir, t);
+            status = mrisph_write_png(path, count, errors, MRISPH_COLOUR_MAP_SEQUENTIAL, 0.0,
+                                      0.05 * amplitude, "|p-p_exact|", 400);
+        }
+        for (size_t c = 0; c < count; ++c) free(err[c]);
+        if (status != MRISPH_OK) {
+            fprintf(stderr, "mrisph_write_png failed: %s\n", mrisph_last_error_message());
+            return -1;
+        }
+    }
+    return 0;
+}
+
 static void usage(const char *prog) {
     fprintf(stderr,
             "usage: %s [--mode fixed|variable|hybrid|all] [--scale S] [--t-end T] [--dt DT]\n"
-            "          [--threads N] [--own-scale A] [--out DIR] [--min-energy R] [--max-pressure E]\n",
+            "          [--threads N] [--own-scale A] [--out DIR] [--vtk-interval I]\n"
+            "          [--min-energy R] [--max-pressure E]\n",
             prog);
 }
 
 int main(int argc, char **argv) {
-    Options o = {1.0, 2.0, -1.0, -1.0, 0, "output/taylor_green"};
+    Options o = {1.0, 2.0, -1.0, -1.0, 0.1, 0, "output/taylor_green"};
     const char *mode = "all";
     double min_energy = -1, max_pressure = -1;
     for (int i = 1; i < argc; ++i) {
@@ -357,6 +449,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--threads")) o.threads = atol(v);
         else if (!strcmp(a, "--own-scale")) o.own_scale = atof(v);
         else if (!strcmp(a, "--out")) o.out = v;
+        else if (!strcmp(a, "--vtk-interval")) o.vtk_interval = atof(v);
         else if (!strcmp(a, "--min-energy")) min_energy = atof(v);
         else if (!strcmp(a, "--max-pressure")) max_pressure = atof(v);
         else {
@@ -404,7 +497,8 @@ int main(int argc, char **argv) {
     }
     print_tables(runs, 3, n);
     if (write_summary(o.out, runs, 3, n, &o) != 0) return 2;
-    printf("\npressure fields and summary.json written to %s\n", o.out);
+    if (write_maps(o.out, runs, n, d) != 0) return 2;
+    printf("\npressure fields (CSV, PNG), VTK series and summary.json written to %s\n", o.out);
     for (int r = 0; r < 3 && status == 0; ++r) {
         if (!runs[r].ran || !runs[r].n_figures) continue;
         const Figures *f = &runs[r].figures[runs[r].n_figures - 1];
@@ -417,6 +511,12 @@ int main(int argc, char **argv) {
             status = 1;
         }
     }
+    for (int r = 0; r < 3; ++r)
+        for (size_t k = 0; k < runs[r].n_figures; ++k) {
+            free(runs[r].positions[k]);
+            free(runs[r].pressure[k]);
+            free(runs[r].exact[k]);
+        }
     free(pos);
     free(d);
     return status;

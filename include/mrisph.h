@@ -85,6 +85,11 @@
 #define MRISPH_ERROR_NON_FINITE 6
 
 /**
+ * A file could not be written (or read); the message names the file and the system's reason.
+ */
+#define MRISPH_ERROR_IO 7
+
+/**
  * Multi-resolution mode: every operation on the largest smoothing length.
  */
 #define MRISPH_MR_FIXED 0
@@ -119,6 +124,16 @@
  * Least-squares weight V_j |dW/dr| / r (Bonet-Lok-like, about 15 % more accurate).
  */
 #define MRISPH_WEIGHT_OVER_R 1
+
+/**
+ * Colour map: blue - grey - red, for signed fields.
+ */
+#define MRISPH_COLOUR_MAP_DIVERGING 0
+
+/**
+ * Colour map: viridis, for magnitudes.
+ */
+#define MRISPH_COLOUR_MAP_SEQUENTIAL 1
 
 /**
  * Parameter: reference density rho0 in kg/m^3 (default 1000; > 0).
@@ -272,6 +287,21 @@
 #define MRISPH_FIELD_SMOOTHING_LENGTH 5
 
 /**
+ * Log level: a step failed (the message says why).
+ */
+#define MRISPH_LOG_ERROR 0
+
+/**
+ * Log level: something worth attention (stencil fallbacks).
+ */
+#define MRISPH_LOG_WARNING 1
+
+/**
+ * Log level: a line per step (time, PPE iterations and residual).
+ */
+#define MRISPH_LOG_INFO 2
+
+/**
  * An opaque particle set: positions, spacings, an optional periodic box, the operator settings
  * (smoothing ratio, least-squares weight, condition limit) and a thread pool of its own.
  */
@@ -282,6 +312,45 @@ typedef struct MrisphParticles MrisphParticles;
  * statistics and a thread pool of its own.
  */
 typedef struct MrisphSolver MrisphSolver;
+
+/**
+ * An opaque VTK time series: `.vtp` files plus a `.pvd` index that ParaView opens.
+ */
+typedef struct MrisphVtkSeries MrisphVtkSeries;
+
+/**
+ * One panel of a PNG map (`mrisph_write_png`): `n` particles with interleaved positions
+ * (2n values), spacings (n) and the values to colour (n).
+ */
+typedef struct MrisphPanel {
+  /**
+   * Text above the panel (NUL-terminated; ASCII is drawn as is, other characters as '?').
+   */
+  const char *title;
+  /**
+   * Number of particles.
+   */
+  size_t n;
+  /**
+   * Positions x0, y0, x1, y1, ... (2n values).
+   */
+  const double *positions;
+  /**
+   * Spacings (n values): each particle is drawn as a square of its spacing.
+   */
+  const double *spacing;
+  /**
+   * Values (n).
+   */
+  const double *values;
+} MrisphPanel;
+
+/**
+ * A host's log function: receives a level (`MRISPH_LOG_*`), a NUL-terminated message valid
+ * only during the call, and the user data given with it. Called on the thread that called into
+ * mrisph, never concurrently for one solver.
+ */
+typedef void (*MrisphLogCallback)(int level, const char *message, void *user_data);
 
 /**
  * Statistics of a solver (`mrisph_solver_get_stats`). Times are accumulated wall-clock seconds.
@@ -451,6 +520,73 @@ int mrisph_stencil_fallbacks(const struct MrisphParticles *p,
                              int mr_mode,
                              size_t *first_order,
                              size_t *zeroth_order);
+
+/**
+ * Writes the solver's particles and fields to an XML PolyData file (`.vtp`: one vertex per
+ * particle; point arrays velocity, pressure, density, spacing, smoothing_length, id), written
+ * atomically. The time is added to the "output" phase of the stats. Errors: NULL pointers,
+ * `MRISPH_ERROR_IO` when the file cannot be written (the message names it and the reason).
+ *
+ * # Safety
+ * `s` must be NULL or a live solver handle; `path` NULL or a NUL-terminated string.
+ */
+int mrisph_solver_write_vtk(const struct MrisphSolver *s, const char *path);
+
+/**
+ * Starts a VTK time series indexed by `pvd_path` (must end in `.pvd`; its folder must exist).
+ * Each `mrisph_vtk_series_write` adds `<name>_<index>.vtp` beside it and rewrites the index.
+ * `*out` is set to NULL first.
+ *
+ * # Safety
+ * `pvd_path` must be NULL or a NUL-terminated string; `out` NULL or writable.
+ */
+int mrisph_vtk_series_create(const char *pvd_path, struct MrisphVtkSeries **out);
+
+/**
+ * Writes the solver's current state as the next file of the series, labelled with the
+ * solver's time, and updates the `.pvd` index (the time counts as output in the stats).
+ *
+ * # Safety
+ * `series` must be NULL or a live series handle; `s` NULL or a live solver handle.
+ */
+int mrisph_vtk_series_write(struct MrisphVtkSeries *series, const struct MrisphSolver *s);
+
+/**
+ * Number of files a series has written (into `*count`).
+ *
+ * # Safety
+ * `series` must be NULL or a live series handle; `count` NULL or writable.
+ */
+int mrisph_vtk_series_len(const struct MrisphVtkSeries *series, size_t *count);
+
+/**
+ * Destroys a series handle (the files stay). NULL is a no-op.
+ *
+ * # Safety
+ * `series` must be NULL or a live series handle, not used afterwards.
+ */
+void mrisph_vtk_series_destroy(struct MrisphVtkSeries *series);
+
+/**
+ * Writes a PNG map of `n_panels` particle fields side by side (each particle a square of its
+ * spacing, a fixed colour scale [min, max] shared by every panel, a colour bar with five
+ * labelled ticks and `label` above it). `colour_map` is `MRISPH_COLOUR_MAP_DIVERGING` or
+ * `MRISPH_COLOUR_MAP_SEQUENTIAL`; `panel_px` (64 to 4096) is the side of each panel in pixels.
+ * The image is `16 + n_panels (panel_px + 16) + 140` by `panel_px + 60` pixels. Written
+ * atomically. Errors: NULL pointers, bad scales or sizes, non-finite values, `MRISPH_ERROR_IO`.
+ *
+ * # Safety
+ * `path` and `label` must be NULL or NUL-terminated strings; `panels` NULL or `n_panels`
+ * readable panels whose buffers hold the lengths they state.
+ */
+int mrisph_write_png(const char *path,
+                     size_t n_panels,
+                     const struct MrisphPanel *panels,
+                     int colour_map,
+                     double min,
+                     double max,
+                     const char *label,
+                     uint32_t panel_px);
 
 /**
  * Creates an empty, non-periodic particle set with default settings (smoothing ratio 1.3,
@@ -654,6 +790,20 @@ int mrisph_solver_set_field(struct MrisphSolver *s, int field, const double *val
  * `s` must be NULL or a live solver handle.
  */
 int mrisph_solver_step(struct MrisphSolver *s, double dt);
+
+/**
+ * Routes the solver's messages to a host function: `callback` (NULL switches logging off)
+ * receives every message whose level is at most `max_level` (`MRISPH_LOG_ERROR`,
+ * `MRISPH_LOG_WARNING` or `MRISPH_LOG_INFO`) together with `user_data`. Off by default.
+ *
+ * # Safety
+ * `s` must be NULL or a live solver handle; `callback` must be safe to call with these
+ * arguments until it is replaced or the solver destroyed.
+ */
+int mrisph_solver_set_log_callback(struct MrisphSolver *s,
+                                   MrisphLogCallback callback,
+                                   void *user_data,
+                                   int max_level);
 
 /**
  * Stores the simulated time in `*t`.

@@ -35,6 +35,13 @@ pub enum Error {
         /// Relative residual required.
         tolerance: f64,
     },
+    /// A file could not be written or read.
+    Io {
+        /// The file.
+        path: String,
+        /// What failed, with the system's reason.
+        reason: String,
+    },
     /// A step produced a non-finite value (the step was rolled back).
     NonFinite {
         /// The field in which it appeared.
@@ -69,6 +76,7 @@ impl fmt::Display for Error {
                  after {iterations} iterations (tolerance {tolerance:.3e}); the step was not taken \
                  (raise the iteration limit, loosen the tolerance or reduce dt)"
             ),
+            Error::Io { path, reason } => write!(f, "{path}: {reason}"),
             Error::NonFinite { field, index } => write!(
                 f,
                 "the step produced a non-finite {field} at particle {index}; the step was not \

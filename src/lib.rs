@@ -29,6 +29,7 @@
 
 pub mod error;
 pub mod ffi;
+pub mod io;
 pub mod kernel;
 pub mod layout;
 pub mod mr;

@@ -6,6 +6,7 @@
 //! Panics never cross the boundary: they become `MRISPH_ERROR_INTERNAL`.
 
 mod operators;
+mod output;
 mod particles;
 mod solver;
 
@@ -16,6 +17,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use crate::error::Error;
 
 pub use operators::*;
+pub use output::*;
 pub use particles::*;
 pub use solver::*;
 
@@ -44,6 +46,8 @@ pub const MRISPH_ERROR_SOLVER: c_int = 5;
 /// A step produced a non-finite value (NaN or infinity); the step was not taken and every field
 /// is as before it.
 pub const MRISPH_ERROR_NON_FINITE: c_int = 6;
+/// A file could not be written (or read); the message names the file and the system's reason.
+pub const MRISPH_ERROR_IO: c_int = 7;
 
 /// Multi-resolution mode: every operation on the largest smoothing length.
 pub const MRISPH_MR_FIXED: c_int = 0;
@@ -96,6 +100,7 @@ impl From<Error> for Failure {
             Error::LengthMismatch { .. } => MRISPH_ERROR_BUFFER_SIZE,
             Error::PpeNotConverged { .. } => MRISPH_ERROR_SOLVER,
             Error::NonFinite { .. } => MRISPH_ERROR_NON_FINITE,
+            Error::Io { .. } => MRISPH_ERROR_IO,
         };
         Self::new(status, e.to_string())
     }
@@ -251,6 +256,7 @@ pub extern "C" fn mrisph_status_name(status: c_int) -> *const c_char {
         MRISPH_ERROR_INTERNAL => c"MRISPH_ERROR_INTERNAL",
         MRISPH_ERROR_SOLVER => c"MRISPH_ERROR_SOLVER",
         MRISPH_ERROR_NON_FINITE => c"MRISPH_ERROR_NON_FINITE",
+        MRISPH_ERROR_IO => c"MRISPH_ERROR_IO",
         _ => c"unknown status",
     };
     name.as_ptr()

@@ -1,6 +1,7 @@
 //! C ABI for the ISPH solver.
 
-use std::ffi::c_int;
+use std::ffi::{c_char, c_int, c_void, CString};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use super::operators::mr_mode;
 use super::particles::{particles_ref, resolve_threads, thread_pool};
@@ -79,12 +80,56 @@ pub const MRISPH_FIELD_SPACING: c_int = 4;
 /// Field: smoothing length h = k d, 1 value per particle (read only).
 pub const MRISPH_FIELD_SMOOTHING_LENGTH: c_int = 5;
 
+/// Log level: a step failed (the message says why).
+pub const MRISPH_LOG_ERROR: c_int = 0;
+/// Log level: something worth attention (stencil fallbacks).
+pub const MRISPH_LOG_WARNING: c_int = 1;
+/// Log level: a line per step (time, PPE iterations and residual).
+pub const MRISPH_LOG_INFO: c_int = 2;
+
+/// A host's log function: receives a level (`MRISPH_LOG_*`), a NUL-terminated message valid
+/// only during the call, and the user data given with it. Called on the thread that called into
+/// mrisph, never concurrently for one solver.
+pub type MrisphLogCallback =
+    Option<unsafe extern "C" fn(level: c_int, message: *const c_char, user_data: *mut c_void)>;
+
 /// An opaque ISPH solver: its own copy of the particles, their fields, the settings, the
 /// statistics and a thread pool of its own.
 pub struct MrisphSolver {
     solver: Solver,
     pool: rayon::ThreadPool,
     threads: usize,
+    /// Output seconds added by functions that only read the solver (f64 bits).
+    output_seconds: AtomicU64,
+    log: MrisphLogCallback,
+    log_user_data: *mut c_void,
+    log_level: c_int,
+}
+
+impl MrisphSolver {
+    /// The solver.
+    pub(crate) fn solver(&self) -> &Solver {
+        &self.solver
+    }
+
+    /// Adds output time through a shared reference (output functions take a const handle).
+    pub(crate) fn add_output_time(&self, seconds: f64) {
+        let _ = self
+            .output_seconds
+            .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |bits| {
+                Some((f64::from_bits(bits) + seconds).to_bits())
+            });
+    }
+
+    fn log(&self, level: c_int, message: impl FnOnce() -> String) {
+        if let Some(callback) = self.log {
+            if level <= self.log_level {
+                let text = CString::new(message().replace('\0', " ")).unwrap_or_default();
+                // SAFETY: the host registered this function for these arguments.
+                unsafe { callback(level, text.as_ptr(), self.log_user_data) };
+            }
+        }
+    }
 }
 
 /// Statistics of a solver (`mrisph_solver_get_stats`). Times are accumulated wall-clock seconds.
@@ -127,7 +172,7 @@ pub struct MrisphStats {
 
 /// # Safety
 /// `s` must be NULL or a live solver handle.
-unsafe fn solver_ref<'a>(s: *const MrisphSolver) -> Result<&'a MrisphSolver, Failure> {
+pub(crate) unsafe fn solver_ref<'a>(s: *const MrisphSolver) -> Result<&'a MrisphSolver, Failure> {
     // SAFETY: by contract.
     unsafe { s.as_ref() }.ok_or_else(|| Failure::null("solver handle"))
 }
@@ -166,6 +211,10 @@ pub unsafe extern "C" fn mrisph_solver_create(
             solver,
             pool: thread_pool(particles.threads)?,
             threads: particles.threads,
+            output_seconds: AtomicU64::new(0),
+            log: None,
+            log_user_data: std::ptr::null_mut(),
+            log_level: MRISPH_LOG_WARNING,
         });
         // SAFETY: checked non-null above.
         unsafe { *out = Box::into_raw(handle) };
@@ -505,7 +554,62 @@ pub unsafe extern "C" fn mrisph_solver_step(s: *mut MrisphSolver, dt: f64) -> c_
         // SAFETY: by contract.
         let h = unsafe { solver_mut(s)? };
         let solver = &mut h.solver;
-        h.pool.install(|| solver.step(dt))?;
+        let result = h.pool.install(|| solver.step(dt));
+        match &result {
+            Ok(()) => {
+                let st = h.solver.stats();
+                if st.last_fallbacks > 0 {
+                    h.log(MRISPH_LOG_WARNING, || {
+                        format!(
+                            "step {}: {} particles on lower-order stencils",
+                            st.steps, st.last_fallbacks
+                        )
+                    });
+                }
+                h.log(MRISPH_LOG_INFO, || {
+                    format!(
+                        "step {} t = {:.6e} s: PPE {} iterations, relative residual {:.2e}",
+                        st.steps,
+                        h.solver.time(),
+                        st.last_ppe_iterations,
+                        st.last_ppe_residual
+                    )
+                });
+            }
+            Err(e) => h.log(MRISPH_LOG_ERROR, || {
+                format!("step at t = {:.6e} s failed: {e}", h.solver.time())
+            }),
+        }
+        result?;
+        Ok(())
+    })
+}
+
+/// Routes the solver's messages to a host function: `callback` (NULL switches logging off)
+/// receives every message whose level is at most `max_level` (`MRISPH_LOG_ERROR`,
+/// `MRISPH_LOG_WARNING` or `MRISPH_LOG_INFO`) together with `user_data`. Off by default.
+///
+/// # Safety
+/// `s` must be NULL or a live solver handle; `callback` must be safe to call with these
+/// arguments until it is replaced or the solver destroyed.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_solver_set_log_callback(
+    s: *mut MrisphSolver,
+    callback: MrisphLogCallback,
+    user_data: *mut c_void,
+    max_level: c_int,
+) -> c_int {
+    guard("mrisph_solver_set_log_callback", || {
+        // SAFETY: by contract.
+        let h = unsafe { solver_mut(s)? };
+        if !(MRISPH_LOG_ERROR..=MRISPH_LOG_INFO).contains(&max_level) {
+            return Err(Failure::invalid(format!(
+                "unknown log level {max_level} (expected MRISPH_LOG_ERROR 0 to MRISPH_LOG_INFO 2)"
+            )));
+        }
+        h.log = callback;
+        h.log_user_data = user_data;
+        h.log_level = max_level;
         Ok(())
     })
 }
@@ -547,7 +651,7 @@ pub unsafe extern "C" fn mrisph_solver_get_stats(
             time_pressure_gradient: t.pressure_gradient,
             time_correction: t.correction(),
             time_shifting: t.shifting,
-            time_output: t.output,
+            time_output: t.output + f64::from_bits(h.output_seconds.load(Ordering::Relaxed)),
             last_ppe_iterations: st.last_ppe_iterations as u64,
             last_ppe_residual: st.last_ppe_residual,
             total_ppe_iterations: st.total_ppe_iterations,

@@ -1,0 +1,121 @@
+#!/usr/bin/env python3
+"""Regenerates include/mrisph.f90 (Fortran iso_c_binding interfaces) from include/mrisph.h.
+
+Run after the C header changes: python3 scripts/generate-fortran.py
+(tests/fortran_module.rs fails while the two disagree)."""
+import os
+import re
+
+root = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')
+h = open(os.path.join(root, 'include', 'mrisph.h')).read()
+defines=re.findall(r'^#define (MRISPH_\w+) (-?\d+)$',h,re.M)
+decls=re.findall(r'^((?:int|void|const char \*)\s*\*?\s*mrisph_\w+\([^;]*\));',h,re.M|re.S)
+out=[]
+W=out.append
+W("""! mrisph: Fortran 2003 bindings (iso_c_binding) for the C ABI in mrisph.h.
+!
+! Handles are type(c_ptr); every by-value argument carries `value`; lengths are c_size_t.
+! Strings go in as trim(s)//c_null_char; mrisph_last_error() returns the calling thread's last
+! failure as a Fortran string. Every MRISPH_* constant of the header is here with the same value
+! (a test in the mrisph repository checks both lists against the header).
+!
+! Use: compile this file with your code (gfortran -c mrisph.f90) and link -lmrisph.
+module mrisph
+  use, intrinsic :: iso_c_binding
+  implicit none
+""")
+for name,val in defines:
+    W(f"  integer(c_int), parameter, public :: {name} = {val}")
+W("""
+  !> Statistics of a solver (MrisphStats); unsigned 64-bit counts are read as c_int64_t.
+  type, bind(c), public :: mrisph_stats
+    integer(c_int64_t) :: steps, failed_steps
+    real(c_double) :: time_prediction, time_ppe_build, time_ppe_solve, time_pressure_gradient
+    real(c_double) :: time_correction, time_shifting, time_output
+    integer(c_int64_t) :: last_ppe_iterations
+    real(c_double) :: last_ppe_residual
+    integer(c_int64_t) :: total_ppe_iterations
+    real(c_double) :: max_ppe_residual
+    integer(c_int64_t) :: last_ppe_nonzeros, last_fallbacks, total_fallbacks
+  end type mrisph_stats
+
+  !> One panel of a PNG map (MrisphPanel): title (C string), n, then c_loc of the positions
+  !> (2n), spacing (n) and values (n) arrays.
+  type, bind(c), public :: mrisph_panel
+    type(c_ptr) :: title
+    integer(c_size_t) :: n
+    type(c_ptr) :: positions, spacing, values
+  end type mrisph_panel
+
+  interface
+""")
+def ftype(ctype,name):
+    c=ctype.strip()
+    arrays={'phi','out','positions','spacing','values'}
+    if re.match(r'(const )?struct Mrisph(Particles|Solver|VtkSeries) \*\*$',c): return "type(c_ptr), intent(out) :: "+name
+    if re.match(r'(const )?struct Mrisph(Particles|Solver|VtkSeries) \*$',c): return "type(c_ptr), value :: "+name
+    if c=='struct MrisphStats *': return "type(mrisph_stats), intent(out) :: "+name
+    if c=='const struct MrisphPanel *': return "type(mrisph_panel), intent(in) :: "+name+"(*)"
+    if c=='MrisphLogCallback': return "type(c_funptr), value :: "+name
+    if c=='void *': return "type(c_ptr), value :: "+name
+    if c=='int': return "integer(c_int), value :: "+name
+    if c=='double': return "real(c_double), value :: "+name
+    if c=='size_t': return "integer(c_size_t), value :: "+name
+    if c=='uint32_t': return "integer(c_int32_t), value :: "+name
+    if c=='const char *': return "character(kind=c_char), intent(in) :: "+name+"(*)"
+    if c=='const double *': return "real(c_double), intent(in) :: "+name+"(*)"
+    if c=='double *' and name in arrays: return "real(c_double), intent(inout) :: "+name+"(*)"
+    if c=='double *': return "real(c_double), intent(out) :: "+name
+    if c=='int *': return "integer(c_int), intent(out) :: "+name
+    if c=='size_t *': return "integer(c_size_t), intent(out) :: "+name
+    raise Exception(f"unmapped {c!r} {name}")
+names=[]
+for d in decls:
+    d=re.sub(r'\s+',' ',d)
+    m=re.match(r'(int|void|const char \*)\s*\*?\s*(mrisph_\w+)\((.*)\)$',d)
+    ret,fname,args=m.groups()
+    if d.startswith('const char *'): ret='const char *'
+    names.append(fname)
+    params=[] if args.strip()=='void' else [a.strip() for a in args.split(',')]
+    pn=[];pt=[]
+    for a in params:
+        mm=re.match(r'(.*?)(\w+)$',a)
+        t,n=mm.groups(); pn.append(n); pt.append(ftype(t,n))
+    kind='subroutine' if ret=='void' else 'function'
+    W(f"    {kind} {fname}({', '.join(pn)}) bind(c, name='{fname}')")
+    W("      import")
+    if ret=='int': W(f"      integer(c_int) :: {fname}")
+    if ret=='const char *': W(f"      type(c_ptr) :: {fname}")
+    for t in pt: W("      "+t)
+    W(f"    end {kind} {fname}")
+    W("")
+W("""  end interface
+
+  public :: mrisph_last_error
+
+contains
+
+  !> The calling thread's last failure in words, as a Fortran string.
+  function mrisph_last_error() result(message)
+    character(len=:), allocatable :: message
+    ! Messages are short; the scan stops at the terminating NUL and reads nothing past it.
+    integer, parameter :: longest = 65536
+    type(c_ptr) :: p
+    character(kind=c_char), pointer :: chars(:)
+    integer :: i, n
+    p = mrisph_last_error_message()
+    call c_f_pointer(p, chars, [longest])
+    n = 0
+    do while (n < longest)
+      if (chars(n + 1) == c_null_char) exit
+      n = n + 1
+    end do
+    allocate(character(len=n) :: message)
+    do i = 1, n
+      message(i:i) = chars(i)
+    end do
+  end function mrisph_last_error
+
+end module mrisph""")
+open(os.path.join(root, 'include', 'mrisph.f90'), 'w').write("\n".join(out)+"\n")
+print(len(names), "functions,", len(defines), "constants")

@@ -1,0 +1,246 @@
+//! C ABI for output: VTK files and series, PNG maps.
+
+use std::ffi::{c_char, c_int, CStr};
+use std::path::PathBuf;
+use std::time::Instant;
+
+use super::solver::{solver_ref, MrisphSolver};
+use super::{guard, input_slice, write_out, Failure};
+use crate::io::png::{write_panels, ColourMap, ColourScale, Panel};
+use crate::io::vtk::{write_vtp, VtkSeries};
+
+/// Colour map: blue - grey - red, for signed fields.
+pub const MRISPH_COLOUR_MAP_DIVERGING: c_int = 0;
+/// Colour map: viridis, for magnitudes.
+pub const MRISPH_COLOUR_MAP_SEQUENTIAL: c_int = 1;
+
+/// One panel of a PNG map (`mrisph_write_png`): `n` particles with interleaved positions
+/// (2n values), spacings (n) and the values to colour (n).
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct MrisphPanel {
+    /// Text above the panel (NUL-terminated; ASCII is drawn as is, other characters as '?').
+    pub title: *const c_char,
+    /// Number of particles.
+    pub n: usize,
+    /// Positions x0, y0, x1, y1, ... (2n values).
+    pub positions: *const f64,
+    /// Spacings (n values): each particle is drawn as a square of its spacing.
+    pub spacing: *const f64,
+    /// Values (n).
+    pub values: *const f64,
+}
+
+/// An opaque VTK time series: `.vtp` files plus a `.pvd` index that ParaView opens.
+pub struct MrisphVtkSeries {
+    series: VtkSeries,
+}
+
+/// Converts a C path.
+///
+/// # Safety
+/// `path` must be NULL or a NUL-terminated string.
+pub(crate) unsafe fn c_path(path: *const c_char) -> Result<PathBuf, Failure> {
+    if path.is_null() {
+        return Err(Failure::null("path"));
+    }
+    // SAFETY: non-null and NUL-terminated by contract.
+    let bytes = unsafe { CStr::from_ptr(path) }.to_bytes();
+    if bytes.is_empty() {
+        return Err(Failure::invalid("path is empty"));
+    }
+    use std::os::unix::ffi::OsStrExt;
+    Ok(PathBuf::from(std::ffi::OsStr::from_bytes(bytes)))
+}
+
+/// Writes the solver's particles and fields to an XML PolyData file (`.vtp`: one vertex per
+/// particle; point arrays velocity, pressure, density, spacing, smoothing_length, id), written
+/// atomically. The time is added to the "output" phase of the stats. Errors: NULL pointers,
+/// `MRISPH_ERROR_IO` when the file cannot be written (the message names it and the reason).
+///
+/// # Safety
+/// `s` must be NULL or a live solver handle; `path` NULL or a NUL-terminated string.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_solver_write_vtk(
+    s: *const MrisphSolver,
+    path: *const c_char,
+) -> c_int {
+    guard("mrisph_solver_write_vtk", || {
+        // SAFETY: by contract.
+        let h = unsafe { solver_ref(s)? };
+        // SAFETY: by contract.
+        let path = unsafe { c_path(path)? };
+        let t0 = Instant::now();
+        let result = write_vtp(&path, h.solver());
+        h.add_output_time(t0.elapsed().as_secs_f64());
+        result?;
+        Ok(())
+    })
+}
+
+/// Starts a VTK time series indexed by `pvd_path` (must end in `.pvd`; its folder must exist).
+/// Each `mrisph_vtk_series_write` adds `<name>_<index>.vtp` beside it and rewrites the index.
+/// `*out` is set to NULL first.
+///
+/// # Safety
+/// `pvd_path` must be NULL or a NUL-terminated string; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_vtk_series_create(
+    pvd_path: *const c_char,
+    out: *mut *mut MrisphVtkSeries,
+) -> c_int {
+    guard("mrisph_vtk_series_create", || {
+        // SAFETY: by contract.
+        unsafe { write_out(out, std::ptr::null_mut(), "out")? };
+        // SAFETY: by contract.
+        let path = unsafe { c_path(pvd_path)? };
+        let series = VtkSeries::new(&path)?;
+        // SAFETY: checked non-null above.
+        unsafe { *out = Box::into_raw(Box::new(MrisphVtkSeries { series })) };
+        Ok(())
+    })
+}
+
+/// Writes the solver's current state as the next file of the series, labelled with the
+/// solver's time, and updates the `.pvd` index (the time counts as output in the stats).
+///
+/// # Safety
+/// `series` must be NULL or a live series handle; `s` NULL or a live solver handle.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_vtk_series_write(
+    series: *mut MrisphVtkSeries,
+    s: *const MrisphSolver,
+) -> c_int {
+    guard("mrisph_vtk_series_write", || {
+        // SAFETY: by contract.
+        let series = unsafe { series.as_mut() }.ok_or_else(|| Failure::null("series handle"))?;
+        // SAFETY: by contract.
+        let h = unsafe { solver_ref(s)? };
+        let t0 = Instant::now();
+        let result = series.series.write(h.solver());
+        h.add_output_time(t0.elapsed().as_secs_f64());
+        result?;
+        Ok(())
+    })
+}
+
+/// Number of files a series has written (into `*count`).
+///
+/// # Safety
+/// `series` must be NULL or a live series handle; `count` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_vtk_series_len(
+    series: *const MrisphVtkSeries,
+    count: *mut usize,
+) -> c_int {
+    guard("mrisph_vtk_series_len", || {
+        // SAFETY: by contract.
+        let series = unsafe { series.as_ref() }.ok_or_else(|| Failure::null("series handle"))?;
+        // SAFETY: by contract.
+        unsafe { write_out(count, series.series.len(), "count") }
+    })
+}
+
+/// Destroys a series handle (the files stay). NULL is a no-op.
+///
+/// # Safety
+/// `series` must be NULL or a live series handle, not used afterwards.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_vtk_series_destroy(series: *mut MrisphVtkSeries) {
+    if series.is_null() {
+        return;
+    }
+    let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        // SAFETY: by contract a live handle created by Box::into_raw.
+        drop(unsafe { Box::from_raw(series) });
+    }));
+}
+
+/// Writes a PNG map of `n_panels` particle fields side by side (each particle a square of its
+/// spacing, a fixed colour scale [min, max] shared by every panel, a colour bar with five
+/// labelled ticks and `label` above it). `colour_map` is `MRISPH_COLOUR_MAP_DIVERGING` or
+/// `MRISPH_COLOUR_MAP_SEQUENTIAL`; `panel_px` (64 to 4096) is the side of each panel in pixels.
+/// The image is `16 + n_panels (panel_px + 16) + 140` by `panel_px + 60` pixels. Written
+/// atomically. Errors: NULL pointers, bad scales or sizes, non-finite values, `MRISPH_ERROR_IO`.
+///
+/// # Safety
+/// `path` and `label` must be NULL or NUL-terminated strings; `panels` NULL or `n_panels`
+/// readable panels whose buffers hold the lengths they state.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_write_png(
+    path: *const c_char,
+    n_panels: usize,
+    panels: *const MrisphPanel,
+    colour_map: c_int,
+    min: f64,
+    max: f64,
+    label: *const c_char,
+    panel_px: u32,
+) -> c_int {
+    guard("mrisph_write_png", || {
+        // SAFETY: by contract.
+        let path = unsafe { c_path(path)? };
+        if n_panels == 0 {
+            return Err(Failure::invalid("n_panels must be at least 1"));
+        }
+        // SAFETY: by contract.
+        let panels = unsafe { input_slice(panels, n_panels, "panels")? };
+        let map = match colour_map {
+            MRISPH_COLOUR_MAP_DIVERGING => ColourMap::Diverging,
+            MRISPH_COLOUR_MAP_SEQUENTIAL => ColourMap::Sequential,
+            other => return Err(Failure::invalid(format!("unknown colour map {other}"))),
+        };
+        let label = if label.is_null() {
+            String::new()
+        } else {
+            // SAFETY: non-null and NUL-terminated by contract.
+            unsafe { CStr::from_ptr(label) }
+                .to_string_lossy()
+                .into_owned()
+        };
+        let mut titles = Vec::with_capacity(n_panels);
+        let mut xs = Vec::with_capacity(n_panels);
+        for (k, p) in panels.iter().enumerate() {
+            let title = if p.title.is_null() {
+                String::new()
+            } else {
+                // SAFETY: non-null and NUL-terminated by contract.
+                unsafe { CStr::from_ptr(p.title) }
+                    .to_string_lossy()
+                    .into_owned()
+            };
+            titles.push(title);
+            let two_n =
+                p.n.checked_mul(2)
+                    .ok_or_else(|| Failure::invalid(format!("panel {k}: n too large")))?;
+            // SAFETY: by contract.
+            let pos = unsafe { input_slice(p.positions, two_n, "panel positions")? };
+            // SAFETY: by contract.
+            let spacing = unsafe { input_slice(p.spacing, p.n, "panel spacing")? };
+            // SAFETY: by contract.
+            let values = unsafe { input_slice(p.values, p.n, "panel values")? };
+            let x: Vec<f64> = pos.chunks_exact(2).map(|c| c[0]).collect();
+            let y: Vec<f64> = pos.chunks_exact(2).map(|c| c[1]).collect();
+            xs.push((x, y, spacing, values));
+        }
+        let panels: Vec<Panel<'_>> = xs
+            .iter()
+            .zip(&titles)
+            .map(|((x, y, spacing, values), title)| Panel {
+                title,
+                x,
+                y,
+                spacing,
+                values,
+            })
+            .collect();
+        let scale = ColourScale {
+            map,
+            min,
+            max,
+            label,
+        };
+        write_panels(&path, &panels, &scale, panel_px)?;
+        Ok(())
+    })
+}
