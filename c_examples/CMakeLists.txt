@@ -95,3 +95,38 @@ add_test(NAME vtk_readback
 add_test(NAME install_consumer
   COMMAND sh "${CMAKE_CURRENT_SOURCE_DIR}/install/test-install.sh" "${CMAKE_CURRENT_BINARY_DIR}/install_test")
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 900)
+
+# The drivers' PNG maps exist, have the expected size and are not blank.
+set_tests_properties(discretization PROPERTIES FIXTURES_SETUP discretization_output)
+set_tests_properties(taylor_green_short PROPERTIES FIXTURES_SETUP taylor_green_output)
+add_test(NAME discretization_images
+  COMMAND "${Python3_EXECUTABLE}" "${CMAKE_CURRENT_SOURCE_DIR}/png_check.py" 400 2
+          "${CMAKE_CURRENT_BINARY_DIR}/discretization_out/error_dGdx_zeroth.png"
+          "${CMAKE_CURRENT_BINARY_DIR}/discretization_out/error_dGdx_high.png"
+          "${CMAKE_CURRENT_BINARY_DIR}/discretization_out/error_lapG_zeroth.png"
+          "${CMAKE_CURRENT_BINARY_DIR}/discretization_out/error_lapG_high.png")
+set_tests_properties(discretization_images PROPERTIES FIXTURES_REQUIRED discretization_output)
+add_test(NAME taylor_green_images
+  COMMAND "${Python3_EXECUTABLE}" "${CMAKE_CURRENT_SOURCE_DIR}/png_check.py" 400 3
+          "${CMAKE_CURRENT_BINARY_DIR}/taylor_green_out/pressure_t0.019.png"
+          "${CMAKE_CURRENT_BINARY_DIR}/taylor_green_out/pressure_error_t0.019.png")
+set_tests_properties(taylor_green_images PROPERTIES FIXTURES_REQUIRED taylor_green_output)
+
+# The hostile-input suite: random call sequences with hostile arguments against every function.
+# Plain, under AddressSanitizer + UndefinedBehaviorSanitizer (leak detection on), and under
+# valgrind (definite leaks and memory errors fail the test).
+mrisph_c_driver(hostile)
+add_test(NAME hostile COMMAND hostile 100000 1 "${CMAKE_CURRENT_BINARY_DIR}")
+add_executable(hostile_asan hostile.c)
+target_link_libraries(hostile_asan PRIVATE mrisph m)
+target_compile_options(hostile_asan PRIVATE ${STRICT_C_FLAGS} -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+target_link_options(hostile_asan PRIVATE -fsanitize=address,undefined)
+add_test(NAME hostile_asan COMMAND hostile_asan 30000 2 "${CMAKE_CURRENT_BINARY_DIR}")
+set_tests_properties(hostile_asan PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1")
+find_program(VALGRIND valgrind)
+if(VALGRIND)
+  add_test(NAME hostile_valgrind
+    COMMAND "${VALGRIND}" --error-exitcode=1 --max-threads=4000 --leak-check=full --errors-for-leak-kinds=definite
+            --show-leak-kinds=definite -q "$<TARGET_FILE:hostile>" 5000 3 "${CMAKE_CURRENT_BINARY_DIR}")
+  set_tests_properties(hostile_valgrind PROPERTIES TIMEOUT 600)
+endif()

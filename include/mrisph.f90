@@ -21,6 +21,11 @@ module mrisph
   integer(c_int), parameter, public :: MRISPH_ERROR_SOLVER = 5
   integer(c_int), parameter, public :: MRISPH_ERROR_NON_FINITE = 6
   integer(c_int), parameter, public :: MRISPH_ERROR_IO = 7
+  integer(c_int), parameter, public :: MRISPH_ERROR_INVALID_HANDLE = 8
+  integer(c_int), parameter, public :: MRISPH_ERROR_TIME_STEP = 9
+  integer(c_int), parameter, public :: MRISPH_ERROR_DEFICIENT_STENCILS = 10
+  integer(c_int), parameter, public :: MRISPH_ERROR_PPE_DIVERGED = 11
+  integer(c_int), parameter, public :: MRISPH_ERROR_CHECKPOINT = 12
   integer(c_int), parameter, public :: MRISPH_MR_FIXED = 0
   integer(c_int), parameter, public :: MRISPH_MR_VARIABLE = 1
   integer(c_int), parameter, public :: MRISPH_MR_HYBRID = 2
@@ -46,6 +51,8 @@ module mrisph
   integer(c_int), parameter, public :: MRISPH_PARAM_TAYLOR_WEIGHT = 13
   integer(c_int), parameter, public :: MRISPH_PARAM_MAX_CONDITION = 14
   integer(c_int), parameter, public :: MRISPH_PARAM_SHIFTING_LIMIT = 15
+  integer(c_int), parameter, public :: MRISPH_PARAM_MAX_CFL = 16
+  integer(c_int), parameter, public :: MRISPH_PARAM_MAX_FALLBACK_FRACTION = 17
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_MODE = 0
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_LARGE = 1
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_PAIR_MEAN = 2
@@ -372,6 +379,20 @@ module mrisph
       type(c_ptr), value :: s
       type(mrisph_stats), intent(out) :: out
     end function mrisph_solver_get_stats
+
+    function mrisph_solver_save(s, path) bind(c, name='mrisph_solver_save')
+      import
+      integer(c_int) :: mrisph_solver_save
+      type(c_ptr), value :: s
+      character(kind=c_char), intent(in) :: path(*)
+    end function mrisph_solver_save
+
+    function mrisph_solver_load(path, out) bind(c, name='mrisph_solver_load')
+      import
+      integer(c_int) :: mrisph_solver_load
+      character(kind=c_char), intent(in) :: path(*)
+      type(c_ptr), intent(out) :: out
+    end function mrisph_solver_load
 
   end interface
 

@@ -90,6 +90,36 @@
 #define MRISPH_ERROR_IO 7
 
 /**
+ * A handle argument is not NULL but not a live handle of the expected kind either (never
+ * created, already destroyed, or a handle of another kind).
+ */
+#define MRISPH_ERROR_INVALID_HANDLE 8
+
+/**
+ * The time step would move a particle further than the CFL limit allows
+ * (`MRISPH_PARAM_MAX_CFL`); the step was not taken.
+ */
+#define MRISPH_ERROR_TIME_STEP 9
+
+/**
+ * Too many particles have singular or ill-conditioned moment matrices
+ * (`MRISPH_PARAM_MAX_FALLBACK_FRACTION`); the message names the worst; the step was not taken.
+ */
+#define MRISPH_ERROR_DEFICIENT_STENCILS 10
+
+/**
+ * The pressure Poisson solve diverged (breakdown, NaN or a growing residual); the step was not
+ * taken.
+ */
+#define MRISPH_ERROR_PPE_DIVERGED 11
+
+/**
+ * A checkpoint file is truncated, corrupted (checksum), of another format version, or not a
+ * checkpoint at all.
+ */
+#define MRISPH_ERROR_CHECKPOINT 12
+
+/**
  * Multi-resolution mode: every operation on the largest smoothing length.
  */
 #define MRISPH_MR_FIXED 0
@@ -222,6 +252,18 @@
 #define MRISPH_PARAM_SHIFTING_LIMIT 15
 
 /**
+ * Parameter: largest CFL number dt |u*| / d a step may have before it is refused with
+ * `MRISPH_ERROR_TIME_STEP` (default 1; > 0).
+ */
+#define MRISPH_PARAM_MAX_CFL 16
+
+/**
+ * Parameter: largest fraction of particles on lower-order stencil fallbacks before a step is
+ * refused with `MRISPH_ERROR_DEFICIENT_STENCILS` (default 0.1; in [0, 1], 1 never refuses).
+ */
+#define MRISPH_PARAM_MAX_FALLBACK_FRACTION 17
+
+/**
  * Smoothing-length choice: as the MR mode's table says.
  */
 #define MRISPH_SMOOTHING_MODE 0
@@ -300,6 +342,11 @@
  * Log level: a line per step (time, PPE iterations and residual).
  */
 #define MRISPH_LOG_INFO 2
+
+/**
+ * The format version this build writes and reads.
+ */
+#define FORMAT_VERSION 1
 
 /**
  * An opaque particle set: positions, spacings, an optional periodic box, the operator settings
@@ -560,7 +607,8 @@ int mrisph_vtk_series_write(struct MrisphVtkSeries *series, const struct MrisphS
 int mrisph_vtk_series_len(const struct MrisphVtkSeries *series, size_t *count);
 
 /**
- * Destroys a series handle (the files stay). NULL is a no-op.
+ * Destroys a series handle (the files stay). NULL, a pointer that is not a live series, and a
+ * second destroy are no-ops.
  *
  * # Safety
  * `series` must be NULL or a live series handle, not used afterwards.
@@ -600,7 +648,8 @@ int mrisph_write_png(const char *path,
 int mrisph_particles_create(struct MrisphParticles **out);
 
 /**
- * Destroys a particle set. NULL is a no-op. Passing a handle twice is undefined behaviour.
+ * Destroys a particle set. NULL, a pointer that is not a live particle set, and a second
+ * destroy of the same handle are no-ops.
  *
  * # Safety
  * `p` must be NULL or a live handle from `mrisph_particles_create`, not used afterwards.
@@ -710,7 +759,8 @@ int mrisph_particles_set_threads(struct MrisphParticles *p, size_t threads);
 int mrisph_solver_create(const struct MrisphParticles *p, struct MrisphSolver **out);
 
 /**
- * Destroys a solver. NULL is a no-op; passing a handle twice is undefined behaviour.
+ * Destroys a solver. NULL, a pointer that is not a live solver, and a second destroy of the
+ * same handle are no-ops.
  *
  * # Safety
  * `s` must be NULL or a live solver handle, not used afterwards.
@@ -820,6 +870,28 @@ int mrisph_solver_time(const struct MrisphSolver *s, double *t);
  * `s` must be NULL or a live solver handle; `out` NULL or writable.
  */
 int mrisph_solver_get_stats(const struct MrisphSolver *s, struct MrisphStats *out);
+
+/**
+ * Saves the solver's whole state (particles, fields, time, MR mode, every parameter, the
+ * statistics and the thread count) to a checkpoint file: a versioned binary format with a
+ * CRC-32, written to a temporary file and renamed over `path`, so that a crash mid-write never
+ * destroys the previous checkpoint. Errors: NULL pointers, `MRISPH_ERROR_IO`.
+ *
+ * # Safety
+ * `s` must be NULL or a live solver handle; `path` NULL or a NUL-terminated string.
+ */
+int mrisph_solver_save(const struct MrisphSolver *s, const char *path);
+
+/**
+ * Creates a solver from a checkpoint written by `mrisph_solver_save`; continuing it gives
+ * bitwise the same results as the run that was saved. The log callback is not saved (set it
+ * again). `*out` is set to NULL first. Errors: NULL pointers, `MRISPH_ERROR_IO` (cannot read),
+ * `MRISPH_ERROR_CHECKPOINT` (truncated, corrupted, another format version, not a checkpoint).
+ *
+ * # Safety
+ * `path` must be NULL or a NUL-terminated string; `out` NULL or writable.
+ */
+int mrisph_solver_load(const char *path, struct MrisphSolver **out);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -34,12 +34,52 @@ pub enum Error {
         residual: f64,
         /// Relative residual required.
         tolerance: f64,
+        /// The particle with the largest residual.
+        worst: usize,
+    },
+    /// The pressure Poisson solve diverged (breakdown, non-finite or growing residual).
+    PpeDiverged {
+        /// Iterations used.
+        iterations: usize,
+        /// Relative residual at the end.
+        residual: f64,
+        /// The particle with the largest residual.
+        worst: usize,
+    },
+    /// The time step moves some particle further than the CFL limit allows.
+    TimeStepTooLarge {
+        /// The largest CFL number dt |u*| / d found.
+        cfl: f64,
+        /// The limit.
+        limit: f64,
+        /// The particle where it was found.
+        index: usize,
+    },
+    /// Too many particles have singular or ill-conditioned moment matrices (too disordered).
+    DeficientStencils {
+        /// Particles on a lower-order fallback.
+        count: usize,
+        /// Particles in all.
+        total: usize,
+        /// The largest accepted fraction.
+        limit: f64,
+        /// The particle with the worst moment matrix.
+        worst: usize,
+        /// Its condition number (infinite when singular).
+        condition: f64,
     },
     /// A file could not be written or read.
     Io {
         /// The file.
         path: String,
         /// What failed, with the system's reason.
+        reason: String,
+    },
+    /// A checkpoint file is not usable: truncated, corrupted, another format version.
+    Checkpoint {
+        /// The file.
+        path: String,
+        /// What is wrong with it.
         reason: String,
     },
     /// A step produced a non-finite value (the step was rolled back).
@@ -70,13 +110,47 @@ impl fmt::Display for Error {
                 iterations,
                 residual,
                 tolerance,
+                worst,
             } => write!(
                 f,
                 "the pressure Poisson equation did not converge: relative residual {residual:.3e} \
-                 after {iterations} iterations (tolerance {tolerance:.3e}); the step was not taken \
-                 (raise the iteration limit, loosen the tolerance or reduce dt)"
+                 after {iterations} iterations (tolerance {tolerance:.3e}), largest residual at \
+                 particle {worst}; the step was not taken (raise the iteration limit, loosen the \
+                 tolerance or reduce dt)"
+            ),
+            Error::PpeDiverged {
+                iterations,
+                residual,
+                worst,
+            } => write!(
+                f,
+                "the pressure Poisson solve diverged: relative residual {residual:.3e} after \
+                 {iterations} iterations, largest residual at particle {worst}; the step was not \
+                 taken (the particle set is likely disconnected into separate clusters, whose \
+                 pressure levels are undetermined, or otherwise degenerate)"
+            ),
+            Error::TimeStepTooLarge { cfl, limit, index } => write!(
+                f,
+                "time step too large: particle {index} would move {cfl:.3} of its spacing in one \
+                 step (CFL limit {limit}); the step was not taken (reduce dt)"
+            ),
+            Error::DeficientStencils {
+                count,
+                total,
+                limit,
+                worst,
+                condition,
+            } => write!(
+                f,
+                "{count} of {total} particles have deficient stencils (more than the fraction \
+                 {limit} allowed); worst is particle {worst} with moment-matrix condition number \
+                 {condition:.3e}: the particles are too disordered or isolated; the step was not \
+                 taken"
             ),
             Error::Io { path, reason } => write!(f, "{path}: {reason}"),
+            Error::Checkpoint { path, reason } => {
+                write!(f, "{path}: unusable checkpoint: {reason}")
+            }
             Error::NonFinite { field, index } => write!(
                 f,
                 "the step produced a non-finite {field} at particle {index}; the step was not \

@@ -63,6 +63,13 @@ impl PeriodicBox {
     }
 }
 
+/// Largest accepted magnitude of a coordinate (kernel and distance arithmetic stay far from
+/// overflow).
+pub const MAX_COORDINATE: f64 = 1e15;
+
+/// Accepted range of particle spacings (so that h^4 and 1/h^4 stay normal numbers).
+pub const SPACING_RANGE: (f64, f64) = (1e-12, 1e12);
+
 /// A set of particles: positions and spacings, in insertion order.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ParticleSet {
@@ -92,16 +99,22 @@ impl ParticleSet {
         }
         let base = self.len();
         for (k, (p, &d)) in positions.chunks_exact(2).zip(spacing).enumerate() {
-            if !(p[0].is_finite() && p[1].is_finite()) {
+            if !(p[0].abs() <= MAX_COORDINATE && p[1].abs() <= MAX_COORDINATE) {
                 return Err(Error::InvalidParticle {
                     index: base + k,
-                    reason: format!("position ({}, {}) is not finite", p[0], p[1]),
+                    reason: format!(
+                        "position ({}, {}) is not finite or beyond +-{MAX_COORDINATE:e}",
+                        p[0], p[1]
+                    ),
                 });
             }
-            if !(d.is_finite() && d > 0.0) {
+            if !(SPACING_RANGE.0..=SPACING_RANGE.1).contains(&d) {
                 return Err(Error::InvalidParticle {
                     index: base + k,
-                    reason: format!("spacing {d} is not a finite positive number"),
+                    reason: format!(
+                        "spacing {d} is not a number in [{:e}, {:e}]",
+                        SPACING_RANGE.0, SPACING_RANGE.1
+                    ),
                 });
             }
         }

@@ -42,6 +42,10 @@ pub struct PpeReport {
     pub nonzeros: usize,
     /// Whether the tolerance was reached within the iteration limit.
     pub converged: bool,
+    /// Whether the solve diverged: breakdown, a non-finite or a growing residual.
+    pub diverged: bool,
+    /// The particle with the largest final residual.
+    pub worst: usize,
 }
 
 /// The PPE matrix in compressed rows with its diagonal and the constraint weights.
@@ -164,6 +168,16 @@ impl PpeMatrix {
         // has w . p = gamma / s, close to zero.
         let mean = self.weighted_sum(p);
         p.iter_mut().for_each(|v| *v -= mean);
+        // The starting residual of the augmented system, to recognise a diverging solve.
+        work.clear();
+        work.resize(n, 0.0);
+        self.multiply_augmented(p, work);
+        let initial: f64 = b
+            .iter()
+            .zip(work.iter())
+            .map(|(b, a)| (b - a) * (b - a))
+            .sum::<f64>()
+            .sqrt();
         let gamma = match kind {
             PpeSolverKind::BiCgStabJacobi => {
                 let params = BicgParams {
@@ -189,6 +203,8 @@ impl PpeMatrix {
                     Par::Seq,
                     stack,
                 );
+                // faer reports every failure as NoConvergence (a breakdown leaves NaN, which the
+                // residual below catches).
                 report.iterations = match result {
                     Ok(info) => info.iter_count,
                     Err(_) => max_iterations,
@@ -208,12 +224,18 @@ impl PpeMatrix {
         work.clear();
         work.resize(n, 0.0);
         self.multiply(p, work);
-        let (mut r2, mut b2) = (0.0, 0.0);
+        let (mut r2, mut b2, mut worst) = (0.0, 0.0, (0, 0.0f64));
         for i in 0..n {
             let r = b[i] - gamma - work[i];
             r2 += r * r;
             b2 += b[i] * b[i];
+            // A NaN residual counts as the worst.
+            let size = if r.is_nan() { f64::INFINITY } else { r.abs() };
+            if size > worst.1 {
+                worst = (i, size);
+            }
         }
+        report.worst = worst.0;
         report.relative_residual = if b2 > 0.0 {
             (r2 / b2).sqrt()
         } else {
@@ -221,6 +243,12 @@ impl PpeMatrix {
         };
         report.converged = report.relative_residual.is_finite()
             && (report.relative_residual <= tolerance * 1.000_001 || b2 == 0.0 && r2 == 0.0);
+        // A direct solve that misses the tolerance cannot be helped by more iterations: the
+        // matrix is (numerically) singular, which counts as divergence.
+        report.diverged = !report.converged
+            && (kind == PpeSolverKind::SparseLu
+                || !r2.is_finite()
+                || r2.sqrt() > 10.0 * initial.max(f64::MIN_POSITIVE));
         // Fix the pressure level: zero volume-weighted mean.
         let mean = self.weighted_sum(p);
         p.iter_mut().for_each(|v| *v -= mean);

@@ -49,6 +49,12 @@ pub struct SolverSettings {
     pub shifting: ShiftingSettings,
     /// The differential operators (smoothing ratio, weight, condition limit).
     pub operators: OperatorSettings,
+    /// Largest CFL number dt |u*| / d a step may have (default 1: no particle may move more than
+    /// its spacing in one step; the CFL rule of method.md §4 uses 0.15).
+    pub max_cfl: f64,
+    /// Largest fraction of particles whose stencils may fall back to a lower order before a
+    /// step is refused as too disordered (default 0.1; 1 never refuses).
+    pub max_fallback_fraction: f64,
 }
 
 impl Default for SolverSettings {
@@ -64,6 +70,8 @@ impl Default for SolverSettings {
             source_rule: None,
             shifting: ShiftingSettings::default(),
             operators: OperatorSettings::default(),
+            max_cfl: 1.0,
+            max_fallback_fraction: 0.1,
         }
     }
 }
@@ -72,7 +80,7 @@ impl SolverSettings {
     /// Checks every setting against its documented range.
     pub fn validate(&self) -> Result<()> {
         let positive = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
+            if v.is_normal() && v > 0.0 {
                 Ok(())
             } else {
                 Err(Error::InvalidArgument(format!(
@@ -96,7 +104,7 @@ impl SolverSettings {
                 return Err(Error::InvalidArgument(format!("gravity {g} is not finite")));
             }
         }
-        if !(self.ppe_tolerance.is_finite() && self.ppe_tolerance > 0.0 && self.ppe_tolerance < 1.0)
+        if !(self.ppe_tolerance.is_normal() && self.ppe_tolerance > 0.0 && self.ppe_tolerance < 1.0)
         {
             return Err(Error::InvalidArgument(format!(
                 "PPE tolerance {} must lie in (0, 1)",
@@ -115,6 +123,15 @@ impl SolverSettings {
         )?;
         positive("shifting limit", self.shifting.max_fraction)?;
         non_negative("anti-clumping weight", self.shifting.anti_clumping_weight)?;
+        positive("CFL limit", self.max_cfl)?;
+        if !(self.max_fallback_fraction.is_finite()
+            && (0.0..=1.0).contains(&self.max_fallback_fraction))
+        {
+            return Err(Error::InvalidArgument(format!(
+                "fallback fraction {} must lie in [0, 1]",
+                self.max_fallback_fraction
+            )));
+        }
         self.operators.validate()
     }
 }
@@ -252,6 +269,32 @@ impl Solver {
             stats: SolverStats::default(),
             work: Workspace::default(),
         })
+    }
+
+    /// A solver from saved parts (a checkpoint): fields are [u, v, pressure, density].
+    pub(crate) fn from_parts(
+        particles: ParticleSet,
+        fields: [Vec<f64>; 4],
+        time: f64,
+        mode: MrMode,
+        settings: SolverSettings,
+        stats: SolverStats,
+    ) -> Result<Self> {
+        let mut solver = Solver::new(&particles)?;
+        solver.set_settings(settings)?;
+        let [u, v, pressure, density] = fields;
+        let n = particles.len();
+        if [&u, &v, &pressure, &density].iter().any(|f| f.len() != n) || !time.is_finite() {
+            return Err(Error::InvalidArgument("inconsistent saved state".into()));
+        }
+        solver.u = u;
+        solver.v = v;
+        solver.pressure = pressure;
+        solver.density = density;
+        solver.time = time;
+        solver.mode = mode;
+        solver.stats = stats;
+        Ok(solver)
     }
 
     /// Number of particles.
@@ -492,6 +535,23 @@ impl Solver {
         }
         let t1 = Instant::now();
         self.stats.times.prediction += (t1 - t0).as_secs_f64();
+        // The largest CFL number; a NaN velocity counts as infinitely fast.
+        let (mut cfl, mut fastest) = (0.0, 0);
+        let velocities = w.u_star.iter().zip(&w.v_star);
+        for (i, ((us, vs), d)) in velocities.zip(self.particles.spacing()).enumerate() {
+            let c = dt * (us * us + vs * vs).sqrt() / d;
+            let c = if c.is_nan() { f64::INFINITY } else { c };
+            if c > cfl {
+                (cfl, fastest) = (c, i);
+            }
+        }
+        if cfl > s.max_cfl {
+            return Err(Error::TimeStepTooLarge {
+                cfl,
+                limit: s.max_cfl,
+                index: fastest,
+            });
+        }
 
         // 2.-3. Neighbour lists, stencils and the PPE at r*.
         w.derivative.build(
@@ -552,6 +612,23 @@ impl Solver {
         for (r, d) in w.rhs.iter_mut().zip(&w.divergence) {
             *r = scale * d;
         }
+        // Too many deficient stencils: the particles are too disordered for the operators.
+        for family in [&w.derivative, &w.source] {
+            let report = family.fallbacks();
+            if family.len() == n
+                && report.total() as f64 > s.max_fallback_fraction * n as f64
+                && family.order() == Some(OperatorOrder::High)
+            {
+                let (worst, condition) = report.worst.unwrap_or((0, f64::INFINITY));
+                return Err(Error::DeficientStencils {
+                    count: report.total(),
+                    total: n,
+                    limit: s.max_fallback_fraction,
+                    worst,
+                    condition,
+                });
+            }
+        }
         w.ppe.assemble(&w.derivative, &w.volumes);
         self.stats.last_rules[Operation::PpeLaplacian.index()] = w.derivative.neighbours().rule();
         let t2 = Instant::now();
@@ -573,11 +650,19 @@ impl Solver {
         self.stats.last_ppe_residual = report.relative_residual;
         self.stats.last_ppe_nonzeros = report.nonzeros;
         self.stats.last_fallbacks = fallbacks;
+        if report.diverged {
+            return Err(Error::PpeDiverged {
+                iterations: report.iterations,
+                residual: report.relative_residual,
+                worst: report.worst,
+            });
+        }
         if !report.converged {
             return Err(Error::PpeNotConverged {
                 iterations: report.iterations,
                 residual: report.relative_residual,
                 tolerance: s.ppe_tolerance,
+                worst: report.worst,
             });
         }
 

@@ -358,3 +358,61 @@ fn fields_round_trip() {
         mrisph_solver_destroy(s);
     }
 }
+
+/// Messages collected by the test's log callback.
+static LOG: std::sync::Mutex<Vec<(i32, String)>> = std::sync::Mutex::new(Vec::new());
+
+unsafe extern "C" fn collect(
+    level: i32,
+    message: *const std::ffi::c_char,
+    user_data: *mut std::ffi::c_void,
+) {
+    assert_eq!(user_data as usize, 0xfeed);
+    // SAFETY: the library passes a valid NUL-terminated message.
+    let text = unsafe { CStr::from_ptr(message) }
+        .to_string_lossy()
+        .into_owned();
+    LOG.lock().unwrap().push((level, text));
+}
+
+/// The log callback receives per-step information at MRISPH_LOG_INFO and the cause of a failed
+/// step at MRISPH_LOG_ERROR, with the host's user data; NULL switches it off.
+#[test]
+fn log_callback_routes_messages() {
+    let (s, _) = tg_solver();
+    let user = 0xfeed as *mut std::ffi::c_void;
+    // SAFETY: live handle; the callback stays valid for the whole test.
+    unsafe {
+        expect(
+            mrisph_solver_set_log_callback(s, Some(collect), user, 9),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "log level 9",
+        );
+        assert_eq!(
+            mrisph_solver_set_log_callback(s, Some(collect), user, MRISPH_LOG_INFO),
+            MRISPH_OK
+        );
+        assert_eq!(mrisph_solver_step(s, 3.75e-3), MRISPH_OK);
+        assert_eq!(
+            mrisph_solver_set_parameter(s, MRISPH_PARAM_PPE_MAX_ITERATIONS, 1.0),
+            MRISPH_OK
+        );
+        assert_eq!(mrisph_solver_step(s, 3.75e-3), MRISPH_ERROR_SOLVER);
+        assert_eq!(
+            mrisph_solver_set_log_callback(s, None, null_mut(), MRISPH_LOG_INFO),
+            MRISPH_OK
+        );
+        assert_eq!(mrisph_solver_step(s, 3.75e-3), MRISPH_ERROR_SOLVER);
+        mrisph_solver_destroy(s);
+    }
+    let log = LOG.lock().unwrap();
+    assert_eq!(log.len(), 2, "{log:?}");
+    assert_eq!(log[0].0, MRISPH_LOG_INFO);
+    assert!(
+        log[0].1.contains("step 1") && log[0].1.contains("PPE"),
+        "{}",
+        log[0].1
+    );
+    assert_eq!(log[1].0, MRISPH_LOG_ERROR);
+    assert!(log[1].1.contains("did not converge"), "{}", log[1].1);
+}

@@ -5,6 +5,7 @@
 //! version/message getters. On failure `mrisph_last_error_message` tells the cause in words.
 //! Panics never cross the boundary: they become `MRISPH_ERROR_INTERNAL`.
 
+mod handles;
 mod operators;
 mod output;
 mod particles;
@@ -48,6 +49,21 @@ pub const MRISPH_ERROR_SOLVER: c_int = 5;
 pub const MRISPH_ERROR_NON_FINITE: c_int = 6;
 /// A file could not be written (or read); the message names the file and the system's reason.
 pub const MRISPH_ERROR_IO: c_int = 7;
+/// A handle argument is not NULL but not a live handle of the expected kind either (never
+/// created, already destroyed, or a handle of another kind).
+pub const MRISPH_ERROR_INVALID_HANDLE: c_int = 8;
+/// The time step would move a particle further than the CFL limit allows
+/// (`MRISPH_PARAM_MAX_CFL`); the step was not taken.
+pub const MRISPH_ERROR_TIME_STEP: c_int = 9;
+/// Too many particles have singular or ill-conditioned moment matrices
+/// (`MRISPH_PARAM_MAX_FALLBACK_FRACTION`); the message names the worst; the step was not taken.
+pub const MRISPH_ERROR_DEFICIENT_STENCILS: c_int = 10;
+/// The pressure Poisson solve diverged (breakdown, NaN or a growing residual); the step was not
+/// taken.
+pub const MRISPH_ERROR_PPE_DIVERGED: c_int = 11;
+/// A checkpoint file is truncated, corrupted (checksum), of another format version, or not a
+/// checkpoint at all.
+pub const MRISPH_ERROR_CHECKPOINT: c_int = 12;
 
 /// Multi-resolution mode: every operation on the largest smoothing length.
 pub const MRISPH_MR_FIXED: c_int = 0;
@@ -99,8 +115,12 @@ impl From<Error> for Failure {
             }
             Error::LengthMismatch { .. } => MRISPH_ERROR_BUFFER_SIZE,
             Error::PpeNotConverged { .. } => MRISPH_ERROR_SOLVER,
+            Error::PpeDiverged { .. } => MRISPH_ERROR_PPE_DIVERGED,
+            Error::TimeStepTooLarge { .. } => MRISPH_ERROR_TIME_STEP,
+            Error::DeficientStencils { .. } => MRISPH_ERROR_DEFICIENT_STENCILS,
             Error::NonFinite { .. } => MRISPH_ERROR_NON_FINITE,
             Error::Io { .. } => MRISPH_ERROR_IO,
+            Error::Checkpoint { .. } => MRISPH_ERROR_CHECKPOINT,
         };
         Self::new(status, e.to_string())
     }
@@ -257,6 +277,11 @@ pub extern "C" fn mrisph_status_name(status: c_int) -> *const c_char {
         MRISPH_ERROR_SOLVER => c"MRISPH_ERROR_SOLVER",
         MRISPH_ERROR_NON_FINITE => c"MRISPH_ERROR_NON_FINITE",
         MRISPH_ERROR_IO => c"MRISPH_ERROR_IO",
+        MRISPH_ERROR_INVALID_HANDLE => c"MRISPH_ERROR_INVALID_HANDLE",
+        MRISPH_ERROR_TIME_STEP => c"MRISPH_ERROR_TIME_STEP",
+        MRISPH_ERROR_DEFICIENT_STENCILS => c"MRISPH_ERROR_DEFICIENT_STENCILS",
+        MRISPH_ERROR_PPE_DIVERGED => c"MRISPH_ERROR_PPE_DIVERGED",
+        MRISPH_ERROR_CHECKPOINT => c"MRISPH_ERROR_CHECKPOINT",
         _ => c"unknown status",
     };
     name.as_ptr()

@@ -4,6 +4,7 @@ use std::ffi::{c_char, c_int, CStr};
 use std::path::PathBuf;
 use std::time::Instant;
 
+use super::handles::{self, Kind};
 use super::solver::{solver_ref, MrisphSolver};
 use super::{guard, input_slice, write_out, Failure};
 use crate::io::png::{write_panels, ColourMap, ColourScale, Panel};
@@ -96,7 +97,7 @@ pub unsafe extern "C" fn mrisph_vtk_series_create(
         let path = unsafe { c_path(pvd_path)? };
         let series = VtkSeries::new(&path)?;
         // SAFETY: checked non-null above.
-        unsafe { *out = Box::into_raw(Box::new(MrisphVtkSeries { series })) };
+        unsafe { *out = handles::publish(Kind::VtkSeries, Box::new(MrisphVtkSeries { series })) };
         Ok(())
     })
 }
@@ -113,7 +114,7 @@ pub unsafe extern "C" fn mrisph_vtk_series_write(
 ) -> c_int {
     guard("mrisph_vtk_series_write", || {
         // SAFETY: by contract.
-        let series = unsafe { series.as_mut() }.ok_or_else(|| Failure::null("series handle"))?;
+        let series = unsafe { handles::get_mut(Kind::VtkSeries, series)? };
         // SAFETY: by contract.
         let h = unsafe { solver_ref(s)? };
         let t0 = Instant::now();
@@ -135,25 +136,21 @@ pub unsafe extern "C" fn mrisph_vtk_series_len(
 ) -> c_int {
     guard("mrisph_vtk_series_len", || {
         // SAFETY: by contract.
-        let series = unsafe { series.as_ref() }.ok_or_else(|| Failure::null("series handle"))?;
+        let series = unsafe { handles::get(Kind::VtkSeries, series)? };
         // SAFETY: by contract.
         unsafe { write_out(count, series.series.len(), "count") }
     })
 }
 
-/// Destroys a series handle (the files stay). NULL is a no-op.
+/// Destroys a series handle (the files stay). NULL, a pointer that is not a live series, and a
+/// second destroy are no-ops.
 ///
 /// # Safety
 /// `series` must be NULL or a live series handle, not used afterwards.
 #[no_mangle]
 pub unsafe extern "C" fn mrisph_vtk_series_destroy(series: *mut MrisphVtkSeries) {
-    if series.is_null() {
-        return;
-    }
-    let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        // SAFETY: by contract a live handle created by Box::into_raw.
-        drop(unsafe { Box::from_raw(series) });
-    }));
+    // SAFETY: one thread at a time by contract; the registry ignores anything not live.
+    unsafe { handles::destroy(Kind::VtkSeries, series) };
 }
 
 /// Writes a PNG map of `n_panels` particle fields side by side (each particle a square of its

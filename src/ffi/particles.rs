@@ -2,6 +2,7 @@
 
 use std::ffi::c_int;
 
+use super::handles::{self, Kind};
 use super::{
     expect_len, guard, input_slice, output_slice, write_out, Failure, MRISPH_WEIGHT_OVER_R,
     MRISPH_WEIGHT_PAPER,
@@ -29,7 +30,7 @@ pub(crate) fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, Failure> 
 
 /// Resolves a requested thread count: 0 means every core the process may use.
 pub(crate) fn resolve_threads(threads: usize) -> Result<usize, Failure> {
-    const MAX_THREADS: usize = 1024;
+    const MAX_THREADS: usize = 256;
     let n = if threads == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
@@ -48,15 +49,15 @@ pub(crate) fn resolve_threads(threads: usize) -> Result<usize, Failure> {
 pub(crate) unsafe fn particles_ref<'a>(
     p: *const MrisphParticles,
 ) -> Result<&'a MrisphParticles, Failure> {
-    // SAFETY: by contract, non-null pointers are live handles.
-    unsafe { p.as_ref() }.ok_or_else(|| Failure::null("particle set handle"))
+    // SAFETY: the registry admits only live handles; one thread at a time by contract.
+    unsafe { handles::get(Kind::Particles, p) }
 }
 
 /// # Safety
 /// As for `particles_ref`, and no other reference to the handle may be live.
 unsafe fn particles_mut<'a>(p: *mut MrisphParticles) -> Result<&'a mut MrisphParticles, Failure> {
-    // SAFETY: by contract, non-null pointers are live, unaliased handles.
-    unsafe { p.as_mut() }.ok_or_else(|| Failure::null("particle set handle"))
+    // SAFETY: the registry admits only live handles; one thread at a time by contract.
+    unsafe { handles::get_mut(Kind::Particles, p) }
 }
 
 /// Creates an empty, non-periodic particle set with default settings (smoothing ratio 1.3,
@@ -78,24 +79,20 @@ pub unsafe extern "C" fn mrisph_particles_create(out: *mut *mut MrisphParticles)
             threads: 1,
         });
         // SAFETY: checked non-null above.
-        unsafe { *out = Box::into_raw(handle) };
+        unsafe { *out = handles::publish(Kind::Particles, handle) };
         Ok(())
     })
 }
 
-/// Destroys a particle set. NULL is a no-op. Passing a handle twice is undefined behaviour.
+/// Destroys a particle set. NULL, a pointer that is not a live particle set, and a second
+/// destroy of the same handle are no-ops.
 ///
 /// # Safety
 /// `p` must be NULL or a live handle from `mrisph_particles_create`, not used afterwards.
 #[no_mangle]
 pub unsafe extern "C" fn mrisph_particles_destroy(p: *mut MrisphParticles) {
-    if p.is_null() {
-        return;
-    }
-    let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        // SAFETY: by contract a live handle created by Box::into_raw.
-        drop(unsafe { Box::from_raw(p) });
-    }));
+    // SAFETY: one thread at a time by contract; the registry ignores anything not live.
+    unsafe { handles::destroy(Kind::Particles, p) };
 }
 
 /// Appends `n` >= 1 particles: `positions` holds 2n values x0, y0, x1, y1, ... and `spacing` n

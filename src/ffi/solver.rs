@@ -3,6 +3,7 @@
 use std::ffi::{c_char, c_int, c_void, CString};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use super::handles::{self, Kind};
 use super::operators::mr_mode;
 use super::particles::{particles_ref, resolve_threads, thread_pool};
 use super::{expect_len, guard, input_slice, output_slice, write_out, Failure};
@@ -49,6 +50,13 @@ pub const MRISPH_PARAM_TAYLOR_WEIGHT: c_int = 13;
 pub const MRISPH_PARAM_MAX_CONDITION: c_int = 14;
 /// Parameter: largest shift per step as a fraction of h_i (default 0.1; > 0).
 pub const MRISPH_PARAM_SHIFTING_LIMIT: c_int = 15;
+
+/// Parameter: largest CFL number dt |u*| / d a step may have before it is refused with
+/// `MRISPH_ERROR_TIME_STEP` (default 1; > 0).
+pub const MRISPH_PARAM_MAX_CFL: c_int = 16;
+/// Parameter: largest fraction of particles on lower-order stencil fallbacks before a step is
+/// refused with `MRISPH_ERROR_DEFICIENT_STENCILS` (default 0.1; in [0, 1], 1 never refuses).
+pub const MRISPH_PARAM_MAX_FALLBACK_FRACTION: c_int = 17;
 
 /// Smoothing-length choice: as the MR mode's table says.
 pub const MRISPH_SMOOTHING_MODE: c_int = 0;
@@ -173,15 +181,15 @@ pub struct MrisphStats {
 /// # Safety
 /// `s` must be NULL or a live solver handle.
 pub(crate) unsafe fn solver_ref<'a>(s: *const MrisphSolver) -> Result<&'a MrisphSolver, Failure> {
-    // SAFETY: by contract.
-    unsafe { s.as_ref() }.ok_or_else(|| Failure::null("solver handle"))
+    // SAFETY: the registry admits only live handles; one thread at a time by contract.
+    unsafe { handles::get(Kind::Solver, s) }
 }
 
 /// # Safety
 /// `s` must be NULL or a live, unaliased solver handle.
 unsafe fn solver_mut<'a>(s: *mut MrisphSolver) -> Result<&'a mut MrisphSolver, Failure> {
-    // SAFETY: by contract.
-    unsafe { s.as_mut() }.ok_or_else(|| Failure::null("solver handle"))
+    // SAFETY: the registry admits only live handles; one thread at a time by contract.
+    unsafe { handles::get_mut(Kind::Solver, s) }
 }
 
 /// Creates a solver over a copy of the particle set `p` (positions, spacings, periodic box,
@@ -217,24 +225,20 @@ pub unsafe extern "C" fn mrisph_solver_create(
             log_level: MRISPH_LOG_WARNING,
         });
         // SAFETY: checked non-null above.
-        unsafe { *out = Box::into_raw(handle) };
+        unsafe { *out = handles::publish(Kind::Solver, handle) };
         Ok(())
     })
 }
 
-/// Destroys a solver. NULL is a no-op; passing a handle twice is undefined behaviour.
+/// Destroys a solver. NULL, a pointer that is not a live solver, and a second destroy of the
+/// same handle are no-ops.
 ///
 /// # Safety
 /// `s` must be NULL or a live solver handle, not used afterwards.
 #[no_mangle]
 pub unsafe extern "C" fn mrisph_solver_destroy(s: *mut MrisphSolver) {
-    if s.is_null() {
-        return;
-    }
-    let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        // SAFETY: by contract a live handle created by Box::into_raw.
-        drop(unsafe { Box::from_raw(s) });
-    }));
+    // SAFETY: one thread at a time by contract; the registry ignores anything not live.
+    unsafe { handles::destroy(Kind::Solver, s) };
 }
 
 /// Sets the MR mode (`MRISPH_MR_FIXED`, `MRISPH_MR_VARIABLE` or `MRISPH_MR_HYBRID`).
@@ -363,6 +367,8 @@ pub unsafe extern "C" fn mrisph_solver_set_parameter(
             }
             MRISPH_PARAM_MAX_CONDITION => st.operators.max_condition = value,
             MRISPH_PARAM_SHIFTING_LIMIT => st.shifting.max_fraction = value,
+            MRISPH_PARAM_MAX_CFL => st.max_cfl = value,
+            MRISPH_PARAM_MAX_FALLBACK_FRACTION => st.max_fallback_fraction = value,
             other => {
                 return Err(Failure::invalid(format!(
                     "unknown parameter {other} (see the MRISPH_PARAM_* constants)"
@@ -414,6 +420,8 @@ pub unsafe extern "C" fn mrisph_solver_get_parameter(
             }),
             MRISPH_PARAM_MAX_CONDITION => st.operators.max_condition,
             MRISPH_PARAM_SHIFTING_LIMIT => st.shifting.max_fraction,
+            MRISPH_PARAM_MAX_CFL => st.max_cfl,
+            MRISPH_PARAM_MAX_FALLBACK_FRACTION => st.max_fallback_fraction,
             other => {
                 return Err(Failure::invalid(format!(
                     "unknown parameter {other} (see the MRISPH_PARAM_* constants)"
@@ -662,5 +670,61 @@ pub unsafe extern "C" fn mrisph_solver_get_stats(
         };
         // SAFETY: by contract.
         unsafe { write_out(out, stats, "out") }
+    })
+}
+
+/// Saves the solver's whole state (particles, fields, time, MR mode, every parameter, the
+/// statistics and the thread count) to a checkpoint file: a versioned binary format with a
+/// CRC-32, written to a temporary file and renamed over `path`, so that a crash mid-write never
+/// destroys the previous checkpoint. Errors: NULL pointers, `MRISPH_ERROR_IO`.
+///
+/// # Safety
+/// `s` must be NULL or a live solver handle; `path` NULL or a NUL-terminated string.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_solver_save(s: *const MrisphSolver, path: *const c_char) -> c_int {
+    guard("mrisph_solver_save", || {
+        // SAFETY: by contract.
+        let h = unsafe { solver_ref(s)? };
+        // SAFETY: by contract.
+        let path = unsafe { super::output::c_path(path)? };
+        let t0 = std::time::Instant::now();
+        let result = crate::io::checkpoint::save(&h.solver, h.threads, &path);
+        h.add_output_time(t0.elapsed().as_secs_f64());
+        result?;
+        Ok(())
+    })
+}
+
+/// Creates a solver from a checkpoint written by `mrisph_solver_save`; continuing it gives
+/// bitwise the same results as the run that was saved. The log callback is not saved (set it
+/// again). `*out` is set to NULL first. Errors: NULL pointers, `MRISPH_ERROR_IO` (cannot read),
+/// `MRISPH_ERROR_CHECKPOINT` (truncated, corrupted, another format version, not a checkpoint).
+///
+/// # Safety
+/// `path` must be NULL or a NUL-terminated string; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_solver_load(
+    path: *const c_char,
+    out: *mut *mut MrisphSolver,
+) -> c_int {
+    guard("mrisph_solver_load", || {
+        // SAFETY: by contract.
+        unsafe { write_out(out, std::ptr::null_mut(), "out")? };
+        // SAFETY: by contract.
+        let path = unsafe { super::output::c_path(path)? };
+        let (solver, threads) = crate::io::checkpoint::load(&path)?;
+        let threads = resolve_threads(threads.max(1))?;
+        let handle = Box::new(MrisphSolver {
+            solver,
+            pool: thread_pool(threads)?,
+            threads,
+            output_seconds: AtomicU64::new(0),
+            log: None,
+            log_user_data: std::ptr::null_mut(),
+            log_level: MRISPH_LOG_WARNING,
+        });
+        // SAFETY: checked non-null above.
+        unsafe { *out = handles::publish(Kind::Solver, handle) };
+        Ok(())
     })
 }

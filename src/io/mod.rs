@@ -1,5 +1,6 @@
 //! Output: VTK XML PolyData files and series (ParaView), PNG maps of particle fields.
 
+pub mod checkpoint;
 pub mod png;
 pub mod vtk;
 

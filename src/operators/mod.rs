@@ -84,12 +84,15 @@ impl OperatorSettings {
 }
 
 /// How many particles' stencils fell back to a lower order than requested.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FallbackReport {
     /// Particles on the first-order fallback.
     pub first_order: usize,
     /// Particles on the zeroth-order fallback (high order requested).
     pub zeroth_order: usize,
+    /// The fallback particle with the worst moment matrix and its condition number (infinite
+    /// when singular); None without fallbacks.
+    pub worst: Option<(usize, f64)>,
 }
 
 impl FallbackReport {
@@ -109,6 +112,8 @@ pub struct Stencils {
     neighbours: NeighbourList,
     coefficients: Vec<Coefficients>,
     levels: Vec<StencilLevel>,
+    conditions: Vec<f64>,
+    rows: Vec<(StencilLevel, f64)>,
     report: FallbackReport,
 }
 
@@ -151,6 +156,7 @@ impl Stencils {
         self.order = None;
         self.coefficients.clear();
         self.levels.clear();
+        self.conditions.clear();
         self.report = FallbackReport::default();
         self.neighbours.build(particles, smoothing, rule)
     }
@@ -173,8 +179,8 @@ impl Stencils {
         self.coefficients.clear();
         self.coefficients
             .resize(self.neighbours.pair_count(), [0.0; 5]);
-        self.levels.clear();
-        self.levels.resize(n, StencilLevel::Second);
+        self.rows.clear();
+        self.rows.resize(n, (StencilLevel::Second, 1.0));
         let input = StencilInput {
             particles,
             smoothing,
@@ -185,33 +191,36 @@ impl Stencils {
         for_each_row_mut(
             neighbours.offsets(),
             &mut self.coefficients,
-            &mut self.levels,
-            &|i, row, level| {
-                *level = match order {
+            &mut self.rows,
+            &|i, row, info| {
+                *info = match order {
                     OperatorOrder::High => taylor::build_row(&input, i, neighbours.of(i), row),
                     OperatorOrder::Zeroth => {
                         zeroth::build_row(&input, i, neighbours.of(i), row);
-                        StencilLevel::Zeroth
+                        (StencilLevel::Zeroth, f64::NAN)
                     }
                 };
             },
         );
         self.order = Some(order);
-        self.report = match order {
-            OperatorOrder::Zeroth => FallbackReport::default(),
-            OperatorOrder::High => FallbackReport {
-                first_order: self
-                    .levels
-                    .iter()
-                    .filter(|&&l| l == StencilLevel::First)
-                    .count(),
-                zeroth_order: self
-                    .levels
-                    .iter()
-                    .filter(|&&l| l == StencilLevel::Zeroth)
-                    .count(),
-            },
-        };
+        self.levels.clear();
+        self.levels.extend(self.rows.iter().map(|r| r.0));
+        self.conditions.clear();
+        self.conditions.extend(self.rows.iter().map(|r| r.1));
+        let mut report = FallbackReport::default();
+        if order == OperatorOrder::High {
+            for (i, &(level, condition)) in self.rows.iter().enumerate() {
+                match level {
+                    StencilLevel::Second => continue,
+                    StencilLevel::First => report.first_order += 1,
+                    StencilLevel::Zeroth => report.zeroth_order += 1,
+                }
+                if report.worst.is_none_or(|(_, c)| condition > c) {
+                    report.worst = Some((i, condition));
+                }
+            }
+        }
+        self.report = report;
     }
 
     /// The operator order the stencils were built for.
@@ -244,6 +253,12 @@ impl Stencils {
     /// The level each particle's stencil was built with.
     pub fn levels(&self) -> &[StencilLevel] {
         &self.levels
+    }
+
+    /// Each particle's moment-matrix condition number (1-norm of the scaled 5 x 5 matrix;
+    /// infinite when singular, NaN for zeroth-order stencils).
+    pub fn conditions(&self) -> &[f64] {
+        &self.conditions
     }
 
     /// How many particles fell back to a lower order.

@@ -43,13 +43,14 @@ fn condition_1<const D: usize>(m: &SMatrix<f64, D, D>, inv: &SMatrix<f64, D, D>)
     norm1(m) * norm1(inv)
 }
 
-/// Builds particle i's coefficient row; returns the level reached (lower on fallback).
+/// Builds particle i's coefficient row; returns the level reached (lower on fallback) and the
+/// condition number of its 5 x 5 moment matrix (infinite when singular).
 pub(super) fn build_row(
     input: &StencilInput<'_>,
     i: usize,
     neighbours: &[Neighbour],
     row: &mut [Coefficients],
-) -> StencilLevel {
+) -> (StencilLevel, f64) {
     let s = input.smoothing.h()[i];
     let inv_s = 1.0 / s;
     let max_condition = input.settings.max_condition;
@@ -61,9 +62,13 @@ pub(super) fn build_row(
     }
     // syger updates the lower triangle only.
     m.fill_upper_triangle_with_lower_triangle();
+    let mut condition = f64::INFINITY;
     if let Some(chol) = m.cholesky() {
         let inv = chol.inverse();
         let cond = condition_1(&m, &inv);
+        if cond.is_finite() {
+            condition = cond;
+        }
         if cond.is_finite() && cond <= max_condition {
             let scale = [inv_s, inv_s, inv_s * inv_s, inv_s * inv_s, inv_s * inv_s];
             for (nb, c) in neighbours.iter().zip(row.iter_mut()) {
@@ -72,7 +77,7 @@ pub(super) fn build_row(
                     c[k] = a[k] * scale[k];
                 }
             }
-            return StencilLevel::Second;
+            return (StencilLevel::Second, condition);
         }
     }
 
@@ -94,11 +99,11 @@ pub(super) fn build_row(
                 c[0] = a[0] * inv_s;
                 c[1] = a[1] * inv_s;
             }
-            return StencilLevel::First;
+            return (StencilLevel::First, condition);
         }
     }
 
     // Fallback 2: plain SPH (with no neighbours at all, every coefficient is zero).
     zeroth::build_row(input, i, neighbours, row);
-    StencilLevel::Zeroth
+    (StencilLevel::Zeroth, condition)
 }

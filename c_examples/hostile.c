@@ -1,0 +1,339 @@
+/*
+ * Hostile-input suite for the mrisph C ABI: random sequences of calls to every exported function
+ * with random arguments drawn from pools of hostile values: NULL, live, destroyed, garbage and
+ * wrong-kind handles; zero, short, long and huge lengths; NaN, infinite, negative, denormal and
+ * huge numbers; unknown mode, order, field, parameter and colour codes; bad and odd paths;
+ * particle sets that are empty, single, coincident, outside the periodic box or too small for
+ * it. Every call must return a documented status and never MRISPH_ERROR_INTERNAL; the program
+ * must not crash, hang or leak (ctest runs it plain, under -fsanitize=address,undefined and under
+ * valgrind).
+ *
+ * Buffers are always at least as long as any length the library may accept for them, so every
+ * out-of-range access would be the library's fault; lengths that do not match are rejected
+ * before any element is touched.
+ *
+ * Usage: hostile [CALLS] [SEED] [DIR]   (defaults 20000, 1, the current directory)
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <float.h>
+#include <limits.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "mrisph.h"
+
+#define BUF 4096 /* doubles per buffer: more than any accepted length below */
+#define LAST_STATUS MRISPH_ERROR_CHECKPOINT
+#define FUNCTIONS 39
+
+static uint64_t rng_state;
+static uint64_t next(void) {
+    rng_state = rng_state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return rng_state >> 11;
+}
+static size_t pick(size_t n) { return (size_t)(next() % n); }
+
+/* Argument shapes seen: a set of 64-bit hashes. */
+#define SHAPES 65536
+static uint64_t shapes[SHAPES];
+static size_t shape_count;
+static uint64_t shape;
+static void mix(uint64_t v) { shape = (shape ^ v) * 1099511628211ULL; }
+static void record_shape(void) {
+    size_t k = (size_t)(shape % SHAPES);
+    while (shapes[k] && shapes[k] != shape) k = (k + 1) % SHAPES;
+    if (!shapes[k]) shapes[k] = shape, ++shape_count;
+}
+
+static double buffers[4][BUF];
+static double pool_double(void) {
+    static const double v[] = {0.0, -0.0, 1.0, -1.0, 0.5, 1.3, 2.0, 1e-3, 3.75e-3, 1e-310, -1e-310,
+                               DBL_MIN, 1e308, -1e308, 1e15, 1e20, 1000.0, 1e6, 0.0125, 0.05};
+    size_t k = pick(sizeof v / sizeof v[0] + 3);
+    if (k == sizeof v / sizeof v[0]) return NAN;
+    if (k == sizeof v / sizeof v[0] + 1) return INFINITY;
+    if (k == sizeof v / sizeof v[0] + 2) return -INFINITY;
+    mix(k);
+    return v[k];
+}
+static int pool_int(void) {
+    static const int v[] = {-1, 0, 1, 2, 3, 4, 5, 7, 9, 12, 15, 16, 17, 18, 100, INT_MAX, INT_MIN};
+    size_t k = pick(sizeof v / sizeof v[0]);
+    mix(100 + k);
+    return v[k];
+}
+static size_t pool_size(size_t n) {
+    size_t v[] = {0, 1, 2, n > 0 ? n - 1 : 0, n, n + 1, 2 * n, 2 * n > 0 ? 2 * n - 1 : 0, 3 * n, SIZE_MAX, SIZE_MAX / 2,
+                  SIZE_MAX / 8 + 1, 1000};
+    size_t k = pick(sizeof v / sizeof v[0]);
+    mix(200 + k);
+    size_t s = v[k];
+    /* Lengths up to BUF / 3 are backed by the buffers; larger ones must be rejected unread. */
+    if (s > BUF / 3 && s < SIZE_MAX / 8) s = BUF / 3 + 1 + (s % 7);
+    return s;
+}
+/* Thread counts: 0 (every core), small ones, the limit and beyond it. */
+static size_t pool_threads(void) {
+    static const size_t v[] = {0, 1, 2, 3, 256, 257, SIZE_MAX};
+    size_t k = pick(sizeof v / sizeof v[0]);
+    mix(250 + k);
+    /* The limit itself (256 threads) only rarely: it is legal but slow under valgrind. */
+    if (k == 4 && pick(20)) k = 2;
+    return v[k];
+}
+
+static double *pool_buffer(void) {
+    size_t k = pick(6);
+    mix(300 + k);
+    if (k == 0) return NULL;
+    return buffers[k % 4];
+}
+
+/* Handle pools. */
+#define HANDLES 6
+static MrisphParticles *particles[HANDLES];
+static MrisphSolver *solvers[HANDLES];
+static MrisphVtkSeries *series[HANDLES];
+static int garbage_word[16];
+
+static void *pool_handle(void **live) {
+    size_t k = pick(2 * HANDLES + 3);
+    mix(400 + k);
+    /* live, NULL (never filled) or destroyed (kept after destroy) */
+    if (k < 2 * HANDLES) return live[k % HANDLES];
+    if (k == 2 * HANDLES) return NULL;
+    if (k == 2 * HANDLES + 1) return (void *)garbage_word;
+    /* A handle of another kind. */
+    void *other = pick(2) ? (void *)solvers[pick(HANDLES)] : (void *)particles[pick(HANDLES)];
+    return other;
+}
+
+static char dir[2048];
+static const char *pool_path(const char *ext) {
+    static char path[8192];
+    size_t k = pick(7);
+    mix(500 + k);
+    switch (k) {
+    case 0: return NULL;
+    case 1: return "";
+    case 2: snprintf(path, sizeof path, "%s/hostile_%d%s", dir, (int)pick(3), ext); return path;
+    case 3: return "/nonexistent-mrisph/x.bin";
+    case 4: snprintf(path, sizeof path, "%s", dir); return path; /* a directory */
+    case 5:
+        memset(path, 'a', 6000);
+        path[6000] = 0;
+        return path;
+    default: snprintf(path, sizeof path, "%s/hostile_damaged%s", dir, ext); return path;
+    }
+}
+
+static void fill_buffers(void) {
+    for (int b = 0; b < 4; ++b)
+        for (int i = 0; i < BUF; ++i) {
+            size_t k = pick(20);
+            buffers[b][i] = k < 16 ? (double)(i % 40) * 0.025 + 0.0125 : pool_double();
+        }
+}
+
+/* A valid 10 x 10 lattice, spacing 0.1, for fresh particle sets. */
+static double lattice_pos[200], lattice_d[100];
+
+static void log_sink(int level, const char *message, void *user) {
+    (void)level, (void)user;
+    if (!message) abort();
+}
+
+static long histogram[LAST_STATUS + 1];
+static long calls_per_function[FUNCTIONS];
+
+static void count(int status, int function) {
+    if (status < 0 || status > LAST_STATUS) {
+        fprintf(stderr, "function %d returned an undocumented status %d\n", function, status);
+        exit(1);
+    }
+    if (status == MRISPH_ERROR_INTERNAL) {
+        fprintf(stderr, "function %d: internal error: %s\n", function, mrisph_last_error_message());
+        exit(1);
+    }
+    if (strlen(mrisph_last_error_message()) == 0) exit(1);
+    histogram[status]++;
+}
+
+static void one_call(void) {
+    int f = (int)pick(FUNCTIONS);
+    shape = 14695981039346656037ULL;
+    mix((uint64_t)f);
+    calls_per_function[f]++;
+    int status = MRISPH_OK;
+    size_t n = 100, out_n = 0;
+    double value = 0;
+    int a = 0, b = 0, c = 0;
+    MrisphStats stats;
+    switch (f) {
+    case 0: mrisph_version(pick(2) ? &a : NULL, pick(2) ? &b : NULL, pick(2) ? &c : NULL); break;
+    case 1: if (!mrisph_last_error_message()) exit(1); break;
+    case 2: if (!mrisph_status_name(pool_int())) exit(1); break;
+    case 3: case 4: case 5: {
+        MrisphParticles *p = pool_handle((void **)particles);
+        size_t len = pool_size(n), out_len = pool_size(n);
+        int (*fn)(const MrisphParticles *, int, int, const double *, size_t, double *, size_t) =
+            f == 3 ? mrisph_gradient : f == 4 ? mrisph_laplacian : mrisph_hessian;
+        status = fn(p, pool_int(), pick(3) ? (int)pick(2) : pool_int(), pool_buffer(), len, pool_buffer(), out_len);
+        break;
+    }
+    case 6: status = mrisph_stencil_fallbacks(pool_handle((void **)particles), pool_int(), pick(2) ? &out_n : NULL, pick(2) ? &out_n : NULL); break;
+    case 7: status = mrisph_solver_write_vtk(pool_handle((void **)solvers), pool_path(".vtp")); break;
+    case 8: {
+        size_t k = pick(HANDLES);
+        mrisph_vtk_series_destroy(series[k]); /* keep the pointer: later calls see a destroyed handle */
+        MrisphVtkSeries *fresh = (MrisphVtkSeries *)garbage_word;
+        status = mrisph_vtk_series_create(pool_path(".pvd"), pick(4) ? &fresh : NULL);
+        if (status == MRISPH_OK) series[k] = fresh;
+        else if (fresh != NULL && fresh != (MrisphVtkSeries *)garbage_word) exit(1);
+        break;
+    }
+    case 9: status = mrisph_vtk_series_write(pool_handle((void **)series), pool_handle((void **)solvers)); break;
+    case 10: status = mrisph_vtk_series_len(pool_handle((void **)series), pick(2) ? &out_n : NULL); break;
+    case 11: mrisph_vtk_series_destroy(pool_handle((void **)series)); break;
+    case 12: {
+        MrisphPanel panels[3];
+        for (int k = 0; k < 3; ++k) {
+            size_t pn = pool_size(n);
+            if (pn > BUF / 3) pn = pick(2) ? SIZE_MAX / 2 : BUF / 3;
+            MrisphPanel panel = {pick(4) ? "panel" : NULL, pn, pool_buffer(), pool_buffer(), pool_buffer()};
+            panels[k] = panel;
+        }
+        size_t np = pick(5);
+        if (np > 3) np = 3;
+        status = mrisph_write_png(pool_path(".png"), np, pick(5) ? panels : NULL, pool_int(), pool_double(), pool_double(),
+                                  pick(3) ? "label" : NULL, (uint32_t)pool_int());
+        break;
+    }
+    case 13: {
+        size_t k = pick(HANDLES);
+        mrisph_particles_destroy(particles[k]); /* pointer kept: now a destroyed handle */
+        MrisphParticles *fresh = NULL;
+        status = mrisph_particles_create(pick(5) ? &fresh : NULL);
+        if (status == MRISPH_OK) {
+            particles[k] = fresh;
+            if (pick(2)) mrisph_particles_add(fresh, 100, lattice_pos, lattice_d);
+        }
+        break;
+    }
+    case 14: mrisph_particles_destroy(pool_handle((void **)particles)); break;
+    case 15: {
+        size_t len = pool_size(n);
+        if (len > BUF / 2 && len < SIZE_MAX / 8) len = BUF / 2;
+        status = mrisph_particles_add(pool_handle((void **)particles), len, pool_buffer(), pool_buffer());
+        break;
+    }
+    case 16: status = mrisph_particles_set_periodic(pool_handle((void **)particles), pool_double(), pool_double(), pool_double(), pool_double()); break;
+    case 17: status = mrisph_particles_len(pool_handle((void **)particles), pick(4) ? &out_n : NULL); break;
+    case 18: status = mrisph_particles_get_positions(pool_handle((void **)particles), pool_buffer(), pool_size(n)); break;
+    case 19: status = mrisph_particles_get_spacing(pool_handle((void **)particles), pool_buffer(), pool_size(n)); break;
+    case 20: status = mrisph_particles_set_smoothing_ratio(pool_handle((void **)particles), pool_double()); break;
+    case 21: status = mrisph_particles_set_taylor_weight(pool_handle((void **)particles), pool_int()); break;
+    case 22: status = mrisph_particles_set_max_condition(pool_handle((void **)particles), pool_double()); break;
+    case 23: status = mrisph_particles_set_threads(pool_handle((void **)particles), pool_threads()); break;
+    case 24: {
+        size_t k = pick(HANDLES);
+        mrisph_solver_destroy(solvers[k]);
+        MrisphSolver *fresh = (MrisphSolver *)garbage_word;
+        status = mrisph_solver_create(pool_handle((void **)particles), pick(5) ? &fresh : NULL);
+        if (status == MRISPH_OK) solvers[k] = fresh;
+        else if (fresh != NULL && fresh != (MrisphSolver *)garbage_word) exit(1);
+        break;
+    }
+    case 25: mrisph_solver_destroy(pool_handle((void **)solvers)); break;
+    case 26: status = mrisph_solver_set_mr_mode(pool_handle((void **)solvers), pool_int()); break;
+    case 27: status = mrisph_solver_set_threads(pool_handle((void **)solvers), pool_threads()); break;
+    case 28: status = mrisph_solver_set_parameter(pool_handle((void **)solvers), pool_int(), pool_double()); break;
+    case 29: status = mrisph_solver_get_parameter(pool_handle((void **)solvers), pool_int(), pick(4) ? &value : NULL); break;
+    case 30: status = mrisph_solver_field_len(pool_handle((void **)solvers), pool_int(), pick(4) ? &out_n : NULL); break;
+    case 31: status = mrisph_solver_get_field(pool_handle((void **)solvers), pick(2) ? (int)pick(6) : pool_int(), pool_buffer(), pool_size(n)); break;
+    case 32: status = mrisph_solver_set_field(pool_handle((void **)solvers), pick(2) ? (int)pick(6) : pool_int(), pool_buffer(), pool_size(n)); break;
+    case 33: status = mrisph_solver_step(pool_handle((void **)solvers), pick(2) ? 1e-3 : pool_double()); break;
+    case 34: status = mrisph_solver_set_log_callback(pool_handle((void **)solvers), pick(2) ? log_sink : NULL, NULL, pool_int()); break;
+    case 35: status = mrisph_solver_time(pool_handle((void **)solvers), pick(4) ? &value : NULL); break;
+    case 36: status = mrisph_solver_get_stats(pool_handle((void **)solvers), pick(4) ? &stats : NULL); break;
+    case 37: status = mrisph_solver_save(pool_handle((void **)solvers), pool_path(".ckpt")); break;
+    default: {
+        /* Load, sometimes from a damaged copy of a checkpoint. */
+        size_t k = pick(HANDLES);
+        mrisph_solver_destroy(solvers[k]);
+        if (pick(3) == 0) {
+            char src[4096], dst[4096];
+            snprintf(src, sizeof src, "%s/hostile_%d.ckpt", dir, (int)pick(3));
+            snprintf(dst, sizeof dst, "%s/hostile_damaged.ckpt", dir);
+            FILE *in = fopen(src, "rb"), *out = fopen(dst, "wb");
+            if (in && out) {
+                static unsigned char bytes[1 << 20];
+                size_t len = fread(bytes, 1, sizeof bytes, in);
+                if (len > 0) {
+                    size_t cut = pick(2) ? len : pick(len);
+                    if (cut > 0) bytes[pick(cut)] ^= (unsigned char)(1 + pick(255));
+                    fwrite(bytes, 1, cut, out);
+                }
+            }
+            if (in) fclose(in);
+            if (out) fclose(out);
+        }
+        MrisphSolver *fresh = (MrisphSolver *)garbage_word;
+        status = mrisph_solver_load(pool_path(".ckpt"), pick(5) ? &fresh : NULL);
+        if (status == MRISPH_OK) solvers[k] = fresh;
+        else if (fresh != NULL && fresh != (MrisphSolver *)garbage_word) exit(1);
+        break;
+    }
+    }
+    mix((uint64_t)status);
+    record_shape();
+    count(status, f);
+}
+
+int main(int argc, char **argv) {
+    long calls = argc > 1 ? atol(argv[1]) : 20000;
+    rng_state = argc > 2 ? strtoull(argv[2], NULL, 10) : 1;
+    snprintf(dir, sizeof dir, "%s", argc > 3 ? argv[3] : ".");
+    for (int j = 0; j < 10; ++j)
+        for (int i = 0; i < 10; ++i) {
+            lattice_pos[2 * (10 * j + i)] = 0.05 + 0.1 * i;
+            lattice_pos[2 * (10 * j + i) + 1] = 0.05 + 0.1 * j;
+            lattice_d[10 * j + i] = 0.1;
+        }
+    /* Seed the pools with the shapes the suite must meet: a lattice, a single particle,
+     * coincident particles, particles outside a periodic box, an empty set. */
+    for (int k = 0; k < HANDLES; ++k) mrisph_particles_create(&particles[k]);
+    mrisph_particles_add(particles[0], 100, lattice_pos, lattice_d);
+    mrisph_particles_set_periodic(particles[0], 0, 0, 1, 1);
+    mrisph_particles_add(particles[1], 1, lattice_pos, lattice_d);
+    double same[8] = {0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5};
+    mrisph_particles_add(particles[2], 4, same, lattice_d);
+    double outside[200];
+    for (int i = 0; i < 200; ++i) outside[i] = lattice_pos[i] + 3.0;
+    mrisph_particles_add(particles[3], 100, outside, lattice_d);
+    mrisph_particles_set_periodic(particles[3], 0, 0, 1, 1);
+    mrisph_particles_add(particles[4], 100, lattice_pos, lattice_d);
+    for (int k = 0; k < 4; ++k) mrisph_solver_create(particles[k], &solvers[k]);
+    for (long k = 0; k < calls; ++k) {
+        if (k % 500 == 0) fill_buffers();
+        one_call();
+    }
+    for (int k = 0; k < HANDLES; ++k) {
+        mrisph_particles_destroy(particles[k]);
+        mrisph_solver_destroy(solvers[k]);
+        mrisph_vtk_series_destroy(series[k]);
+    }
+    printf("hostile: %ld calls to %d functions, %zu distinct argument shapes\nstatuses:", calls, FUNCTIONS, shape_count);
+    for (int s = 0; s <= LAST_STATUS; ++s)
+        if (histogram[s]) printf(" %s %ld,", mrisph_status_name(s), histogram[s]);
+    printf("\n");
+    for (int f = 0; f < FUNCTIONS; ++f)
+        if (!calls_per_function[f] && calls >= 1000) {
+            fprintf(stderr, "function %d never called\n", f);
+            return 1;
+        }
+    return 0;
+}

@@ -1,0 +1,362 @@
+//! Reliability: checkpoints that restart bitwise, determinism across runs and thread counts,
+//! concurrent handles, and physical faults surfacing as distinct errors with the state intact.
+
+use std::ffi::{CStr, CString};
+use std::ptr::null_mut;
+
+use mrisph::ffi::*;
+
+fn last_error() -> String {
+    // SAFETY: the library returns a valid NUL-terminated string.
+    unsafe { CStr::from_ptr(mrisph_last_error_message()) }
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// A Taylor-Green solver through the C ABI on the band layout (d_large, d_small).
+fn tg_solver(d_large: f64, d_small: f64, threads: usize) -> (*mut MrisphSolver, usize) {
+    let (pos, spacing) = mrisph::layout::band_layout(d_large, d_small, 0.0);
+    let n = spacing.len();
+    let tg = mrisph::taylor_green::TaylorGreen::RE_1E6;
+    let vel: Vec<f64> = pos
+        .chunks(2)
+        .flat_map(|q| tg.velocity(q[0], q[1], 0.0))
+        .collect();
+    let (mut p, mut s) = (null_mut(), null_mut());
+    // SAFETY: buffers sized as passed; handles destroyed by the callers.
+    unsafe {
+        assert_eq!(mrisph_particles_create(&mut p), MRISPH_OK);
+        assert_eq!(
+            mrisph_particles_add(p, n, pos.as_ptr(), spacing.as_ptr()),
+            MRISPH_OK
+        );
+        assert_eq!(
+            mrisph_particles_set_periodic(p, 0.0, 0.0, 1.0, 1.0),
+            MRISPH_OK
+        );
+        assert_eq!(mrisph_particles_set_threads(p, threads), MRISPH_OK);
+        assert_eq!(mrisph_solver_create(p, &mut s), MRISPH_OK);
+        mrisph_particles_destroy(p);
+        assert_eq!(
+            mrisph_solver_set_field(s, MRISPH_FIELD_VELOCITY, vel.as_ptr(), 2 * n),
+            MRISPH_OK
+        );
+    }
+    (s, n)
+}
+
+/// Every field and the time, as bits.
+fn state(s: *const MrisphSolver, n: usize) -> Vec<u64> {
+    let mut out = Vec::new();
+    for (field, width) in [
+        (MRISPH_FIELD_POSITION, 2),
+        (MRISPH_FIELD_VELOCITY, 2),
+        (MRISPH_FIELD_PRESSURE, 1),
+        (MRISPH_FIELD_DENSITY, 1),
+    ] {
+        let mut buf = vec![0.0; width * n];
+        // SAFETY: buffer of the length passed.
+        assert_eq!(
+            unsafe { mrisph_solver_get_field(s, field, buf.as_mut_ptr(), buf.len()) },
+            MRISPH_OK
+        );
+        out.extend(buf.iter().map(|v| v.to_bits()));
+    }
+    let mut t = 0.0;
+    // SAFETY: valid pointer.
+    assert_eq!(unsafe { mrisph_solver_time(s, &mut t) }, MRISPH_OK);
+    out.push(t.to_bits());
+    out
+}
+
+fn steps(s: *mut MrisphSolver, k: usize) {
+    for _ in 0..k {
+        // SAFETY: live handle.
+        assert_eq!(
+            unsafe { mrisph_solver_step(s, 3.75e-3) },
+            MRISPH_OK,
+            "{}",
+            last_error()
+        );
+    }
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("mrisph-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// N + M steps equal N steps, save, load, M steps, bitwise; damaged files give clear errors.
+#[test]
+fn checkpoint_restart_is_bitwise_and_damage_is_detected() {
+    let dir = temp_dir("checkpoint");
+    let path = dir.join("run.ckpt");
+    let c_path = CString::new(path.to_str().unwrap()).unwrap();
+    let (reference, n) = tg_solver(0.05, 0.025, 2);
+    steps(reference, 8);
+    let (first, _) = tg_solver(0.05, 0.025, 2);
+    // SAFETY: live handles, valid strings.
+    unsafe {
+        assert_eq!(
+            mrisph_solver_set_mr_mode(first, MRISPH_MR_HYBRID),
+            MRISPH_OK
+        );
+        steps(first, 5);
+        assert_eq!(
+            mrisph_solver_save(first, c_path.as_ptr()),
+            MRISPH_OK,
+            "{}",
+            last_error()
+        );
+        mrisph_solver_destroy(first);
+        let mut resumed = null_mut();
+        assert_eq!(
+            mrisph_solver_load(c_path.as_ptr(), &mut resumed),
+            MRISPH_OK,
+            "{}",
+            last_error()
+        );
+        let mut st = MrisphStats::default();
+        assert_eq!(mrisph_solver_get_stats(resumed, &mut st), MRISPH_OK);
+        assert_eq!(st.steps, 5, "statistics continue");
+        steps(resumed, 3);
+        assert_eq!(
+            state(resumed, n),
+            state(reference, n),
+            "restarted run differs"
+        );
+        // Saving again over the same file leaves no temporary file behind.
+        assert_eq!(mrisph_solver_save(resumed, c_path.as_ptr()), MRISPH_OK);
+        let leftovers: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(leftovers.len(), 1, "{leftovers:?}");
+        mrisph_solver_destroy(resumed);
+        mrisph_solver_destroy(reference);
+    }
+    let good = std::fs::read(&path).unwrap();
+    let damaged = |bytes: &[u8], name: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, bytes).unwrap();
+        CString::new(p.to_str().unwrap()).unwrap()
+    };
+    let mut flipped = good.clone();
+    flipped[good.len() / 2] ^= 0x40;
+    let mut wrong_version = good.clone();
+    wrong_version[8] = 99;
+    let cases: [(Vec<u8>, &str, i32, &str); 5] = [
+        (
+            good[..good.len() - 17].to_vec(),
+            "truncated.ckpt",
+            MRISPH_ERROR_CHECKPOINT,
+            "truncated",
+        ),
+        (flipped, "corrupt.ckpt", MRISPH_ERROR_CHECKPOINT, "checksum"),
+        (
+            wrong_version,
+            "version.ckpt",
+            MRISPH_ERROR_CHECKPOINT,
+            "format version 99",
+        ),
+        (
+            b"hello, world".to_vec(),
+            "text.ckpt",
+            MRISPH_ERROR_CHECKPOINT,
+            "not an mrisph checkpoint",
+        ),
+        (
+            good[..10].to_vec(),
+            "short.ckpt",
+            MRISPH_ERROR_CHECKPOINT,
+            "truncated",
+        ),
+    ];
+    for (bytes, name, status, needle) in cases {
+        let p = damaged(&bytes, name);
+        let mut s = std::ptr::dangling_mut::<MrisphSolver>();
+        // SAFETY: valid strings and out-pointer.
+        let got = unsafe { mrisph_solver_load(p.as_ptr(), &mut s) };
+        assert_eq!(got, status, "{name}: {}", last_error());
+        assert!(last_error().contains(needle), "{name}: {}", last_error());
+        assert!(s.is_null());
+    }
+    let missing = CString::new(dir.join("missing.ckpt").to_str().unwrap()).unwrap();
+    let mut s = null_mut();
+    // SAFETY: valid strings and out-pointer.
+    assert_eq!(
+        unsafe { mrisph_solver_load(missing.as_ptr(), &mut s) },
+        MRISPH_ERROR_IO
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Two runs with the same inputs give the same bits, with 1, 2 or 3 threads alike.
+#[test]
+fn results_repeat_across_runs_and_thread_counts() {
+    let mut results = Vec::new();
+    for threads in [1, 2, 2, 3] {
+        let (s, n) = tg_solver(0.05, 0.025, threads);
+        steps(s, 6);
+        results.push(state(s, n));
+        // SAFETY: live handle.
+        unsafe { mrisph_solver_destroy(s) };
+    }
+    for (k, r) in results.iter().enumerate().skip(1) {
+        assert!(r == &results[0], "run {k} differs from run 0");
+    }
+}
+
+/// Four solvers stepped concurrently from four host threads give the results of sequential
+/// runs (distinct handles are independent).
+#[test]
+fn concurrent_handles_match_sequential_runs() {
+    let sizes = [(0.05, 0.025), (0.1, 0.05), (0.05, 0.025), (0.1, 0.05)];
+    let sequential: Vec<Vec<u64>> = sizes
+        .iter()
+        .map(|&(a, b)| {
+            let (s, n) = tg_solver(a, b, 1);
+            steps(s, 4);
+            let r = state(s, n);
+            // SAFETY: live handle.
+            unsafe { mrisph_solver_destroy(s) };
+            r
+        })
+        .collect();
+    let handles: Vec<_> = sizes
+        .iter()
+        .map(|&(a, b)| {
+            std::thread::spawn(move || {
+                let (s, n) = tg_solver(a, b, 1);
+                steps(s, 4);
+                let r = state(s, n);
+                // SAFETY: live handle, used by this thread only.
+                unsafe { mrisph_solver_destroy(s) };
+                r
+            })
+        })
+        .collect();
+    for (k, h) in handles.into_iter().enumerate() {
+        assert!(h.join().unwrap() == sequential[k], "thread {k} differs");
+    }
+}
+
+/// Physical faults: a time step far above the CFL limit, particles too sparse for their
+/// stencils, and a PPE that cannot converge each give a distinct status naming the cause and a
+/// particle, and leave the state untouched.
+#[test]
+fn physical_faults_are_distinct_errors() {
+    let (s, n) = tg_solver(0.05, 0.025, 1);
+    steps(s, 1);
+    let before = state(s, n);
+    // SAFETY: live handle.
+    unsafe {
+        assert_eq!(mrisph_solver_step(s, 1.0), MRISPH_ERROR_TIME_STEP);
+        assert!(
+            last_error().contains("particle") && last_error().contains("CFL"),
+            "{}",
+            last_error()
+        );
+        assert_eq!(state(s, n), before);
+        assert_eq!(
+            mrisph_solver_set_parameter(s, MRISPH_PARAM_PPE_MAX_ITERATIONS, 2.0),
+            MRISPH_OK
+        );
+        assert_eq!(mrisph_solver_step(s, 3.75e-3), MRISPH_ERROR_SOLVER);
+        assert!(
+            last_error().contains("largest residual at particle"),
+            "{}",
+            last_error()
+        );
+        assert_eq!(state(s, n), before);
+        mrisph_solver_destroy(s);
+    }
+    // 300 particles scattered over a box much larger than their spacing: most have fewer
+    // neighbours than the quadratic fit needs.
+    let mut rng = 12345u64;
+    let mut next = || {
+        rng = rng
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (rng >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let pos: Vec<f64> = (0..600).map(|_| next()).collect();
+    let vel: Vec<f64> = (0..600).map(|_| next() - 0.5).collect();
+    let d = vec![0.02; 300];
+    let (mut p, mut s) = (null_mut(), null_mut());
+    // SAFETY: buffers sized as passed.
+    unsafe {
+        assert_eq!(mrisph_particles_create(&mut p), MRISPH_OK);
+        assert_eq!(
+            mrisph_particles_add(p, 300, pos.as_ptr(), d.as_ptr()),
+            MRISPH_OK
+        );
+        assert_eq!(
+            mrisph_particles_set_periodic(p, 0.0, 0.0, 1.0, 1.0),
+            MRISPH_OK
+        );
+        assert_eq!(mrisph_solver_create(p, &mut s), MRISPH_OK);
+        mrisph_particles_destroy(p);
+        assert_eq!(
+            mrisph_solver_set_field(s, MRISPH_FIELD_VELOCITY, vel.as_ptr(), 600),
+            MRISPH_OK
+        );
+        let before = state(s, 300);
+        assert_eq!(
+            mrisph_solver_step(s, 1e-3),
+            MRISPH_ERROR_DEFICIENT_STENCILS,
+            "{}",
+            last_error()
+        );
+        let msg = last_error();
+        assert!(
+            msg.contains("deficient stencils") && msg.contains("worst is particle"),
+            "{msg}"
+        );
+        assert_eq!(state(s, 300), before);
+        mrisph_solver_destroy(s);
+    }
+    // Two separate 10 x 10 clusters: each has its own undetermined pressure level, so the PPE
+    // is singular beyond the one constant the solver fixes; both solvers report divergence.
+    let mut pos = Vec::new();
+    for c in [0.0, 5.0] {
+        for j in 0..10 {
+            for i in 0..10 {
+                pos.extend([c + f64::from(i) * 0.1, f64::from(j) * 0.1]);
+            }
+        }
+    }
+    let vel: Vec<f64> = (0..400).map(|i| (f64::from(i) * 0.37).sin()).collect();
+    for solver in [MRISPH_PPE_BICGSTAB_JACOBI, MRISPH_PPE_SPARSE_LU] {
+        let (mut p, mut s) = (null_mut(), null_mut());
+        // SAFETY: buffers sized as passed.
+        unsafe {
+            assert_eq!(mrisph_particles_create(&mut p), MRISPH_OK);
+            assert_eq!(
+                mrisph_particles_add(p, 200, pos.as_ptr(), vec![0.1; 200].as_ptr()),
+                MRISPH_OK
+            );
+            assert_eq!(mrisph_solver_create(p, &mut s), MRISPH_OK);
+            mrisph_particles_destroy(p);
+            assert_eq!(
+                mrisph_solver_set_parameter(s, MRISPH_PARAM_PPE_SOLVER, f64::from(solver)),
+                MRISPH_OK
+            );
+            assert_eq!(
+                mrisph_solver_set_field(s, MRISPH_FIELD_VELOCITY, vel.as_ptr(), 400),
+                MRISPH_OK
+            );
+            let before = state(s, 200);
+            assert_eq!(
+                mrisph_solver_step(s, 1e-3),
+                MRISPH_ERROR_PPE_DIVERGED,
+                "{}",
+                last_error()
+            );
+            assert!(last_error().contains("diverged") && last_error().contains("particle"));
+            assert_eq!(state(s, 200), before);
+            mrisph_solver_destroy(s);
+        }
+    }
+}
