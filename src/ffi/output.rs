@@ -153,12 +153,12 @@ pub unsafe extern "C" fn mrisph_vtk_series_destroy(series: *mut MrisphVtkSeries)
     unsafe { handles::destroy(Kind::VtkSeries, series) };
 }
 
-/// Writes a PNG map of `n_panels` particle fields side by side (each particle a square of its
-/// spacing, a fixed colour scale [min, max] shared by every panel, a colour bar with five
+/// Writes a PNG map of `n_panels` particle fields side by side (each particle a square of 1.4
+/// times its spacing, centred on it, a fixed colour scale [min, max] shared by every panel, a colour bar with five
 /// labelled ticks and `label` above it). `colour_map` is `MRISPH_COLOUR_MAP_DIVERGING` or
 /// `MRISPH_COLOUR_MAP_SEQUENTIAL`; `panel_px` (64 to 4096) is the side of each panel in pixels.
-/// The image is `16 + n_panels (panel_px + 16) + 140` by `panel_px + 60` pixels. Written
-/// atomically. Errors: NULL pointers, bad scales or sizes, non-finite values, `MRISPH_ERROR_IO`.
+/// The image is `panel_px + 60` pixels high and `16 + n_panels (panel_px + 16)` pixels wide
+/// plus the colour bar (wide enough for its labels). Written atomically. Errors: NULL pointers, bad scales or sizes, non-finite values, `MRISPH_ERROR_IO`.
 ///
 /// # Safety
 /// `path` and `label` must be NULL or NUL-terminated strings; `panels` NULL or `n_panels`
