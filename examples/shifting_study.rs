@@ -30,15 +30,18 @@ fn main() {
         .num_threads(threads)
         .build()
         .expect("thread pool");
-    let variants: [(&str, Option<SmoothingRule>, f64); 6] = [
-        ("paper: shifting on h_large, A_own = 0", None, 0.0),
-        ("A_own = 0.1", None, 0.1),
-        ("A_own = 0.3", None, 0.3),
-        ("A_own = 0.5", None, 0.5),
-        ("A_own = 1 (default)", None, 1.0),
+    // (name, shifting rule override, Fickian own-scale A_own, separation gamma)
+    let variants: [(&str, Option<SmoothingRule>, f64, f64); 7] = [
+        ("paper: shifting on h_large only", None, 0.0, 0.0),
+        ("Fickian own scale A_own = 0.1", None, 0.1, 0.0),
+        ("Fickian own scale A_own = 0.3", None, 0.3, 0.0),
+        ("Fickian own scale A_own = 0.5", None, 0.5, 0.0),
+        ("Fickian own scale A_own = 1", None, 1.0, 0.0),
+        ("close-pair separation (default)", None, 0.0, 0.5),
         (
             "shifting on (h_i+h_j)/2 only",
             Some(SmoothingRule::PairMean),
+            0.0,
             0.0,
         ),
     ];
@@ -50,12 +53,13 @@ fn main() {
         "{:<40} {:>10} {:>12} {:>12} {:>12} {:>12}",
         "variant", "t reached", "Ek ratio", "velocity", "pressure", "band p"
     );
-    for (name, rule, own) in variants {
+    for (name, rule, own, separation) in variants {
         let mut solver = tg.solver(&particles).expect("solver");
         solver.set_mode(MrMode::Hybrid);
         let mut settings: SolverSettings = *solver.settings();
         settings.shifting.rule = rule;
         settings.shifting.own_scale_coefficient = own;
+        settings.shifting.separation_coefficient = separation;
         solver.set_settings(settings).expect("settings");
         let mut failure = None;
         pool.install(|| {

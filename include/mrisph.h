@@ -206,9 +206,10 @@
 #define MRISPH_PARAM_SMOOTHING_RATIO 7
 
 /**
- * Parameter: coefficient A_own of the own-scale shifting term on (h_i + h_j)/2, added in the
- * hybrid mode where the main term runs on h_large (default 1; >= 0; 0 gives the paper's form,
- * which lets fine particles clump until the PPE fails).
+ * Parameter: coefficient A_own of a Fickian own-scale shifting term on (h_i + h_j)/2, added in
+ * the hybrid mode where the main term runs on h_large (default 0; >= 0). It keeps fine
+ * particles from clumping but also pushes interface particles (the pair mean breaks the
+ * partition of unity there); the close-pair separation is the default remedy instead.
  */
 #define MRISPH_PARAM_SHIFTING_OWN_SCALE 8
 
@@ -262,6 +263,18 @@
  * refused with `MRISPH_ERROR_DEFICIENT_STENCILS` (default 0.1; in [0, 1], 1 never refuses).
  */
 #define MRISPH_PARAM_MAX_FALLBACK_FRACTION 17
+
+/**
+ * Parameter: gamma of the hybrid mode's close-pair separation on the particles' own scale
+ * (pairs closer than beta (d_i + d_j)/2 pushed apart by gamma times the shortfall; default 0.5;
+ * in [0, 1]; 0 together with `MRISPH_PARAM_SHIFTING_OWN_SCALE` 0 gives the paper's form).
+ */
+#define MRISPH_PARAM_SEPARATION_COEFFICIENT 18
+
+/**
+ * Parameter: beta of the close-pair separation (default 0.9; in [0, 1]).
+ */
+#define MRISPH_PARAM_SEPARATION_THRESHOLD 19
 
 /**
  * Smoothing-length choice: as the MR mode's table says.

@@ -19,10 +19,11 @@ pub struct ShiftingSettings {
     pub coefficient: f64,
     /// Smoothing rule of the main term; `None` takes the MR mode's table (method.md §2).
     pub rule: Option<SmoothingRule>,
-    /// A_own of the own-scale term -A_own h_i |u_i| dt grad C_i evaluated with the pair mean
-    /// (h_i + h_j)/2, added where the main term runs on h_large while the derivatives use the
-    /// pair mean (the hybrid mode). Default 1: without it the paper's hybrid lets fine particles
-    /// clump until the PPE fails (t = 0.15 s at resolution 0.4); 0 gives the paper's exact form.
+    /// A_own of a Fickian own-scale term -A_own h_i |u_i| dt grad C_i evaluated with the pair
+    /// mean (h_i + h_j)/2, added where the main term runs on h_large while the derivatives use
+    /// the pair mean (the hybrid mode). Default 0: it stops fine-particle clumping but, the pair
+    /// mean breaking the partition of unity at a resolution interface, it also pushes interface
+    /// particles by up to 12 % of their spacing per step on the initial lattice.
     pub own_scale_coefficient: f64,
     /// Largest shift as a fraction of h_i (default 0.1).
     pub max_fraction: f64,
@@ -30,6 +31,20 @@ pub struct ShiftingSettings {
     pub anti_clumping_weight: f64,
     /// Anti-clumping exponent n (default 4).
     pub anti_clumping_exponent: i32,
+    /// gamma of the close-pair separation on the particles' own scale: a pair closer than
+    /// beta (d_i + d_j)/2 is pushed apart by gamma times the shortfall, shared in proportion to
+    /// the partner's volume. Zero on any regular layout (interfaces included), it acts only on
+    /// clumping. Used where the main term runs on h_large while the derivatives use the pair mean
+    /// (the hybrid mode). Default 0.5.
+    pub separation_coefficient: f64,
+    /// beta of the close-pair separation (default 0.9).
+    pub separation_threshold: f64,
+    /// Whether the carried velocity is corrected by its Taylor expansion, u' = u + grad u . dr
+    /// (default true, method.md §4 step 5).
+    pub correct_velocity: bool,
+    /// The speed in D_i = A h_i |u| dt: the particle's own speed (false, Skillen et al. 2013)
+    /// or the largest speed of the set (true), which keeps shifting active at stagnation points.
+    pub global_speed: bool,
 }
 
 impl Default for ShiftingSettings {
@@ -37,10 +52,14 @@ impl Default for ShiftingSettings {
         Self {
             coefficient: 2.0,
             rule: None,
-            own_scale_coefficient: 1.0,
+            own_scale_coefficient: 0.0,
             max_fraction: 0.1,
             anti_clumping_weight: 0.2,
             anti_clumping_exponent: 4,
+            separation_coefficient: 0.5,
+            separation_threshold: 0.9,
+            global_speed: false,
+            correct_velocity: true,
         }
     }
 }
@@ -82,6 +101,35 @@ pub fn concentration_gradient(
         }
         g[0] = gx;
         g[1] = gy;
+    });
+}
+
+/// The close-pair separation displacement of every particle (added to `out`, interleaved),
+/// at the particles' current positions over `pairs`: for r_ij < beta s_ij, s_ij = (d_i + d_j)/2,
+/// particle i moves by -gamma (beta s_ij - r_ij) V_j / (V_i + V_j) along x_ij / r_ij.
+pub fn separate_close_pairs(
+    particles: &ParticleSet,
+    pairs: &NeighbourList,
+    gamma: f64,
+    beta: f64,
+    out: &mut [f64],
+) {
+    let spacing = particles.spacing();
+    out.par_chunks_mut(2).enumerate().for_each(|(i, o)| {
+        let vi = spacing[i] * spacing[i];
+        for nb in pairs.of(i) {
+            let j = nb.j;
+            let [dx, dy] = particles.separation(i, j);
+            let r = (dx * dx + dy * dy).sqrt();
+            let target = beta * 0.5 * (spacing[i] + spacing[j]);
+            if r >= target || r == 0.0 {
+                continue;
+            }
+            let vj = spacing[j] * spacing[j];
+            let push = gamma * (target - r) * vj / (vi + vj) / r;
+            o[0] -= push * dx;
+            o[1] -= push * dy;
+        }
     });
 }
 

@@ -14,7 +14,9 @@ use crate::mr::{MrMode, Operation, Smoothing, SmoothingRule};
 use crate::operators::{OperatorOrder, OperatorSettings, Stencils};
 use crate::particles::ParticleSet;
 use crate::ppe::{PpeMatrix, PpeSolverKind};
-use crate::shifting::{concentration_gradient, kernel_density, ShiftingSettings};
+use crate::shifting::{
+    concentration_gradient, kernel_density, separate_close_pairs, ShiftingSettings,
+};
 
 /// How the PPE source (the density rate of the predicted velocity) is discretised.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -123,6 +125,22 @@ impl SolverSettings {
         )?;
         positive("shifting limit", self.shifting.max_fraction)?;
         non_negative("anti-clumping weight", self.shifting.anti_clumping_weight)?;
+        if !(self.shifting.separation_coefficient.is_finite()
+            && (0.0..=1.0).contains(&self.shifting.separation_coefficient))
+        {
+            return Err(Error::InvalidArgument(format!(
+                "separation coefficient {} must lie in [0, 1]",
+                self.shifting.separation_coefficient
+            )));
+        }
+        if !(self.shifting.separation_threshold.is_finite()
+            && (0.0..=1.0).contains(&self.shifting.separation_threshold))
+        {
+            return Err(Error::InvalidArgument(format!(
+                "separation threshold {} must lie in [0, 1]",
+                self.shifting.separation_threshold
+            )));
+        }
         positive("CFL limit", self.max_cfl)?;
         if !(self.max_fallback_fraction.is_finite()
             && (0.0..=1.0).contains(&self.max_fallback_fraction))
@@ -216,6 +234,7 @@ struct Workspace {
     v_new: Vec<f64>,
     grad_c: Vec<f64>,
     grad_c_own: Vec<f64>,
+    separation: Vec<f64>,
     grad_u: Vec<f64>,
     grad_v: Vec<f64>,
     density: Vec<f64>,
@@ -581,15 +600,16 @@ impl Solver {
         // The own-scale term serves modes whose derivatives use the pair mean while shifting runs
         // on h_large (the hybrid mode); elsewhere the main term already works on that scale or
         // the derivatives do not need it.
-        let own_scale = sh.own_scale_coefficient > 0.0
-            && shifting_rule == SmoothingRule::Large
-            && derivative_rule == SmoothingRule::PairMean;
+        let own_scale_modes =
+            shifting_rule == SmoothingRule::Large && derivative_rule == SmoothingRule::PairMean;
+        let own_scale = sh.own_scale_coefficient > 0.0 && own_scale_modes;
+        let separation = sh.separation_coefficient > 0.0 && own_scale_modes;
         let other_rule = match derivative_rule {
             SmoothingRule::Large => SmoothingRule::PairMean,
             SmoothingRule::PairMean => SmoothingRule::Large,
         };
         let other_needed = [shifting_rule, density_rule].contains(&other_rule)
-            || (own_scale && other_rule == SmoothingRule::PairMean);
+            || ((own_scale || separation) && other_rule == SmoothingRule::PairMean);
         let other_family = if source_family == Family::Source && source_rule == other_rule {
             Family::Source
         } else {
@@ -697,7 +717,7 @@ impl Solver {
             }
         };
         self.stats.last_rules[Operation::Shifting.index()] = None;
-        if sh.coefficient > 0.0 || own_scale {
+        if sh.coefficient > 0.0 || own_scale || separation {
             let shift_pairs = pairs(shifting_rule);
             self.stats.last_rules[Operation::Shifting.index()] = shift_pairs.rule();
             concentration_gradient(
@@ -718,6 +738,17 @@ impl Solver {
                     &mut w.grad_c_own,
                 );
             }
+            w.separation.clear();
+            w.separation.resize(2 * n, 0.0);
+            if separation {
+                separate_close_pairs(
+                    &w.star,
+                    pairs(SmoothingRule::PairMean),
+                    sh.separation_coefficient,
+                    sh.separation_threshold,
+                    &mut w.separation,
+                );
+            }
             w.derivative.gradient(&w.u_new, &mut w.grad_u);
             w.derivative.gradient(&w.v_new, &mut w.grad_v);
             let h = smoothing.h();
@@ -729,12 +760,27 @@ impl Solver {
                     0.0
                 },
             );
+            let max_speed = if sh.global_speed {
+                w.u_new
+                    .iter()
+                    .zip(&w.v_new)
+                    .map(|(u, v)| (u * u + v * v).sqrt())
+                    .fold(0.0, f64::max)
+            } else {
+                0.0
+            };
             let (x, y) = w.star.positions_mut();
             for i in 0..n {
-                let speed = (w.u_new[i] * w.u_new[i] + w.v_new[i] * w.v_new[i]).sqrt();
+                let speed = if sh.global_speed {
+                    max_speed
+                } else {
+                    (w.u_new[i] * w.u_new[i] + w.v_new[i] * w.v_new[i]).sqrt()
+                };
                 let d = h[i] * speed * dt;
-                let mut dx = -d * (a * w.grad_c[2 * i] + a_own * w.grad_c_own[2 * i]);
-                let mut dy = -d * (a * w.grad_c[2 * i + 1] + a_own * w.grad_c_own[2 * i + 1]);
+                let mut dx =
+                    -d * (a * w.grad_c[2 * i] + a_own * w.grad_c_own[2 * i]) + w.separation[2 * i];
+                let mut dy = -d * (a * w.grad_c[2 * i + 1] + a_own * w.grad_c_own[2 * i + 1])
+                    + w.separation[2 * i + 1];
                 let len = (dx * dx + dy * dy).sqrt();
                 let limit = sh.max_fraction * h[i];
                 if len > limit {
@@ -743,8 +789,10 @@ impl Solver {
                 }
                 x[i] += dx;
                 y[i] += dy;
-                w.u_new[i] += w.grad_u[2 * i] * dx + w.grad_u[2 * i + 1] * dy;
-                w.v_new[i] += w.grad_v[2 * i] * dx + w.grad_v[2 * i + 1] * dy;
+                if sh.correct_velocity {
+                    w.u_new[i] += w.grad_u[2 * i] * dx + w.grad_u[2 * i + 1] * dy;
+                    w.v_new[i] += w.grad_v[2 * i] * dx + w.grad_v[2 * i + 1] * dy;
+                }
             }
         }
         let density_pairs = pairs(density_rule);

@@ -167,7 +167,12 @@ fn parameters_fields_and_modes_are_validated() {
             mrisph_solver_get_parameter(s, MRISPH_PARAM_SHIFTING_OWN_SCALE, &mut v),
             MRISPH_OK
         );
-        assert_eq!(v, 1.0);
+        assert_eq!(v, 0.0);
+        assert_eq!(
+            mrisph_solver_get_parameter(s, MRISPH_PARAM_SEPARATION_COEFFICIENT, &mut v),
+            MRISPH_OK
+        );
+        assert_eq!(v, 0.5);
         assert_eq!(
             mrisph_solver_set_parameter(s, MRISPH_PARAM_PPE_SOLVER, 1.0),
             MRISPH_OK

@@ -28,9 +28,10 @@ pub const MRISPH_PARAM_PPE_MAX_ITERATIONS: c_int = 5;
 pub const MRISPH_PARAM_SHIFTING_COEFFICIENT: c_int = 6;
 /// Parameter: smoothing ratio k = h / d (default 1.3; in [1, 2]).
 pub const MRISPH_PARAM_SMOOTHING_RATIO: c_int = 7;
-/// Parameter: coefficient A_own of the own-scale shifting term on (h_i + h_j)/2, added in the
-/// hybrid mode where the main term runs on h_large (default 1; >= 0; 0 gives the paper's form,
-/// which lets fine particles clump until the PPE fails).
+/// Parameter: coefficient A_own of a Fickian own-scale shifting term on (h_i + h_j)/2, added in
+/// the hybrid mode where the main term runs on h_large (default 0; >= 0). It keeps fine
+/// particles from clumping but also pushes interface particles (the pair mean breaks the
+/// partition of unity there); the close-pair separation is the default remedy instead.
 pub const MRISPH_PARAM_SHIFTING_OWN_SCALE: c_int = 8;
 /// Parameter: smoothing length of particle shifting, an `MRISPH_SMOOTHING_*` code (default
 /// `MRISPH_SMOOTHING_MODE`: the MR mode's table).
@@ -57,6 +58,13 @@ pub const MRISPH_PARAM_MAX_CFL: c_int = 16;
 /// Parameter: largest fraction of particles on lower-order stencil fallbacks before a step is
 /// refused with `MRISPH_ERROR_DEFICIENT_STENCILS` (default 0.1; in [0, 1], 1 never refuses).
 pub const MRISPH_PARAM_MAX_FALLBACK_FRACTION: c_int = 17;
+
+/// Parameter: gamma of the hybrid mode's close-pair separation on the particles' own scale
+/// (pairs closer than beta (d_i + d_j)/2 pushed apart by gamma times the shortfall; default 0.5;
+/// in [0, 1]; 0 together with `MRISPH_PARAM_SHIFTING_OWN_SCALE` 0 gives the paper's form).
+pub const MRISPH_PARAM_SEPARATION_COEFFICIENT: c_int = 18;
+/// Parameter: beta of the close-pair separation (default 0.9; in [0, 1]).
+pub const MRISPH_PARAM_SEPARATION_THRESHOLD: c_int = 19;
 
 /// Smoothing-length choice: as the MR mode's table says.
 pub const MRISPH_SMOOTHING_MODE: c_int = 0;
@@ -369,6 +377,8 @@ pub unsafe extern "C" fn mrisph_solver_set_parameter(
             MRISPH_PARAM_SHIFTING_LIMIT => st.shifting.max_fraction = value,
             MRISPH_PARAM_MAX_CFL => st.max_cfl = value,
             MRISPH_PARAM_MAX_FALLBACK_FRACTION => st.max_fallback_fraction = value,
+            MRISPH_PARAM_SEPARATION_COEFFICIENT => st.shifting.separation_coefficient = value,
+            MRISPH_PARAM_SEPARATION_THRESHOLD => st.shifting.separation_threshold = value,
             other => {
                 return Err(Failure::invalid(format!(
                     "unknown parameter {other} (see the MRISPH_PARAM_* constants)"
@@ -422,6 +432,8 @@ pub unsafe extern "C" fn mrisph_solver_get_parameter(
             MRISPH_PARAM_SHIFTING_LIMIT => st.shifting.max_fraction,
             MRISPH_PARAM_MAX_CFL => st.max_cfl,
             MRISPH_PARAM_MAX_FALLBACK_FRACTION => st.max_fallback_fraction,
+            MRISPH_PARAM_SEPARATION_COEFFICIENT => st.shifting.separation_coefficient,
+            MRISPH_PARAM_SEPARATION_THRESHOLD => st.shifting.separation_threshold,
             other => {
                 return Err(Failure::invalid(format!(
                     "unknown parameter {other} (see the MRISPH_PARAM_* constants)"

@@ -183,6 +183,9 @@ pub fn save(solver: &Solver, threads: usize, path: &Path) -> Result<()> {
     ]);
     w.u64(sh.anti_clumping_exponent as i64 as u64);
     w.u8(rule_code(sh.rule));
+    w.u8(u8::from(sh.global_speed));
+    w.slice(&[sh.separation_coefficient, sh.separation_threshold]);
+    w.u8(u8::from(sh.correct_velocity));
     let o = &s.operators;
     w.slice(&[o.smoothing_ratio, o.max_condition]);
     w.u8(match o.weight {
@@ -314,6 +317,17 @@ pub fn load(path: &Path) -> Result<(Solver, usize)> {
         let sh = r.vec(4)?;
         let exponent = r.u64()? as i64 as i32;
         let shifting_rule = rule_of(r.u8()?)?;
+        let global_speed = match r.u8()? {
+            0 => false,
+            1 => true,
+            c => return Err(format!("unknown shifting speed code {c}")),
+        };
+        let separation = r.vec(2)?;
+        let correct_velocity = match r.u8()? {
+            0 => false,
+            1 => true,
+            c => return Err(format!("unknown velocity-correction code {c}")),
+        };
         let o = r.vec(2)?;
         let weight = match r.u8()? {
             0 => TaylorWeight::Paper,
@@ -337,6 +351,10 @@ pub fn load(path: &Path) -> Result<(Solver, usize)> {
                 max_fraction: sh[2],
                 anti_clumping_weight: sh[3],
                 anti_clumping_exponent: exponent,
+                global_speed,
+                separation_coefficient: separation[0],
+                separation_threshold: separation[1],
+                correct_velocity,
             },
             operators: OperatorSettings {
                 smoothing_ratio: o[0],
