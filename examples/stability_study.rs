@@ -44,6 +44,7 @@ fn main() {
     st.shifting.separation_coefficient = gamma;
     st.shifting.separation_threshold = beta;
     st.shifting.correct_velocity = correct;
+    st.hyperviscosity = num(11, "0");
     solver.set_settings(st).expect("settings");
     let dt = cfl * d_small;
     let steps = (t_end / dt).round() as usize;

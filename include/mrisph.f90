@@ -55,6 +55,7 @@ module mrisph
   integer(c_int), parameter, public :: MRISPH_PARAM_MAX_FALLBACK_FRACTION = 17
   integer(c_int), parameter, public :: MRISPH_PARAM_SEPARATION_COEFFICIENT = 18
   integer(c_int), parameter, public :: MRISPH_PARAM_SEPARATION_THRESHOLD = 19
+  integer(c_int), parameter, public :: MRISPH_PARAM_HYPERVISCOSITY = 20
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_MODE = 0
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_LARGE = 1
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_PAIR_MEAN = 2

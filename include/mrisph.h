@@ -277,6 +277,14 @@
 #define MRISPH_PARAM_SEPARATION_THRESHOLD 19
 
 /**
+ * Parameter: epsilon of the scale-selective velocity filter of the pair-mean modes (variable,
+ * hybrid), u <- u - epsilon L(L u) / L_ii^2 after each correction (default 0.01; in [0, 0.5];
+ * 0 switches it off). It outweighs a slight amplification of particle-scale modes by the
+ * pair-mean projection, which otherwise makes long runs blow up.
+ */
+#define MRISPH_PARAM_HYPERVISCOSITY 20
+
+/**
  * Smoothing-length choice: as the MR mode's table says.
  */
 #define MRISPH_SMOOTHING_MODE 0

@@ -119,6 +119,11 @@ impl PpeMatrix {
         self.diagonal.is_empty()
     }
 
+    /// The diagonal A_ii = -sum_j c_ij.
+    pub fn diagonal(&self) -> &[f64] {
+        &self.diagonal
+    }
+
     /// Stored off-diagonal non-zeros.
     pub fn nonzeros(&self) -> usize {
         self.values.len()

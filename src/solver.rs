@@ -49,6 +49,13 @@ pub struct SolverSettings {
     pub source_rule: Option<SmoothingRule>,
     /// Particle shifting.
     pub shifting: ShiftingSettings,
+    /// epsilon of a scale-selective velocity filter applied after the correction in modes whose
+    /// derivatives use the pair mean (variable, hybrid): u <- u - epsilon L(L u) / A_ii^2 with L
+    /// the derivative family's Laplacian. It damps particle-scale modes by about epsilon per
+    /// step and smooth fields by a factor (k h)^4 less. With pair-mean operators the discrete
+    /// projection amplifies some particle-scale modes by about 0.4 % per step; the filter
+    /// outweighs that (default 0.01; 0: off).
+    pub hyperviscosity: f64,
     /// The differential operators (smoothing ratio, weight, condition limit).
     pub operators: OperatorSettings,
     /// Largest CFL number dt |u*| / d a step may have (default 1: no particle may move more than
@@ -71,6 +78,7 @@ impl Default for SolverSettings {
             source_form: SourceForm::HighOrder,
             source_rule: None,
             shifting: ShiftingSettings::default(),
+            hyperviscosity: 0.01,
             operators: OperatorSettings::default(),
             max_cfl: 1.0,
             max_fallback_fraction: 0.1,
@@ -142,6 +150,12 @@ impl SolverSettings {
             )));
         }
         positive("CFL limit", self.max_cfl)?;
+        if !(self.hyperviscosity.is_finite() && (0.0..=0.5).contains(&self.hyperviscosity)) {
+            return Err(Error::InvalidArgument(format!(
+                "hyperviscosity {} must lie in [0, 0.5]",
+                self.hyperviscosity
+            )));
+        }
         if !(self.max_fallback_fraction.is_finite()
             && (0.0..=1.0).contains(&self.max_fallback_fraction))
         {
@@ -694,6 +708,19 @@ impl Solver {
         for i in 0..n {
             w.u_new[i] = w.u_star[i] - c * w.grad_p[2 * i];
             w.v_new[i] = w.v_star[i] - c * w.grad_p[2 * i + 1];
+        }
+        if s.hyperviscosity > 0.0 && derivative_rule == SmoothingRule::PairMean {
+            // The prediction's Laplacian buffers are free again here.
+            let eps = s.hyperviscosity;
+            for velocity in [&mut w.u_new, &mut w.v_new] {
+                w.derivative.laplacian(velocity, &mut w.lap_u);
+                w.derivative.laplacian(&w.lap_u, &mut w.lap_v);
+                for ((v, l2), d) in velocity.iter_mut().zip(&w.lap_v).zip(w.ppe.diagonal()) {
+                    if *d != 0.0 {
+                        *v -= eps * l2 / (d * d);
+                    }
+                }
+            }
         }
         {
             let (x, y) = w.star.positions_mut();

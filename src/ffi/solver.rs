@@ -66,6 +66,12 @@ pub const MRISPH_PARAM_SEPARATION_COEFFICIENT: c_int = 18;
 /// Parameter: beta of the close-pair separation (default 0.9; in [0, 1]).
 pub const MRISPH_PARAM_SEPARATION_THRESHOLD: c_int = 19;
 
+/// Parameter: epsilon of the scale-selective velocity filter of the pair-mean modes (variable,
+/// hybrid), u <- u - epsilon L(L u) / L_ii^2 after each correction (default 0.01; in [0, 0.5];
+/// 0 switches it off). It outweighs a slight amplification of particle-scale modes by the
+/// pair-mean projection, which otherwise makes long runs blow up.
+pub const MRISPH_PARAM_HYPERVISCOSITY: c_int = 20;
+
 /// Smoothing-length choice: as the MR mode's table says.
 pub const MRISPH_SMOOTHING_MODE: c_int = 0;
 /// Smoothing-length choice: h_large for every pair.
@@ -379,6 +385,7 @@ pub unsafe extern "C" fn mrisph_solver_set_parameter(
             MRISPH_PARAM_MAX_FALLBACK_FRACTION => st.max_fallback_fraction = value,
             MRISPH_PARAM_SEPARATION_COEFFICIENT => st.shifting.separation_coefficient = value,
             MRISPH_PARAM_SEPARATION_THRESHOLD => st.shifting.separation_threshold = value,
+            MRISPH_PARAM_HYPERVISCOSITY => st.hyperviscosity = value,
             other => {
                 return Err(Failure::invalid(format!(
                     "unknown parameter {other} (see the MRISPH_PARAM_* constants)"
@@ -434,6 +441,7 @@ pub unsafe extern "C" fn mrisph_solver_get_parameter(
             MRISPH_PARAM_MAX_FALLBACK_FRACTION => st.max_fallback_fraction,
             MRISPH_PARAM_SEPARATION_COEFFICIENT => st.shifting.separation_coefficient,
             MRISPH_PARAM_SEPARATION_THRESHOLD => st.shifting.separation_threshold,
+            MRISPH_PARAM_HYPERVISCOSITY => st.hyperviscosity,
             other => {
                 return Err(Failure::invalid(format!(
                     "unknown parameter {other} (see the MRISPH_PARAM_* constants)"

@@ -186,6 +186,7 @@ pub fn save(solver: &Solver, threads: usize, path: &Path) -> Result<()> {
     w.u8(u8::from(sh.global_speed));
     w.slice(&[sh.separation_coefficient, sh.separation_threshold]);
     w.u8(u8::from(sh.correct_velocity));
+    w.f64(s.hyperviscosity);
     let o = &s.operators;
     w.slice(&[o.smoothing_ratio, o.max_condition]);
     w.u8(match o.weight {
@@ -328,6 +329,7 @@ pub fn load(path: &Path) -> Result<(Solver, usize)> {
             1 => true,
             c => return Err(format!("unknown velocity-correction code {c}")),
         };
+        let hyperviscosity = r.f64()?;
         let o = r.vec(2)?;
         let weight = match r.u8()? {
             0 => TaylorWeight::Paper,
@@ -356,6 +358,7 @@ pub fn load(path: &Path) -> Result<(Solver, usize)> {
                 separation_threshold: separation[1],
                 correct_velocity,
             },
+            hyperviscosity,
             operators: OperatorSettings {
                 smoothing_ratio: o[0],
                 weight,
