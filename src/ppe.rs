@@ -48,6 +48,22 @@ pub struct PpeReport {
     pub worst: usize,
 }
 
+/// Buffers of a PPE solve, kept between steps so that a warm solver allocates nothing.
+#[derive(Default)]
+pub struct PpeWork {
+    residual: Vec<f64>,
+    krylov: Option<(usize, MemBuffer)>,
+}
+
+impl std::fmt::Debug for PpeWork {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PpeWork")
+            .field("residual", &self.residual.len())
+            .field("krylov_rows", &self.krylov.as_ref().map(|k| k.0))
+            .finish()
+    }
+}
+
 /// The PPE matrix in compressed rows with its diagonal and the constraint weights.
 #[derive(Debug, Default)]
 pub struct PpeMatrix {
@@ -162,8 +178,9 @@ impl PpeMatrix {
         p: &mut [f64],
         tolerance: f64,
         max_iterations: usize,
-        work: &mut Vec<f64>,
+        buffers: &mut PpeWork,
     ) -> PpeReport {
+        let work = &mut buffers.residual;
         let n = self.len();
         let mut report = PpeReport {
             nonzeros: self.nonzeros(),
@@ -194,9 +211,13 @@ impl PpeMatrix {
                 };
                 let op = Augmented(self);
                 let pre = Jacobi(self);
-                let req = bicgstab_scratch(&pre, &pre, &op, 1, Par::Seq);
-                let mut buffer = MemBuffer::new(req);
-                let stack = MemStack::new(&mut buffer);
+                // The scratch size depends only on n: reallocate when n changes.
+                if buffers.krylov.as_ref().map(|k| k.0) != Some(n) {
+                    let req = bicgstab_scratch(&pre, &pre, &op, 1, Par::Seq);
+                    buffers.krylov = Some((n, MemBuffer::new(req)));
+                }
+                let (_, buffer) = buffers.krylov.as_mut().expect("allocated above");
+                let stack = MemStack::new(buffer);
                 let result = bicgstab(
                     MatMut::from_column_major_slice_mut(p, n, 1),
                     IdentityPrecond { dim: n },

@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::mr::{MrMode, Operation, Smoothing, SmoothingRule};
 use crate::operators::{OperatorOrder, OperatorSettings, Stencils};
 use crate::particles::ParticleSet;
-use crate::ppe::{PpeMatrix, PpeSolverKind};
+use crate::ppe::{PpeMatrix, PpeSolverKind, PpeWork};
 use crate::shifting::{
     concentration_gradient, kernel_density, separate_close_pairs, ShiftingSettings,
 };
@@ -252,7 +252,7 @@ struct Workspace {
     grad_u: Vec<f64>,
     grad_v: Vec<f64>,
     density: Vec<f64>,
-    residual: Vec<f64>,
+    ppe_work: PpeWork,
 }
 
 /// Where a family of pairs/stencils comes from for an operation at r*.
@@ -676,7 +676,7 @@ impl Solver {
             &mut w.pressure,
             s.ppe_tolerance,
             s.ppe_max_iterations,
-            &mut w.residual,
+            &mut w.ppe_work,
         );
         let t3 = Instant::now();
         self.stats.times.ppe_solve += (t3 - t2).as_secs_f64();
