@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::mr::{Smoothing, SmoothingRule};
 use crate::parallel::{counts_to_offsets, for_each_row_mut};
-use crate::particles::ParticleSet;
+use crate::particles::{ParticleSet, PeriodicBox};
 
 /// One neighbour j of a particle i, with the separation x_ij = r_j - r_i (minimum image).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -34,7 +34,13 @@ pub struct NeighbourList {
     entries: Vec<Neighbour>,
     counts: Vec<usize>,
     grid: CellGrid,
+    /// One buffer per block of [`BLOCK`] particles, filled in a single parallel pass.
+    blocks: Vec<Vec<Neighbour>>,
+    block_offsets: Vec<usize>,
 }
+
+/// Particles per block of the single-pass build.
+const BLOCK: usize = 512;
 
 impl NeighbourList {
     /// An empty list; call [`NeighbourList::build`] to fill it.
@@ -68,21 +74,33 @@ impl NeighbourList {
         }
         self.grid.rebuild(particles, smoothing, rule)?;
         let grid = &self.grid;
-        self.counts.par_iter_mut().enumerate().for_each(|(i, c)| {
-            let mut count = 0;
-            grid.visit(particles, smoothing, rule, i, |_| count += 1);
-            *c = count;
-        });
-        counts_to_offsets(&self.counts, &mut self.offsets);
-        self.entries.resize(self.offsets[n], Neighbour::default());
-        let mut unit = vec![(); n];
-        for_each_row_mut(&self.offsets, &mut self.entries, &mut unit, &|i, row, _| {
-            let mut k = 0;
-            grid.visit(particles, smoothing, rule, i, |nb| {
-                row[k] = nb;
-                k += 1;
+        // One pass: each block of particles appends its lists to its own buffer (kept between
+        // builds), then the buffers are copied into place.
+        let blocks = n.div_ceil(BLOCK);
+        self.blocks.resize_with(blocks, Vec::new);
+        self.blocks
+            .par_iter_mut()
+            .zip(self.counts.par_chunks_mut(BLOCK))
+            .enumerate()
+            .for_each(|(b, (buffer, counts))| {
+                buffer.clear();
+                for (k, count) in counts.iter_mut().enumerate() {
+                    let before = buffer.len();
+                    grid.visit(particles, smoothing, rule, b * BLOCK + k, |nb| buffer.push(nb));
+                    *count = buffer.len() - before;
+                }
             });
-        });
+        counts_to_offsets(&self.counts, &mut self.offsets);
+        self.block_offsets.clear();
+        self.block_offsets
+            .extend((0..=blocks).map(|b| self.offsets[(b * BLOCK).min(n)]));
+        self.entries.resize(self.offsets[n], Neighbour::default());
+        for_each_row_mut(
+            &self.block_offsets,
+            &mut self.entries,
+            &mut self.blocks[..blocks],
+            &|_, row, buffer| row.copy_from_slice(buffer),
+        );
         Ok(())
     }
 
@@ -123,15 +141,77 @@ impl NeighbourList {
     }
 }
 
-/// A uniform grid of cells holding particle indices (counting sort, rebuilt each time).
+/// Visits the neighbours of a particle at the particles' current positions (for kernel sums and
+/// list-free operators).
+pub trait PairVisitor: Sync {
+    /// Calls `f` for each neighbour of particle i, in a fixed order.
+    fn visit<G: FnMut(Neighbour)>(&self, i: usize, f: G);
+}
+
+/// The pairs of a [`NeighbourList`] built at nearby positions, with the separations recomputed
+/// at the current ones (pairs that moved apart stay listed; kernels vanish beyond their support).
+#[derive(Debug, Clone, Copy)]
+pub struct ListPairs<'a> {
+    /// The lists.
+    pub list: &'a NeighbourList,
+    /// The particles at their current positions.
+    pub particles: &'a ParticleSet,
+}
+
+impl PairVisitor for ListPairs<'_> {
+    #[inline]
+    fn visit<G: FnMut(Neighbour)>(&self, i: usize, mut f: G) {
+        for nb in self.list.of(i) {
+            let [dx, dy] = self.particles.separation(i, nb.j);
+            let r = (dx * dx + dy * dy).sqrt();
+            f(Neighbour { j: nb.j, dx, dy, r });
+        }
+    }
+}
+
+/// The exact pairs of a [`CellGrid`] built at the current positions.
+#[derive(Debug, Clone, Copy)]
+pub struct GridPairs<'a> {
+    /// The grid (built for `rule` at the particles' current positions).
+    pub grid: &'a CellGrid,
+    /// The particles.
+    pub particles: &'a ParticleSet,
+    /// Their smoothing lengths.
+    pub smoothing: &'a Smoothing,
+    /// The smoothing rule of the pairs.
+    pub rule: SmoothingRule,
+}
+
+impl PairVisitor for GridPairs<'_> {
+    #[inline]
+    fn visit<G: FnMut(Neighbour)>(&self, i: usize, f: G) {
+        self.grid
+            .visit(self.particles, self.smoothing, self.rule, i, f);
+    }
+}
+
+/// A particle as stored in its cell: raw coordinates, smoothing length and index.
+#[derive(Debug, Clone, Copy, Default)]
+struct CellEntry {
+    x: f64,
+    y: f64,
+    h: f64,
+    j: usize,
+}
+
+/// A uniform grid of cells holding copies of the particles in cell order (counting sort,
+/// rebuilt for each set of positions), for neighbour lists and for list-free passes.
 #[derive(Debug, Clone, Default)]
-struct CellGrid {
+pub struct CellGrid {
+    rule: Option<SmoothingRule>,
     origin: [f64; 2],
     cell_size: [f64; 2],
     cells: [usize; 2],
-    periodic: bool,
+    periodic: Option<PeriodicBox>,
     cell_start: Vec<usize>,
-    cell_particles: Vec<usize>,
+    entries: Vec<CellEntry>,
+    /// Each particle's position relative to the origin (wrapped into the box when periodic).
+    local: Vec<[f64; 2]>,
     particle_cell: Vec<[usize; 2]>,
     fill: Vec<usize>,
 }
@@ -139,8 +219,19 @@ struct CellGrid {
 /// Upper bound on cells per particle before the cells are made larger (sparse sets).
 const MAX_CELLS_PER_PARTICLE: usize = 4;
 
+/// Cells per smallest cut-off: finer cells let the scan follow the circle of each particle.
+const CELLS_PER_CUTOFF: f64 = 2.0;
+
 impl CellGrid {
-    fn rebuild(
+    /// An empty grid; call [`CellGrid::rebuild`].
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Sorts the particles into cells for pairs under `rule` (reusing the buffers).
+    ///
+    /// Fails when a periodic box is too small for the largest cut-off.
+    pub fn rebuild(
         &mut self,
         particles: &ParticleSet,
         smoothing: &Smoothing,
@@ -172,14 +263,16 @@ impl CellGrid {
                 (lo, [hi[0] - lo[0], hi[1] - lo[1]])
             }
         };
-        self.periodic = particles.periodic().is_some();
+        self.rule = Some(rule);
+        self.periodic = particles.periodic().copied();
+        let periodic = self.periodic.is_some();
         self.origin = origin;
         let max_cells = (MAX_CELLS_PER_PARTICLE * n).max(64);
-        let mut size = min_cut;
+        let mut size = min_cut / CELLS_PER_CUTOFF;
         loop {
             let cells = [0, 1].map(|d| {
                 let c = (extent[d] / size).floor();
-                if self.periodic {
+                if periodic {
                     (c as usize).max(1)
                 } else {
                     c as usize + 1
@@ -187,7 +280,7 @@ impl CellGrid {
             });
             if cells[0].saturating_mul(cells[1]) <= max_cells {
                 self.cells = cells;
-                self.cell_size = if self.periodic {
+                self.cell_size = if periodic {
                     [extent[0] / cells[0] as f64, extent[1] / cells[1] as f64]
                 } else {
                     [size, size]
@@ -200,56 +293,72 @@ impl CellGrid {
         self.cell_start.clear();
         self.cell_start.resize(ncell + 1, 0);
         self.particle_cell.clear();
-        let periodic = particles.periodic().copied();
+        self.local.clear();
         for i in 0..n {
             let (mut x, mut y) = (particles.x()[i], particles.y()[i]);
-            if let Some(b) = &periodic {
+            if let Some(b) = &self.periodic {
                 x = b.wrap(x, 0);
                 y = b.wrap(y, 1);
             }
+            let (lx, ly) = (x - origin[0], y - origin[1]);
             let c = [
-                (((x - origin[0]) / self.cell_size[0]).floor().max(0.0) as usize)
-                    .min(self.cells[0] - 1),
-                (((y - origin[1]) / self.cell_size[1]).floor().max(0.0) as usize)
-                    .min(self.cells[1] - 1),
+                ((lx / self.cell_size[0]).floor().max(0.0) as usize).min(self.cells[0] - 1),
+                ((ly / self.cell_size[1]).floor().max(0.0) as usize).min(self.cells[1] - 1),
             ];
+            self.local.push([lx, ly]);
             self.particle_cell.push(c);
             self.cell_start[c[1] * self.cells[0] + c[0] + 1] += 1;
         }
         for c in 0..ncell {
             self.cell_start[c + 1] += self.cell_start[c];
         }
-        self.cell_particles.clear();
-        self.cell_particles.resize(n, 0);
+        self.entries.clear();
+        self.entries.resize(n, CellEntry::default());
         self.fill.clear();
         self.fill.extend_from_slice(&self.cell_start[..ncell]);
+        let (xs, ys, h) = (particles.x(), particles.y(), smoothing.h());
         for (i, c) in self.particle_cell.iter().enumerate() {
             let cell = c[1] * self.cells[0] + c[0];
-            self.cell_particles[self.fill[cell]] = i;
+            self.entries[self.fill[cell]] = CellEntry {
+                x: xs[i],
+                y: ys[i],
+                h: h[i],
+                j: i,
+            };
             self.fill[cell] += 1;
         }
         Ok(())
     }
 
-    /// The cell indices to scan along one direction around cell `c` with `reach` cells each side.
+    /// The rule the grid was built for.
+    pub fn rule(&self) -> Option<SmoothingRule> {
+        self.rule
+    }
+
+    /// The range of cell indices along direction `d` whose cells come closer than `reach` to
+    /// local coordinate `at` (unwrapped; a full turn of a periodic row is returned as 0..n-1).
     #[inline]
-    fn scan_range(&self, c: usize, reach: usize, d: usize) -> (isize, isize) {
+    fn span(&self, at: f64, reach: f64, d: usize) -> (isize, isize) {
         let n = self.cells[d] as isize;
-        let (c, reach) = (c as isize, reach as isize);
-        if self.periodic {
-            if 2 * reach + 1 >= n {
+        let inv = 1.0 / self.cell_size[d];
+        let lo = ((at - reach) * inv).floor() as isize;
+        let hi = ((at + reach) * inv).floor() as isize;
+        if self.periodic.is_some() {
+            if hi - lo + 1 >= n {
                 (0, n - 1)
             } else {
-                (c - reach, c + reach)
+                (lo, hi)
             }
         } else {
-            ((c - reach).max(0), (c + reach).min(n - 1))
+            (lo.max(0), hi.min(n - 1))
         }
     }
 
-    /// Calls `visit` for every neighbour of particle i, in a fixed order.
+    /// Calls `visit` for every neighbour of particle i (r_ij < 2 h_ij under the grid's rule),
+    /// in a fixed order: cell rows bottom to top, cells left to right, particles in a cell by
+    /// index. Only the cells the circle of i's largest cut-off touches are scanned.
     #[inline]
-    fn visit<F: FnMut(Neighbour)>(
+    pub fn visit<F: FnMut(Neighbour)>(
         &self,
         particles: &ParticleSet,
         smoothing: &Smoothing,
@@ -257,32 +366,68 @@ impl CellGrid {
         i: usize,
         mut visit: F,
     ) {
-        let reach_len = smoothing.max_cutoff_of(rule, i);
-        let ci = self.particle_cell[i];
-        let reach = [0, 1].map(|d| (reach_len / self.cell_size[d]).ceil() as usize);
-        let (x0, x1) = self.scan_range(ci[0], reach[0], 0);
-        let (y0, y1) = self.scan_range(ci[1], reach[1], 1);
+        debug_assert_eq!(self.rule, Some(rule), "grid built for another rule");
+        let reach = smoothing.max_cutoff_of(rule, i);
+        let [lx, ly] = self.local[i];
+        let (y0, y1) = self.span(ly, reach, 1);
         let (nx, ny) = (self.cells[0] as isize, self.cells[1] as isize);
-        let (xs, ys) = (particles.x(), particles.y());
-        let (xi, yi) = (xs[i], ys[i]);
-        let periodic = particles.periodic();
-        for cy in y0..=y1 {
-            let cy = cy.rem_euclid(ny) as usize;
-            for cx in x0..=x1 {
-                let cx = cx.rem_euclid(nx) as usize;
-                let cell = cy * self.cells[0] + cx;
-                for &j in &self.cell_particles[self.cell_start[cell]..self.cell_start[cell + 1]] {
-                    if j == i {
+        let (xi, yi) = (particles.x()[i], particles.y()[i]);
+        let hi = smoothing.h()[i];
+        let large_cut = 2.0 * smoothing.h_large();
+        // Squared cut-offs carry a small margin so that the exact test r < cut decides.
+        let margin = 1.0 + 1e-12;
+        let periodic = self.periodic.as_ref();
+        let cy = self.cell_size[1];
+        for row in y0..=y1 {
+            // The vertical gap between i and the row's cells bounds the row's reach.
+            let bottom = row as f64 * cy;
+            let gap = if ly < bottom {
+                bottom - ly
+            } else if ly > bottom + cy {
+                ly - bottom - cy
+            } else {
+                0.0
+            };
+            if gap >= reach {
+                continue;
+            }
+            let half = (reach * reach - gap * gap).sqrt();
+            let (x0, x1) = self.span(lx, half, 0);
+            let base = row.rem_euclid(ny) as usize * self.cells[0];
+            // The scanned cells as up to two contiguous runs of the row (a periodic row wraps),
+            // in the order of the unwrapped cell index.
+            let runs = if x0 < 0 {
+                [(x0 + nx, nx - 1), (0, x1)]
+            } else if x1 >= nx {
+                [(x0, nx - 1), (0, x1 - nx)]
+            } else {
+                [(x0, x1), (1, 0)]
+            };
+            for (a, b) in runs {
+                if a > b {
+                    continue;
+                }
+                let (from, to) = (base + a as usize, base + b as usize);
+                for e in &self.entries[self.cell_start[from]..self.cell_start[to + 1]] {
+                    if e.j == i {
                         continue;
                     }
-                    let (mut dx, mut dy) = (xs[j] - xi, ys[j] - yi);
+                    let (mut dx, mut dy) = (e.x - xi, e.y - yi);
                     if let Some(b) = periodic {
                         dx = b.minimum_image(dx, 0);
                         dy = b.minimum_image(dy, 1);
                     }
-                    let r = (dx * dx + dy * dy).sqrt();
-                    if r < smoothing.cutoff(rule, i, j) {
-                        visit(Neighbour { j, dx, dy, r });
+                    let cut = match rule {
+                        SmoothingRule::Large => large_cut,
+                        SmoothingRule::PairMean => hi + e.h,
+                    };
+                    let r2 = dx * dx + dy * dy;
+                    if r2 >= cut * cut * margin {
+                        continue;
+                    }
+                    let r = r2.sqrt();
+                    if r < cut {
+                        visit(Neighbour { j: e.j, dx, dy, r });
                     }
                 }
             }

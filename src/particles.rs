@@ -46,7 +46,13 @@ impl PeriodicBox {
     #[inline]
     pub fn minimum_image(&self, delta: f64, dim: usize) -> f64 {
         let l = self.max[dim] - self.min[dim];
-        delta - l * (delta / l).round()
+        // Most pairs do not cross the box: skip the rounding (a library call on baseline x86-64)
+        // for them. Below half a box length `round` gives 0 anyway.
+        if delta.abs() < 0.5 * l {
+            delta
+        } else {
+            delta - l * (delta / l).round()
+        }
     }
 
     /// A coordinate wrapped into [min, max) along direction `dim`.

@@ -20,7 +20,7 @@ use faer::sparse::{SparseColMat, Triplet};
 use faer::{Conj, MatMut, MatRef, Par};
 use rayon::prelude::*;
 
-use crate::operators::Stencils;
+use crate::operators::{Stencils, BLOCK};
 
 /// The linear solver of the PPE.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -29,6 +29,19 @@ pub enum PpeSolverKind {
     BiCgStabJacobi,
     /// Sparse LU (faer) of the bordered system; direct, exact to round-off, more memory.
     SparseLu,
+}
+
+impl PpeSolverKind {
+    /// Every solver.
+    pub const ALL: [PpeSolverKind; 2] = [PpeSolverKind::BiCgStabJacobi, PpeSolverKind::SparseLu];
+
+    /// A short lower-case name ("jacobi", "lu").
+    pub fn name(self) -> &'static str {
+        match self {
+            PpeSolverKind::BiCgStabJacobi => "jacobi",
+            PpeSolverKind::SparseLu => "lu",
+        }
+    }
 }
 
 /// Outcome of one PPE solve.
@@ -64,12 +77,20 @@ impl std::fmt::Debug for PpeWork {
     }
 }
 
-/// The PPE matrix in compressed rows with its diagonal and the constraint weights.
+/// One block of consecutive rows of the PPE matrix (the blocks of the stencils it comes from).
+#[derive(Debug, Default)]
+struct RowBlock {
+    /// Row offsets within the block.
+    offsets: Vec<usize>,
+    columns: Vec<u32>,
+    values: Vec<f64>,
+}
+
+/// The PPE matrix: off-diagonal rows in blocks of consecutive particles, the diagonal, and the
+/// constraint weights.
 #[derive(Debug, Default)]
 pub struct PpeMatrix {
-    offsets: Vec<usize>,
-    columns: Vec<usize>,
-    values: Vec<f64>,
+    blocks: Vec<RowBlock>,
     diagonal: Vec<f64>,
     weights: Vec<f64>,
     shift: f64,
@@ -85,29 +106,30 @@ impl PpeMatrix {
     /// Assembles A from the Laplacian rows of `stencils`, with `volumes` as constraint weights.
     pub fn assemble(&mut self, stencils: &Stencils, volumes: &[f64]) {
         let n = stencils.len();
-        let nl = stencils.neighbours();
-        self.offsets.clear();
-        self.offsets.extend_from_slice(nl.offsets());
-        self.columns.clear();
-        self.columns.extend(nl.entries().iter().map(|e| e.j));
-        self.values.clear();
-        self.values.resize(nl.pair_count(), 0.0);
         self.diagonal.clear();
         self.diagonal.resize(n, 0.0);
-        crate::parallel::for_each_row_mut(
-            nl.offsets(),
-            &mut self.values,
-            &mut self.diagonal,
-            &|i, row, diag| {
-                let (_, c) = stencils.row(i);
-                let mut sum = 0.0;
-                for (v, c) in row.iter_mut().zip(c) {
-                    *v = c[2] + c[4];
-                    sum += *v;
+        self.blocks
+            .resize_with(stencils.block_count(), RowBlock::default);
+        self.blocks
+            .par_iter_mut()
+            .zip(self.diagonal.par_chunks_mut(BLOCK))
+            .enumerate()
+            .for_each(|(b, (block, diagonal))| {
+                let (offsets, columns, coefficients) = stencils.block(b);
+                block.offsets.clear();
+                block.offsets.extend_from_slice(offsets);
+                block.columns.clear();
+                block.columns.extend_from_slice(columns);
+                block.values.clear();
+                block
+                    .values
+                    .extend(coefficients.iter().map(|c| c[2] + c[4]));
+                for (k, d) in diagonal.iter_mut().enumerate() {
+                    *d = -block.values[offsets[k]..offsets[k + 1]]
+                        .iter()
+                        .sum::<f64>();
                 }
-                *diag = -sum;
-            },
-        );
+            });
         let total: f64 = volumes.iter().sum();
         self.weights.clear();
         self.weights.extend(volumes.iter().map(|v| v / total));
@@ -142,19 +164,25 @@ impl PpeMatrix {
 
     /// Stored off-diagonal non-zeros.
     pub fn nonzeros(&self) -> usize {
-        self.values.len()
+        self.blocks.iter().map(|b| b.values.len()).sum()
     }
 
     /// y = A x (the singular operator itself).
     pub fn multiply(&self, x: &[f64], y: &mut [f64]) {
-        y.par_iter_mut().enumerate().for_each(|(i, yi)| {
-            let (lo, hi) = (self.offsets[i], self.offsets[i + 1]);
-            let mut s = self.diagonal[i] * x[i];
-            for k in lo..hi {
-                s += self.values[k] * x[self.columns[k]];
-            }
-            *yi = s;
-        });
+        y.par_chunks_mut(BLOCK)
+            .zip(self.blocks.par_iter())
+            .enumerate()
+            .for_each(|(b, (y, block))| {
+                let first = b * BLOCK;
+                for (k, yk) in y.iter_mut().enumerate() {
+                    let i = first + k;
+                    let mut s = self.diagonal[i] * x[i];
+                    for m in block.offsets[k]..block.offsets[k + 1] {
+                        s += block.values[m] * x[block.columns[m] as usize];
+                    }
+                    *yk = s;
+                }
+            });
     }
 
     /// w . x, summed in a fixed order.
@@ -289,9 +317,11 @@ impl PpeMatrix {
         let row_scale = s * n as f64;
         let mut triplets = Vec::with_capacity(self.nonzeros() + 3 * n);
         for i in 0..n {
+            let block = &self.blocks[i / BLOCK];
+            let k = i % BLOCK;
             triplets.push(Triplet::new(i, i, self.diagonal[i]));
-            for k in self.offsets[i]..self.offsets[i + 1] {
-                triplets.push(Triplet::new(i, self.columns[k], self.values[k]));
+            for m in block.offsets[k]..block.offsets[k + 1] {
+                triplets.push(Triplet::new(i, block.columns[m] as usize, block.values[m]));
             }
             triplets.push(Triplet::new(i, n, s));
             triplets.push(Triplet::new(n, i, row_scale * self.weights[i]));

@@ -9,7 +9,7 @@ use rayon::prelude::*;
 
 use crate::kernel::{dw_dr_over_r, w};
 use crate::mr::{Smoothing, SmoothingRule};
-use crate::neighbours::NeighbourList;
+use crate::neighbours::PairVisitor;
 use crate::particles::ParticleSet;
 
 /// Settings of particle shifting, with documented defaults.
@@ -65,14 +65,13 @@ impl Default for ShiftingSettings {
 }
 
 /// The concentration gradient grad C_i of every particle, at the particles' current positions,
-/// over the pairs of `pairs` (a list built for `rule` at nearby positions; separations are
-/// recomputed, pairs that moved out of range contribute zero through the kernel's support).
-#[allow(clippy::too_many_arguments)]
+/// over the pairs `pairs` visits for `rule` (pairs out of range contribute zero through the
+/// kernel's support).
 pub fn concentration_gradient(
     particles: &ParticleSet,
     smoothing: &Smoothing,
     rule: SmoothingRule,
-    pairs: &NeighbourList,
+    pairs: &impl PairVisitor,
     settings: &ShiftingSettings,
     out: &mut [f64],
 ) {
@@ -83,22 +82,31 @@ pub fn concentration_gradient(
     );
     out.par_chunks_mut(2).enumerate().for_each(|(i, g)| {
         let (mut gx, mut gy) = (0.0, 0.0);
-        for nb in pairs.of(i) {
+        // The reference kernel value depends on the pair only through h_ij.
+        let mut reference = (f64::NAN, 0.0);
+        pairs.visit(i, |nb| {
             let j = nb.j;
-            let [dx, dy] = particles.separation(i, j);
-            let r = (dx * dx + dy * dy).sqrt();
             let h = smoothing.pair(rule, i, j);
-            let wij = w(r, h);
+            let wij = w(nb.r, h);
             if wij == 0.0 {
-                continue;
+                return;
             }
-            let w_ref = w(spacing[i], h);
-            let factor = 1.0 + r_ac * (wij / w_ref).powi(n_ac);
+            if reference.0 != h {
+                reference = (h, w(spacing[i], h));
+            }
+            let ratio = wij / reference.1;
+            let power = if n_ac == 4 {
+                let r2 = ratio * ratio;
+                r2 * r2
+            } else {
+                ratio.powi(n_ac)
+            };
+            let factor = 1.0 + r_ac * power;
             // grad_i W_ij = dW/dr (r_i - r_j) / r = -(dW/dr / r) x_ij.
-            let f = -spacing[j] * spacing[j] * factor * dw_dr_over_r(r, h);
-            gx += f * dx;
-            gy += f * dy;
-        }
+            let f = -spacing[j] * spacing[j] * factor * dw_dr_over_r(nb.r, h);
+            gx += f * nb.dx;
+            gy += f * nb.dy;
+        });
         g[0] = gx;
         g[1] = gy;
     });
@@ -109,7 +117,7 @@ pub fn concentration_gradient(
 /// particle i moves by -gamma (beta s_ij - r_ij) V_j / (V_i + V_j) along x_ij / r_ij.
 pub fn separate_close_pairs(
     particles: &ParticleSet,
-    pairs: &NeighbourList,
+    pairs: &impl PairVisitor,
     gamma: f64,
     beta: f64,
     out: &mut [f64],
@@ -117,19 +125,18 @@ pub fn separate_close_pairs(
     let spacing = particles.spacing();
     out.par_chunks_mut(2).enumerate().for_each(|(i, o)| {
         let vi = spacing[i] * spacing[i];
-        for nb in pairs.of(i) {
+        pairs.visit(i, |nb| {
             let j = nb.j;
-            let [dx, dy] = particles.separation(i, j);
-            let r = (dx * dx + dy * dy).sqrt();
+            let r = nb.r;
             let target = beta * 0.5 * (spacing[i] + spacing[j]);
             if r >= target || r == 0.0 {
-                continue;
+                return;
             }
             let vj = spacing[j] * spacing[j];
             let push = gamma * (target - r) * vj / (vi + vj) / r;
-            o[0] -= push * dx;
-            o[1] -= push * dy;
-        }
+            o[0] -= push * nb.dx;
+            o[1] -= push * nb.dy;
+        });
     });
 }
 
@@ -139,18 +146,16 @@ pub fn kernel_density(
     particles: &ParticleSet,
     smoothing: &Smoothing,
     rule: SmoothingRule,
-    pairs: &NeighbourList,
+    pairs: &impl PairVisitor,
     rho0: f64,
     out: &mut [f64],
 ) {
     let spacing = particles.spacing();
     out.par_iter_mut().enumerate().for_each(|(i, rho)| {
         let mut sum = spacing[i] * spacing[i] * w(0.0, smoothing.pair(rule, i, i));
-        for nb in pairs.of(i) {
-            let [dx, dy] = particles.separation(i, nb.j);
-            let r = (dx * dx + dy * dy).sqrt();
-            sum += spacing[nb.j] * spacing[nb.j] * w(r, smoothing.pair(rule, i, nb.j));
-        }
+        pairs.visit(i, |nb| {
+            sum += spacing[nb.j] * spacing[nb.j] * w(nb.r, smoothing.pair(rule, i, nb.j));
+        });
         *rho = rho0 * sum;
     });
 }
@@ -158,6 +163,7 @@ pub fn kernel_density(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::neighbours::{ListPairs, NeighbourList};
     use crate::particles::PeriodicBox;
 
     fn lattice(n: usize, d: f64) -> ParticleSet {
@@ -184,13 +190,13 @@ mod tests {
         nl.build(&p, &s, SmoothingRule::PairMean).unwrap();
         let settings = ShiftingSettings::default();
         let mut g = vec![0.0; 800];
-        concentration_gradient(&p, &s, SmoothingRule::PairMean, &nl, &settings, &mut g);
+        concentration_gradient(&p, &s, SmoothingRule::PairMean, &ListPairs { list: &nl, particles: &p }, &settings, &mut g);
         assert!(
             g.iter().all(|v| v.abs() < 1e-9),
             "lattice gradient not zero"
         );
         let mut rho = vec![0.0; 400];
-        kernel_density(&p, &s, SmoothingRule::PairMean, &nl, 1000.0, &mut rho);
+        kernel_density(&p, &s, SmoothingRule::PairMean, &ListPairs { list: &nl, particles: &p }, 1000.0, &mut rho);
         // Independent reference: the kernel summed over the infinite lattice (about 1 % above
         // rho0 for Wendland C2 at k = 1.3).
         let (d, h) = (0.05, 1.3 * 0.05);
@@ -210,7 +216,7 @@ mod tests {
         // Move particle 210 towards +x: its gradient points to +x (denser there), so the shift
         // -D grad C moves it back.
         p.positions_mut().0[210] += 0.01;
-        concentration_gradient(&p, &s, SmoothingRule::PairMean, &nl, &settings, &mut g);
+        concentration_gradient(&p, &s, SmoothingRule::PairMean, &ListPairs { list: &nl, particles: &p }, &settings, &mut g);
         assert!(g[2 * 210] > 0.0 && g[2 * 210 + 1].abs() < 1e-9);
     }
 }

@@ -11,7 +11,10 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::mr::{MrMode, Operation, Smoothing, SmoothingRule};
-use crate::operators::{OperatorOrder, OperatorSettings, Stencils};
+use crate::neighbours::{CellGrid, GridPairs};
+use crate::operators::{
+    fused_derivatives, FallbackReport, OperatorOrder, OperatorSettings, StencilLevel, Stencils,
+};
 use crate::particles::ParticleSet;
 use crate::ppe::{PpeMatrix, PpeSolverKind, PpeWork};
 use crate::shifting::{
@@ -230,10 +233,15 @@ pub struct SolverStats {
 #[derive(Debug, Default)]
 struct Workspace {
     star: ParticleSet,
-    viscous: Stencils,
     derivative: Stencils,
+    /// Zeroth-order source stencils (the kernel-gradient source option only).
     source: Stencils,
-    kernel_sums: Stencils,
+    /// The cell grid of the list-free passes (viscous term, source, kernel sums).
+    grid: CellGrid,
+    /// A second grid, for the pair-mean terms of shifting.
+    grid_own: CellGrid,
+    fused_rows: Vec<(StencilLevel, f64)>,
+    lap_uv: Vec<f64>,
     ppe: PpeMatrix,
     volumes: Vec<f64>,
     lap_u: Vec<f64>,
@@ -255,12 +263,21 @@ struct Workspace {
     ppe_work: PpeWork,
 }
 
-/// Where a family of pairs/stencils comes from for an operation at r*.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Family {
-    Derivative,
-    Source,
-    KernelSums,
+/// The pairs for `rule` at the current positions of `particles`, from `grid` rebuilt for them
+/// (a grid scan costs less than re-reading stored lists with recomputed separations).
+fn kernel_pairs<'a>(
+    rule: SmoothingRule,
+    grid: &'a mut CellGrid,
+    particles: &'a ParticleSet,
+    smoothing: &'a Smoothing,
+) -> Result<GridPairs<'a>> {
+    grid.rebuild(particles, smoothing, rule)?;
+    Ok(GridPairs {
+        grid,
+        particles,
+        smoothing,
+        rule,
+    })
 }
 
 /// An ISPH solver over one particle set.
@@ -517,6 +534,7 @@ impl Solver {
         }
         for buffer in [
             &mut w.grad_p,
+            &mut w.lap_uv,
             &mut w.grad_c,
             &mut w.grad_c_own,
             &mut w.grad_u,
@@ -531,19 +549,29 @@ impl Solver {
         // 1. Prediction at r^n.
         let t0 = Instant::now();
         if s.viscosity > 0.0 {
-            w.viscous.build(
+            // The viscous Laplacians are used once: fitted list-free on a grid at r^n.
+            w.grid
+                .rebuild(&self.particles, smoothing, viscous_rule)?;
+            let pairs = GridPairs {
+                grid: &w.grid,
+                particles: &self.particles,
+                smoothing,
+                rule: viscous_rule,
+            };
+            fused_derivatives(
                 &self.particles,
                 smoothing,
                 viscous_rule,
-                OperatorOrder::High,
                 &s.operators,
-            )?;
-            w.viscous.laplacian(&self.u, &mut w.lap_u);
-            w.viscous.laplacian(&self.v, &mut w.lap_v);
-            self.stats.last_rules[Operation::Viscosity.index()] = w.viscous.neighbours().rule();
+                &pairs,
+                [&self.u, &self.v],
+                |d| [d[0][2] + d[0][4], d[1][2] + d[1][4]],
+                &mut w.lap_uv,
+                &mut w.fused_rows,
+            );
+            self.stats.last_rules[Operation::Viscosity.index()] = Some(viscous_rule);
         } else {
-            w.lap_u.fill(0.0);
-            w.lap_v.fill(0.0);
+            w.lap_uv.fill(0.0);
             self.stats.last_rules[Operation::Viscosity.index()] = None;
         }
         let (nu, [gx, gy]) = (s.viscosity, s.gravity);
@@ -552,8 +580,8 @@ impl Solver {
             .zip(w.v_star.par_iter_mut())
             .enumerate()
             .for_each(|(i, (us, vs))| {
-                *us = self.u[i] + dt * (nu * w.lap_u[i] + gx);
-                *vs = self.v[i] + dt * (nu * w.lap_v[i] + gy);
+                *us = self.u[i] + dt * (nu * w.lap_uv[2 * i] + gx);
+                *vs = self.v[i] + dt * (nu * w.lap_uv[2 * i + 1] + gy);
             });
         if w.star.len() != n {
             w.star = self.particles.clone();
@@ -594,22 +622,44 @@ impl Solver {
             OperatorOrder::High,
             &s.operators,
         )?;
-        let mut fallbacks = w.derivative.fallbacks().total();
-        let source_family =
-            if source_rule == derivative_rule && s.source_form == SourceForm::HighOrder {
-                Family::Derivative
-            } else {
-                let order = match s.source_form {
-                    SourceForm::HighOrder => OperatorOrder::High,
-                    SourceForm::KernelGradient => OperatorOrder::Zeroth,
-                };
-                w.source
-                    .build(&w.star, smoothing, source_rule, order, &s.operators)?;
-                fallbacks = fallbacks.max(w.source.fallbacks().total());
-                Family::Source
+        let derivative_report = w.derivative.fallbacks();
+        let mut source_report = FallbackReport::default();
+        if source_rule == derivative_rule && s.source_form == SourceForm::HighOrder {
+            w.derivative
+                .divergence(&w.u_star, &w.v_star, &mut w.divergence);
+        } else if s.source_form == SourceForm::HighOrder {
+            // The source's divergence is used once: fitted list-free on a grid at r*.
+            w.grid.rebuild(&w.star, smoothing, source_rule)?;
+            let pairs = GridPairs {
+                grid: &w.grid,
+                particles: &w.star,
+                smoothing,
+                rule: source_rule,
             };
-        // Pairs for the kernel sums (shifting, density): only two rules exist, and the derivative
-        // family covers one; the other comes from the source family or a list of its own.
+            source_report = fused_derivatives(
+                &w.star,
+                smoothing,
+                source_rule,
+                &s.operators,
+                &pairs,
+                [&w.u_star, &w.v_star],
+                |d| [d[0][0] + d[1][1]],
+                &mut w.divergence,
+                &mut w.fused_rows,
+            );
+        } else {
+            w.source.build(
+                &w.star,
+                smoothing,
+                source_rule,
+                OperatorOrder::Zeroth,
+                &s.operators,
+            )?;
+            w.source
+                .divergence(&w.u_star, &w.v_star, &mut w.divergence);
+        }
+        self.stats.last_rules[Operation::PpeSource.index()] = Some(source_rule);
+        let fallbacks = derivative_report.total().max(source_report.total());
         let sh = s.shifting;
         // The own-scale term serves modes whose derivatives use the pair mean while shifting runs
         // on h_large (the hybrid mode); elsewhere the main term already works on that scale or
@@ -618,41 +668,14 @@ impl Solver {
             shifting_rule == SmoothingRule::Large && derivative_rule == SmoothingRule::PairMean;
         let own_scale = sh.own_scale_coefficient > 0.0 && own_scale_modes;
         let separation = sh.separation_coefficient > 0.0 && own_scale_modes;
-        let other_rule = match derivative_rule {
-            SmoothingRule::Large => SmoothingRule::PairMean,
-            SmoothingRule::PairMean => SmoothingRule::Large,
-        };
-        let other_needed = [shifting_rule, density_rule].contains(&other_rule)
-            || ((own_scale || separation) && other_rule == SmoothingRule::PairMean);
-        let other_family = if source_family == Family::Source && source_rule == other_rule {
-            Family::Source
-        } else {
-            if other_needed {
-                w.kernel_sums
-                    .build_neighbours(&w.star, smoothing, other_rule)?;
-            }
-            Family::KernelSums
-        };
-        {
-            let source = match source_family {
-                Family::Derivative => &w.derivative,
-                _ => &w.source,
-            };
-            source.divergence(&w.u_star, &w.v_star, &mut w.divergence);
-            self.stats.last_rules[Operation::PpeSource.index()] = source.neighbours().rule();
-        }
         // lap p = (rho0 / dt) div u*  (Drho/Dt = -rho0 div u*).
         let scale = rho0 / dt;
         for (r, d) in w.rhs.iter_mut().zip(&w.divergence) {
             *r = scale * d;
         }
         // Too many deficient stencils: the particles are too disordered for the operators.
-        for family in [&w.derivative, &w.source] {
-            let report = family.fallbacks();
-            if family.len() == n
-                && report.total() as f64 > s.max_fallback_fraction * n as f64
-                && family.order() == Some(OperatorOrder::High)
-            {
+        for report in [derivative_report, source_report] {
+            if report.total() as f64 > s.max_fallback_fraction * n as f64 {
                 let (worst, condition) = report.worst.unwrap_or((0, f64::INFINITY));
                 return Err(Error::DeficientStencils {
                     count: report.total(),
@@ -664,7 +687,7 @@ impl Solver {
             }
         }
         w.ppe.assemble(&w.derivative, &w.volumes);
-        self.stats.last_rules[Operation::PpeLaplacian.index()] = w.derivative.neighbours().rule();
+        self.stats.last_rules[Operation::PpeLaplacian.index()] = w.derivative.rule();
         let t2 = Instant::now();
         self.stats.times.ppe_build += (t2 - t1).as_secs_f64();
 
@@ -703,7 +726,7 @@ impl Solver {
         // 4. Correction: u^{n+1} = u* - dt/rho0 grad p, r^{n+1} = r* + dt (u^{n+1} - u*).
         w.derivative.gradient(&w.pressure, &mut w.grad_p);
         self.stats.last_rules[Operation::PressureGradient.index()] =
-            w.derivative.neighbours().rule();
+            w.derivative.rule();
         let c = dt / rho0;
         for i in 0..n {
             w.u_new[i] = w.u_star[i] - c * w.grad_p[2 * i];
@@ -732,45 +755,49 @@ impl Solver {
         let t4 = Instant::now();
         self.stats.times.pressure_gradient += (t4 - t3).as_secs_f64();
 
-        // 5. Shifting at r^{n+1} over the pairs found at r*, with the Taylor correction of
-        // velocity u' = u + (grad u) . dr (gradients from the derivative stencils at r*).
-        let pairs = |rule: SmoothingRule| {
-            if rule == derivative_rule {
-                w.derivative.neighbours()
-            } else if other_family == Family::Source {
-                w.source.neighbours()
-            } else {
-                w.kernel_sums.neighbours()
-            }
-        };
+        // 5. Shifting at r^{n+1}, with the Taylor correction of velocity u' = u + (grad u) . dr
+        // (gradients from the derivative stencils at r*). Pairs of the derivative rule come from
+        // its lists found at r*, others from a grid built at r^{n+1}.
         self.stats.last_rules[Operation::Shifting.index()] = None;
         if sh.coefficient > 0.0 || own_scale || separation {
-            let shift_pairs = pairs(shifting_rule);
-            self.stats.last_rules[Operation::Shifting.index()] = shift_pairs.rule();
+            let shift_pairs =
+                kernel_pairs(shifting_rule, &mut w.grid, &w.star, smoothing)?;
+            self.stats.last_rules[Operation::Shifting.index()] = shift_pairs.grid.rule();
             concentration_gradient(
                 &w.star,
                 smoothing,
                 shifting_rule,
-                shift_pairs,
+                &shift_pairs,
                 &sh,
                 &mut w.grad_c,
             );
-            if own_scale {
+            // The own-scale and separation terms run on the pair mean.
+            let own_pairs = if own_scale || separation {
+                Some(kernel_pairs(
+                    SmoothingRule::PairMean,
+                    &mut w.grid_own,
+                    &w.star,
+                    smoothing,
+                )?)
+            } else {
+                None
+            };
+            if let (true, Some(own_pairs)) = (own_scale, &own_pairs) {
                 concentration_gradient(
                     &w.star,
                     smoothing,
                     SmoothingRule::PairMean,
-                    pairs(SmoothingRule::PairMean),
+                    own_pairs,
                     &sh,
                     &mut w.grad_c_own,
                 );
             }
             w.separation.clear();
             w.separation.resize(2 * n, 0.0);
-            if separation {
+            if let (true, Some(own_pairs)) = (separation, &own_pairs) {
                 separate_close_pairs(
                     &w.star,
-                    pairs(SmoothingRule::PairMean),
+                    own_pairs,
                     sh.separation_coefficient,
                     sh.separation_threshold,
                     &mut w.separation,
@@ -822,13 +849,14 @@ impl Solver {
                 }
             }
         }
-        let density_pairs = pairs(density_rule);
-        self.stats.last_rules[Operation::Density.index()] = density_pairs.rule();
+        let density_pairs =
+            kernel_pairs(density_rule, &mut w.grid, &w.star, smoothing)?;
+        self.stats.last_rules[Operation::Density.index()] = density_pairs.grid.rule();
         kernel_density(
             &w.star,
             smoothing,
             density_rule,
-            density_pairs,
+            &density_pairs,
             rho0,
             &mut w.density,
         );

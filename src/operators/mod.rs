@@ -13,8 +13,7 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::mr::{MrMode, Smoothing, SmoothingRule};
-use crate::neighbours::{Neighbour, NeighbourList};
-use crate::parallel::for_each_row_mut;
+use crate::neighbours::{CellGrid, Neighbour, PairVisitor};
 use crate::particles::ParticleSet;
 
 /// Which family of operators to use.
@@ -100,20 +99,115 @@ impl FallbackReport {
     pub fn total(&self) -> usize {
         self.first_order + self.zeroth_order
     }
+
+    /// The report of high-order stencils given each particle's level and condition number.
+    fn from_rows(rows: &[(StencilLevel, f64)]) -> Self {
+        let mut report = FallbackReport::default();
+        for (i, &(level, condition)) in rows.iter().enumerate() {
+            match level {
+                StencilLevel::Second => continue,
+                StencilLevel::First => report.first_order += 1,
+                StencilLevel::Zeroth => report.zeroth_order += 1,
+            }
+            if report.worst.is_none_or(|(_, c)| condition > c) {
+                report.worst = Some((i, condition));
+            }
+        }
+        report
+    }
+}
+
+/// Particles per parallel task of the list-free operators.
+const FUSED_BLOCK: usize = 256;
+
+/// List-free high-order derivatives of `F` fields at once: for every particle the Taylor fit of
+/// method.md §3.2 over the pairs `pairs` visits (at the particles' current positions), without
+/// storing a stencil. `combine` maps the fields' derivatives (d/dx, d/dy, d2/dx2, d2/dxdy,
+/// d2/dy2 each) to the `K` values written per particle into `out`. `rows` (a reused buffer)
+/// receives each particle's level and condition number. Equal to building [`Stencils`] and
+/// applying them, up to round-off, at a fraction of the memory traffic: for operators used once
+/// per set of positions.
+#[allow(clippy::too_many_arguments)]
+pub fn fused_derivatives<const F: usize, const K: usize, V, C>(
+    particles: &ParticleSet,
+    smoothing: &Smoothing,
+    rule: SmoothingRule,
+    settings: &OperatorSettings,
+    pairs: &V,
+    fields: [&[f64]; F],
+    combine: C,
+    out: &mut [f64],
+    rows: &mut Vec<(StencilLevel, f64)>,
+) -> FallbackReport
+where
+    V: PairVisitor,
+    C: Fn([Coefficients; F]) -> [f64; K] + Sync,
+{
+    let n = particles.len();
+    assert_eq!(out.len(), K * n, "output length must match the particles");
+    assert!(
+        fields.iter().all(|f| f.len() == n),
+        "field length must match the particles"
+    );
+    rows.clear();
+    rows.resize(n, (StencilLevel::Second, 1.0));
+    let input = StencilInput {
+        particles,
+        smoothing,
+        rule,
+        settings,
+    };
+    out.par_chunks_mut(K * FUSED_BLOCK)
+        .zip(rows.par_chunks_mut(FUSED_BLOCK))
+        .enumerate()
+        .for_each(|(b, (out, rows))| {
+            // Only a deficient particle's fallback fills (and allocates) the scratch.
+            let mut scratch = (Vec::new(), Vec::new());
+            for (k, row) in rows.iter_mut().enumerate() {
+                let i = b * FUSED_BLOCK + k;
+                let (d, level, condition) =
+                    taylor::fit_fields(&input, i, fields, pairs, &mut scratch);
+                out[K * k..K * (k + 1)].copy_from_slice(&combine(d));
+                *row = (level, condition);
+            }
+        });
+    FallbackReport::from_rows(rows)
 }
 
 /// One stencil coefficient row: weights of (phi_j - phi_i) for d/dx, d/dy, d2/dx2, d2/dxdy, d2/dy2.
 pub type Coefficients = [f64; 5];
 
+/// Particles per block: stencils are built, stored and applied block by block.
+pub(crate) const BLOCK: usize = 256;
+
+/// The stencils of one block of consecutive particles.
+#[derive(Debug, Clone, Default)]
+struct Block {
+    /// Row offsets within the block (one more than its particles).
+    offsets: Vec<usize>,
+    /// The neighbour of each coefficient row.
+    columns: Vec<u32>,
+    coefficients: Vec<Coefficients>,
+    rows: Vec<(StencilLevel, f64)>,
+    /// A particle's neighbours while its row is computed.
+    scratch: Vec<Neighbour>,
+}
+
 /// Stencils of every particle for one smoothing rule and operator order.
+///
+/// Built in one pass over a cell grid: each particle's neighbours are collected in a small
+/// scratch buffer, its row is computed from it, and only neighbour indices and coefficients are
+/// kept, in blocks of consecutive particles (the unit of parallel work).
 #[derive(Debug, Clone, Default)]
 pub struct Stencils {
     order: Option<OperatorOrder>,
-    neighbours: NeighbourList,
-    coefficients: Vec<Coefficients>,
+    rule: Option<SmoothingRule>,
+    len: usize,
+    blocks: Vec<Block>,
+    grid: CellGrid,
+    rows: Vec<(StencilLevel, f64)>,
     levels: Vec<StencilLevel>,
     conditions: Vec<f64>,
-    rows: Vec<(StencilLevel, f64)>,
     report: FallbackReport,
 }
 
@@ -131,7 +225,10 @@ impl Stencils {
         Self::default()
     }
 
-    /// Builds neighbour lists and stencils (reusing the buffers of an earlier build).
+    /// Builds the stencils of every particle (reusing the buffers of an earlier build).
+    ///
+    /// Fails on invalid settings, when a periodic box is too small for the largest cut-off, or
+    /// with more particles than 32-bit neighbour indices address.
     pub fn build(
         &mut self,
         particles: &ParticleSet,
@@ -141,86 +238,68 @@ impl Stencils {
         settings: &OperatorSettings,
     ) -> Result<()> {
         settings.validate()?;
-        self.neighbours.build(particles, smoothing, rule)?;
-        self.compute(particles, smoothing, rule, order, settings);
-        Ok(())
-    }
-
-    /// Builds only the neighbour lists (for kernel sums); coefficients are left empty.
-    pub fn build_neighbours(
-        &mut self,
-        particles: &ParticleSet,
-        smoothing: &Smoothing,
-        rule: SmoothingRule,
-    ) -> Result<()> {
-        self.order = None;
-        self.coefficients.clear();
-        self.levels.clear();
-        self.conditions.clear();
-        self.report = FallbackReport::default();
-        self.neighbours.build(particles, smoothing, rule)
-    }
-
-    /// Computes the coefficients on the neighbour lists already built for `rule`.
-    pub fn compute(
-        &mut self,
-        particles: &ParticleSet,
-        smoothing: &Smoothing,
-        rule: SmoothingRule,
-        order: OperatorOrder,
-        settings: &OperatorSettings,
-    ) {
-        assert_eq!(
-            self.neighbours.rule(),
-            Some(rule),
-            "neighbours built for another rule"
-        );
         let n = particles.len();
-        self.coefficients.clear();
-        self.coefficients
-            .resize(self.neighbours.pair_count(), [0.0; 5]);
-        self.rows.clear();
-        self.rows.resize(n, (StencilLevel::Second, 1.0));
+        if u32::try_from(n).is_err() {
+            return Err(Error::InvalidArgument(format!(
+                "{n} particles exceed the 2^32 that stencils index"
+            )));
+        }
+        self.grid.rebuild(particles, smoothing, rule)?;
         let input = StencilInput {
             particles,
             smoothing,
             rule,
             settings,
         };
-        let neighbours = &self.neighbours;
-        for_each_row_mut(
-            neighbours.offsets(),
-            &mut self.coefficients,
-            &mut self.rows,
-            &|i, row, info| {
-                *info = match order {
-                    OperatorOrder::High => taylor::build_row(&input, i, neighbours.of(i), row),
+        let grid = &self.grid;
+        self.blocks.resize_with(n.div_ceil(BLOCK), Block::default);
+        self.blocks.par_iter_mut().enumerate().for_each(|(b, block)| {
+            let first = b * BLOCK;
+            let last = (first + BLOCK).min(n);
+            block.offsets.clear();
+            block.offsets.push(0);
+            block.columns.clear();
+            block.coefficients.clear();
+            block.rows.clear();
+            for i in first..last {
+                block.scratch.clear();
+                grid.visit(particles, smoothing, rule, i, |nb| block.scratch.push(nb));
+                let start = block.coefficients.len();
+                block
+                    .coefficients
+                    .resize(start + block.scratch.len(), [0.0; 5]);
+                let row = &mut block.coefficients[start..];
+                let info = match order {
+                    OperatorOrder::High => taylor::build_row(&input, i, &block.scratch, row),
                     OperatorOrder::Zeroth => {
-                        zeroth::build_row(&input, i, neighbours.of(i), row);
+                        zeroth::build_row(&input, i, &block.scratch, row);
                         (StencilLevel::Zeroth, f64::NAN)
                     }
                 };
-            },
-        );
+                block.rows.push(info);
+                block
+                    .columns
+                    .extend(block.scratch.iter().map(|nb| nb.j as u32));
+                block.offsets.push(block.columns.len());
+            }
+        });
         self.order = Some(order);
+        self.rule = Some(rule);
+        self.len = n;
+        self.rows.clear();
+        for block in &self.blocks {
+            self.rows.extend_from_slice(&block.rows);
+        }
         self.levels.clear();
         self.levels.extend(self.rows.iter().map(|r| r.0));
         self.conditions.clear();
         self.conditions.extend(self.rows.iter().map(|r| r.1));
-        let mut report = FallbackReport::default();
-        if order == OperatorOrder::High {
-            for (i, &(level, condition)) in self.rows.iter().enumerate() {
-                match level {
-                    StencilLevel::Second => continue,
-                    StencilLevel::First => report.first_order += 1,
-                    StencilLevel::Zeroth => report.zeroth_order += 1,
-                }
-                if report.worst.is_none_or(|(_, c)| condition > c) {
-                    report.worst = Some((i, condition));
-                }
-            }
-        }
-        self.report = report;
+        self.report = if order == OperatorOrder::High {
+            FallbackReport::from_rows(&self.rows)
+        } else {
+            FallbackReport::default()
+        };
+        Ok(())
     }
 
     /// The operator order the stencils were built for.
@@ -228,26 +307,44 @@ impl Stencils {
         self.order
     }
 
+    /// The smoothing rule the stencils were built for.
+    pub fn rule(&self) -> Option<SmoothingRule> {
+        self.rule
+    }
+
     /// Number of particles covered.
     pub fn len(&self) -> usize {
-        self.neighbours.len()
+        self.len
     }
 
     /// True when no particle is covered.
     pub fn is_empty(&self) -> bool {
-        self.neighbours.is_empty()
+        self.len == 0
     }
 
-    /// The neighbour lists the stencils are built on.
-    pub fn neighbours(&self) -> &NeighbourList {
-        &self.neighbours
+    /// Total number of (ordered) pairs.
+    pub fn pair_count(&self) -> usize {
+        self.blocks.iter().map(|b| b.columns.len()).sum()
     }
 
-    /// Particle i's neighbours and their coefficient rows.
+    /// The number of blocks of [`BLOCK`] consecutive particles.
+    pub(crate) fn block_count(&self) -> usize {
+        self.blocks.len()
+    }
+
+    /// Block b's row offsets (local), neighbour indices and coefficient rows.
+    pub(crate) fn block(&self, b: usize) -> (&[usize], &[u32], &[Coefficients]) {
+        let block = &self.blocks[b];
+        (&block.offsets, &block.columns, &block.coefficients)
+    }
+
+    /// Particle i's neighbour indices and their coefficient rows.
     #[inline]
-    pub fn row(&self, i: usize) -> (&[Neighbour], &[Coefficients]) {
-        let o = self.neighbours.offsets();
-        (self.neighbours.of(i), &self.coefficients[o[i]..o[i + 1]])
+    pub fn row(&self, i: usize) -> (&[u32], &[Coefficients]) {
+        let block = &self.blocks[i / BLOCK];
+        let k = i % BLOCK;
+        let (lo, hi) = (block.offsets[k], block.offsets[k + 1]);
+        (&block.columns[lo..hi], &block.coefficients[lo..hi])
     }
 
     /// The level each particle's stencil was built with.
@@ -266,11 +363,34 @@ impl Stencils {
         self.report
     }
 
+    /// Calls `f(i, columns, coefficients, out_i)` for every particle in parallel, block by
+    /// block, with `out` split into `width` values per particle.
+    #[inline]
+    fn for_each_row<F>(&self, out: &mut [f64], width: usize, f: F)
+    where
+        F: Fn(usize, &[u32], &[Coefficients], &mut [f64]) + Sync,
+    {
+        out.par_chunks_mut(width * BLOCK)
+            .zip(self.blocks.par_iter())
+            .enumerate()
+            .for_each(|(b, (out, block))| {
+                for (k, o) in out.chunks_mut(width).enumerate() {
+                    let (lo, hi) = (block.offsets[k], block.offsets[k + 1]);
+                    f(
+                        b * BLOCK + k,
+                        &block.columns[lo..hi],
+                        &block.coefficients[lo..hi],
+                        o,
+                    );
+                }
+            });
+    }
+
     /// Gradient of phi into `out` = [dx0, dy0, dx1, dy1, ...].
     pub fn gradient(&self, phi: &[f64], out: &mut [f64]) {
         self.check(phi, out, 2);
-        out.par_chunks_mut(2).enumerate().for_each(|(i, g)| {
-            let v = self.apply(i, phi, [0, 1]);
+        self.for_each_row(out, 2, |i, cols, c, g| {
+            let v = apply(phi, i, cols, c, [0, 1]);
             g.copy_from_slice(&v);
         });
     }
@@ -278,14 +398,13 @@ impl Stencils {
     /// Laplacian of phi into `out` (one value per particle).
     pub fn laplacian(&self, phi: &[f64], out: &mut [f64]) {
         self.check(phi, out, 1);
-        out.par_iter_mut().enumerate().for_each(|(i, l)| {
-            let (nb, c) = self.row(i);
+        self.for_each_row(out, 1, |i, cols, c, l| {
             let phi_i = phi[i];
             let mut sum = 0.0;
-            for (n, c) in nb.iter().zip(c) {
-                sum += (c[2] + c[4]) * (phi[n.j] - phi_i);
+            for (&j, c) in cols.iter().zip(c) {
+                sum += (c[2] + c[4]) * (phi[j as usize] - phi_i);
             }
-            *l = sum;
+            l[0] = sum;
         });
     }
 
@@ -293,8 +412,8 @@ impl Stencils {
     /// a particle on a fallback gets the Morris Laplacian split evenly on the diagonal.
     pub fn hessian(&self, phi: &[f64], out: &mut [f64]) {
         self.check(phi, out, 3);
-        out.par_chunks_mut(3).enumerate().for_each(|(i, hs)| {
-            let v = self.apply(i, phi, [2, 3, 4]);
+        self.for_each_row(out, 3, |i, cols, c, hs| {
+            let v = apply(phi, i, cols, c, [2, 3, 4]);
             hs.copy_from_slice(&v);
         });
     }
@@ -303,29 +422,15 @@ impl Stencils {
     pub fn divergence(&self, u: &[f64], v: &[f64], out: &mut [f64]) {
         self.check(u, out, 1);
         self.check(v, out, 1);
-        out.par_iter_mut().enumerate().for_each(|(i, d)| {
-            let (nb, c) = self.row(i);
+        self.for_each_row(out, 1, |i, cols, c, d| {
             let (ui, vi) = (u[i], v[i]);
             let mut sum = 0.0;
-            for (n, c) in nb.iter().zip(c) {
-                sum += c[0] * (u[n.j] - ui) + c[1] * (v[n.j] - vi);
+            for (&j, c) in cols.iter().zip(c) {
+                let j = j as usize;
+                sum += c[0] * (u[j] - ui) + c[1] * (v[j] - vi);
             }
-            *d = sum;
+            d[0] = sum;
         });
-    }
-
-    #[inline]
-    fn apply<const K: usize>(&self, i: usize, phi: &[f64], rows: [usize; K]) -> [f64; K] {
-        let (nb, c) = self.row(i);
-        let phi_i = phi[i];
-        let mut acc = [0.0; K];
-        for (n, c) in nb.iter().zip(c) {
-            let d = phi[n.j] - phi_i;
-            for (a, &r) in acc.iter_mut().zip(&rows) {
-                *a += c[r] * d;
-            }
-        }
-        acc
     }
 
     fn check(&self, phi: &[f64], out: &[f64], width: usize) {
@@ -340,6 +445,26 @@ impl Stencils {
             "output length must match the stencils"
         );
     }
+}
+
+/// sum_j c_ij[r] (phi_j - phi_i) for the coefficient rows r.
+#[inline]
+fn apply<const K: usize>(
+    phi: &[f64],
+    i: usize,
+    cols: &[u32],
+    coefficients: &[Coefficients],
+    rows: [usize; K],
+) -> [f64; K] {
+    let phi_i = phi[i];
+    let mut acc = [0.0; K];
+    for (&j, c) in cols.iter().zip(coefficients) {
+        let d = phi[j as usize] - phi_i;
+        for (a, &r) in acc.iter_mut().zip(&rows) {
+            *a += c[r] * d;
+        }
+    }
+    acc
 }
 
 /// The derivative a one-shot evaluation computes.

@@ -8,28 +8,78 @@
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 
 use super::{zeroth, Coefficients, StencilInput, StencilLevel, TaylorWeight};
-use crate::kernel::{dw_dr, dw_dr_over_r};
-use crate::neighbours::Neighbour;
+use crate::kernel::SUPPORT_RADIUS;
+use crate::neighbours::{Neighbour, PairVisitor};
 
 type Matrix5 = SMatrix<f64, 5, 5>;
 type Vector5 = SVector<f64, 5>;
 
-/// The weight omega_ij of one pair.
+/// The weight omega_ij of one pair (dW/dr written with one division).
 #[inline]
 fn weight(input: &StencilInput<'_>, i: usize, nb: &Neighbour) -> f64 {
     let h = input.smoothing.pair(input.rule, i, nb.j);
     let d = input.particles.spacing()[nb.j];
     let volume = d * d;
+    let inv_h = 1.0 / h;
+    let q = nb.r * inv_h;
+    if q >= SUPPORT_RADIUS {
+        return 0.0;
+    }
+    let t = 1.0 - 0.5 * q;
+    let dw = DW_DR_SCALE * inv_h * inv_h * inv_h * t * t * t;
     match input.settings.weight {
-        TaylorWeight::Paper => volume * dw_dr(nb.r, h).abs(),
-        TaylorWeight::OverR => volume * dw_dr_over_r(nb.r, h).abs(),
+        // |dW/dr| = 35/(4 pi h^3) q t^3; |dW/dr| / r = 35/(4 pi h^4) t^3.
+        TaylorWeight::Paper => volume * dw * q,
+        TaylorWeight::OverR => volume * dw * inv_h,
     }
 }
+
+/// 35 / (4 pi) of the Wendland C2 derivative.
+const DW_DR_SCALE: f64 = 35.0 / (4.0 * std::f64::consts::PI);
 
 #[inline]
 fn monomials(nb: &Neighbour, inv_s: f64) -> Vector5 {
     let (x, y) = (nb.dx * inv_s, nb.dy * inv_s);
     Vector5::new(x, y, 0.5 * x * x, x * y, 0.5 * y * y)
+}
+
+/// The lower triangle of a symmetric 5 x 5 moment matrix, summed pair by pair.
+#[derive(Clone, Copy)]
+struct Moments([f64; 15]);
+
+impl Moments {
+    #[inline]
+    fn new() -> Self {
+        Moments([0.0; 15])
+    }
+
+    /// m += w p p^T (lower triangle).
+    #[inline]
+    fn add(&mut self, w: f64, p: &Vector5) {
+        let mut k = 0;
+        for a in 0..5 {
+            let wp = w * p[a];
+            for b in 0..=a {
+                self.0[k] += wp * p[b];
+                k += 1;
+            }
+        }
+    }
+
+    /// The full symmetric matrix.
+    #[inline]
+    fn matrix(&self) -> Matrix5 {
+        let mut m = Matrix5::zeros();
+        let mut k = 0;
+        for a in 0..5 {
+            for b in 0..=a {
+                m[(a, b)] = self.0[k];
+                m[(b, a)] = self.0[k];
+                k += 1;
+            }
+        }
+        m
+    }
 }
 
 /// 1-norm condition number of a symmetric matrix given its inverse.
@@ -55,13 +105,14 @@ pub(super) fn build_row(
     let inv_s = 1.0 / s;
     let max_condition = input.settings.max_condition;
 
-    let mut m = Matrix5::zeros();
-    for nb in neighbours {
-        let p = monomials(nb, inv_s);
-        m.syger(weight(input, i, nb), &p, &p, 1.0);
+    // The weights are kept in the row (first coefficient) until the coefficients replace them.
+    let mut moments = Moments::new();
+    for (nb, c) in neighbours.iter().zip(row.iter_mut()) {
+        let w = weight(input, i, nb);
+        c[0] = w;
+        moments.add(w, &monomials(nb, inv_s));
     }
-    // syger updates the lower triangle only.
-    m.fill_upper_triangle_with_lower_triangle();
+    let m = moments.matrix();
     let mut condition = f64::INFINITY;
     if let Some(chol) = m.cholesky() {
         let inv = chol.inverse();
@@ -72,7 +123,7 @@ pub(super) fn build_row(
         if cond.is_finite() && cond <= max_condition {
             let scale = [inv_s, inv_s, inv_s * inv_s, inv_s * inv_s, inv_s * inv_s];
             for (nb, c) in neighbours.iter().zip(row.iter_mut()) {
-                let a = inv * monomials(nb, inv_s) * weight(input, i, nb);
+                let a = inv * monomials(nb, inv_s) * c[0];
                 for k in 0..5 {
                     c[k] = a[k] * scale[k];
                 }
@@ -106,4 +157,69 @@ pub(super) fn build_row(
     // Fallback 2: plain SPH (with no neighbours at all, every coefficient is zero).
     zeroth::build_row(input, i, neighbours, row);
     (StencilLevel::Zeroth, condition)
+}
+
+/// A particle's Taylor fit of several fields at once, without storing a stencil: the moment
+/// matrix M_i and the moments b_f = sum_j omega_ij p_ij (phi_f,j - phi_f,i) are summed while the
+/// neighbours are visited, and the five derivatives of each field are S^-1 M_i^-1 b_f. This is
+/// the stored stencil applied to the fields (the same sums in another order). Where M_i is
+/// deficient the neighbours are visited again into `scratch` and the stored-stencil fallback of
+/// [`build_row`] decides, so both paths agree on every level.
+///
+/// `pairs` visits the neighbours of i. Returns, per field, the derivatives
+/// (d/dx, d/dy, d2/dx2, d2/dxdy, d2/dy2), with the level and condition number.
+pub(super) fn fit_fields<const F: usize, V: PairVisitor>(
+    input: &StencilInput<'_>,
+    i: usize,
+    fields: [&[f64]; F],
+    pairs: &V,
+    scratch: &mut (Vec<Neighbour>, Vec<Coefficients>),
+) -> ([Coefficients; F], StencilLevel, f64) {
+    let s = input.smoothing.h()[i];
+    let inv_s = 1.0 / s;
+    let mut moments = Moments::new();
+    let mut b = [Vector5::zeros(); F];
+    let at_i = fields.map(|f| f[i]);
+    pairs.visit(i, |nb: Neighbour| {
+        let p = monomials(&nb, inv_s);
+        let w = weight(input, i, &nb);
+        moments.add(w, &p);
+        for f in 0..F {
+            let wd = w * (fields[f][nb.j] - at_i[f]);
+            for k in 0..5 {
+                b[f][k] += wd * p[k];
+            }
+        }
+    });
+    let m = moments.matrix();
+    if let Some(chol) = m.cholesky() {
+        let inv = chol.inverse();
+        let cond = condition_1(&m, &inv);
+        if cond.is_finite() && cond <= input.settings.max_condition {
+            let scale = [inv_s, inv_s, inv_s * inv_s, inv_s * inv_s, inv_s * inv_s];
+            let out = b.map(|bf| {
+                let x = inv * bf;
+                std::array::from_fn(|k| x[k] * scale[k])
+            });
+            return (out, StencilLevel::Second, cond);
+        }
+    }
+    // Deficient: the stored-stencil path on the collected neighbours.
+    let (neighbours, row) = scratch;
+    neighbours.clear();
+    pairs.visit(i, |nb: Neighbour| neighbours.push(nb));
+    row.clear();
+    row.resize(neighbours.len(), [0.0; 5]);
+    let (level, condition) = build_row(input, i, neighbours, row);
+    let out = std::array::from_fn(|f| {
+        let mut acc = [0.0; 5];
+        for (nb, c) in neighbours.iter().zip(row.iter()) {
+            let d = fields[f][nb.j] - at_i[f];
+            for k in 0..5 {
+                acc[k] += c[k] * d;
+            }
+        }
+        acc
+    });
+    (out, level, condition)
 }
