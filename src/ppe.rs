@@ -33,7 +33,9 @@ pub enum PpeSolverKind {
 
 impl PpeSolverKind {
     /// Every solver.
-    pub const ALL: [PpeSolverKind; 2] = [PpeSolverKind::BiCgStabJacobi, PpeSolverKind::SparseLu];
+    pub fn all() -> [PpeSolverKind; 2] {
+        [PpeSolverKind::BiCgStabJacobi, PpeSolverKind::SparseLu]
+    }
 
     /// A short lower-case name ("jacobi", "lu").
     pub fn name(self) -> &'static str {

@@ -85,7 +85,7 @@ fn mode_from(s: &str) -> Result<MrMode, String> {
 }
 
 fn ppe_from(s: &str) -> Result<PpeSolverKind, String> {
-    PpeSolverKind::ALL
+    PpeSolverKind::all()
         .into_iter()
         .find(|k| k.name() == s)
         .ok_or_else(|| format!("unknown PPE solver {s}"))
@@ -114,7 +114,7 @@ fn parse(args: &[String]) -> Result<Options, String> {
         threads: 1,
         ppe: None,
         threads_list: vec![1, 2],
-        ppe_list: PpeSolverKind::ALL.to_vec(),
+        ppe_list: PpeSolverKind::all().to_vec(),
         layouts: vec![Layout::Band, Layout::Uniform],
         sizes: vec![25_000, 100_000, 400_000, 1_600_000],
         json: None,
