@@ -6,7 +6,10 @@ use mrisph::neighbours::{CellGrid, GridPairs, ListPairs};
 use mrisph::operators::fused_derivatives;
 use mrisph::ppe::PpeMatrix;
 use mrisph::shifting::{concentration_gradient, kernel_density, ShiftingSettings};
-use mrisph::{layout, OperatorOrder, OperatorSettings, ParticleSet, PeriodicBox, Smoothing, SmoothingRule, Stencils};
+use mrisph::{
+    layout, OperatorOrder, OperatorSettings, ParticleSet, PeriodicBox, Smoothing, SmoothingRule,
+    Stencils,
+};
 
 fn time<F: FnMut()>(name: &str, mut f: F) {
     f();
@@ -24,7 +27,10 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let scale: f64 = args.get(1).map_or(1.0, |s| s.parse().unwrap());
     let threads: usize = args.get(2).map_or(1, |s| s.parse().unwrap());
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
     pool.install(|| {
         let (pos, sp) = layout::band_layout(0.01 / scale, 0.005 / scale, 0.0);
         let mut p = ParticleSet::new();
@@ -42,7 +48,9 @@ fn main() {
             time("neighbour list build", || nl.build(&p, &s, rule).unwrap());
             println!("  pairs {}", nl.pair_count());
             let mut stn = Stencils::new();
-            time("stencils build (list + high order)", || stn.build(&p, &s, rule, OperatorOrder::High, &st).unwrap());
+            time("stencils build (list + high order)", || {
+                stn.build(&p, &s, rule, OperatorOrder::High, &st).unwrap()
+            });
             let mut g = vec![0.0; 2 * n];
             let mut l = vec![0.0; n];
             time("gradient apply", || stn.gradient(&u, &mut g));
@@ -58,26 +66,59 @@ fn main() {
             let mut div = vec![0.0; n];
             time("grid + fused divergence", || {
                 grid.rebuild(&p, &s, rule).unwrap();
-                let pairs = GridPairs { grid: &grid, particles: &p, smoothing: &s, rule };
-                fused_derivatives(&p, &s, rule, &st, &pairs, [&u, &v], |d| [d[0][0] + d[1][1]], &mut div, &mut rows);
+                let pairs = GridPairs {
+                    grid: &grid,
+                    particles: &p,
+                    smoothing: &s,
+                    rule,
+                };
+                fused_derivatives(
+                    &p,
+                    &s,
+                    rule,
+                    &st,
+                    &pairs,
+                    [&u, &v],
+                    |d| [d[0][0] + d[1][1]],
+                    &mut div,
+                    &mut rows,
+                );
             });
             let mut cnt = vec![0usize; 1];
             time("grid visit count only", || {
-                let pairs = GridPairs { grid: &grid, particles: &p, smoothing: &s, rule };
+                let pairs = GridPairs {
+                    grid: &grid,
+                    particles: &p,
+                    smoothing: &s,
+                    rule,
+                };
                 let mut c = 0;
-                for i in 0..n { mrisph::neighbours::PairVisitor::visit(&pairs, i, |_| c += 1); }
+                for i in 0..n {
+                    mrisph::neighbours::PairVisitor::visit(&pairs, i, |_| c += 1);
+                }
                 cnt[0] = c;
             });
             time("grad C on grid", || {
-                let pairs = GridPairs { grid: &grid, particles: &p, smoothing: &s, rule };
+                let pairs = GridPairs {
+                    grid: &grid,
+                    particles: &p,
+                    smoothing: &s,
+                    rule,
+                };
                 concentration_gradient(&p, &s, rule, &pairs, &sh, &mut g);
             });
             time("grad C on list", || {
-                let pairs = ListPairs { list: &nl, particles: &p };
+                let pairs = ListPairs {
+                    list: &nl,
+                    particles: &p,
+                };
                 concentration_gradient(&p, &s, rule, &pairs, &sh, &mut g);
             });
             time("density on list", || {
-                let pairs = ListPairs { list: &nl, particles: &p };
+                let pairs = ListPairs {
+                    list: &nl,
+                    particles: &p,
+                };
                 kernel_density(&p, &s, rule, &pairs, 1000.0, &mut l);
             });
         }

@@ -63,6 +63,7 @@ module mrisph
   integer(c_int), parameter, public :: MRISPH_SOURCE_KERNEL_GRADIENT = 1
   integer(c_int), parameter, public :: MRISPH_PPE_BICGSTAB_JACOBI = 0
   integer(c_int), parameter, public :: MRISPH_PPE_SPARSE_LU = 1
+  integer(c_int), parameter, public :: MRISPH_PPE_BICGSTAB_AMG = 2
   integer(c_int), parameter, public :: MRISPH_FIELD_POSITION = 0
   integer(c_int), parameter, public :: MRISPH_FIELD_VELOCITY = 1
   integer(c_int), parameter, public :: MRISPH_FIELD_PRESSURE = 2

@@ -232,7 +232,8 @@
 #define MRISPH_PARAM_SOURCE_FORM 11
 
 /**
- * Parameter: PPE solver, `MRISPH_PPE_BICGSTAB_JACOBI` (default) or `MRISPH_PPE_SPARSE_LU`.
+ * Parameter: PPE solver, `MRISPH_PPE_BICGSTAB_AMG` (default), `MRISPH_PPE_BICGSTAB_JACOBI` or
+ * `MRISPH_PPE_SPARSE_LU`.
  */
 #define MRISPH_PARAM_PPE_SOLVER 12
 
@@ -318,6 +319,12 @@
  * PPE solver: sparse LU (direct).
  */
 #define MRISPH_PPE_SPARSE_LU 1
+
+/**
+ * PPE solver: BiCGSTAB preconditioned by a smoothed-aggregation algebraic multigrid V-cycle,
+ * warm-started (the default).
+ */
+#define MRISPH_PPE_BICGSTAB_AMG 2
 
 /**
  * Field: positions, 2 values per particle (x, y).

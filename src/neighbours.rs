@@ -86,7 +86,9 @@ impl NeighbourList {
                 buffer.clear();
                 for (k, count) in counts.iter_mut().enumerate() {
                     let before = buffer.len();
-                    grid.visit(particles, smoothing, rule, b * BLOCK + k, |nb| buffer.push(nb));
+                    grid.visit(particles, smoothing, rule, b * BLOCK + k, |nb| {
+                        buffer.push(nb)
+                    });
                     *count = buffer.len() - before;
                 }
             });

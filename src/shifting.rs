@@ -190,13 +190,33 @@ mod tests {
         nl.build(&p, &s, SmoothingRule::PairMean).unwrap();
         let settings = ShiftingSettings::default();
         let mut g = vec![0.0; 800];
-        concentration_gradient(&p, &s, SmoothingRule::PairMean, &ListPairs { list: &nl, particles: &p }, &settings, &mut g);
+        concentration_gradient(
+            &p,
+            &s,
+            SmoothingRule::PairMean,
+            &ListPairs {
+                list: &nl,
+                particles: &p,
+            },
+            &settings,
+            &mut g,
+        );
         assert!(
             g.iter().all(|v| v.abs() < 1e-9),
             "lattice gradient not zero"
         );
         let mut rho = vec![0.0; 400];
-        kernel_density(&p, &s, SmoothingRule::PairMean, &ListPairs { list: &nl, particles: &p }, 1000.0, &mut rho);
+        kernel_density(
+            &p,
+            &s,
+            SmoothingRule::PairMean,
+            &ListPairs {
+                list: &nl,
+                particles: &p,
+            },
+            1000.0,
+            &mut rho,
+        );
         // Independent reference: the kernel summed over the infinite lattice (about 1 % above
         // rho0 for Wendland C2 at k = 1.3).
         let (d, h) = (0.05, 1.3 * 0.05);
@@ -216,7 +236,17 @@ mod tests {
         // Move particle 210 towards +x: its gradient points to +x (denser there), so the shift
         // -D grad C moves it back.
         p.positions_mut().0[210] += 0.01;
-        concentration_gradient(&p, &s, SmoothingRule::PairMean, &ListPairs { list: &nl, particles: &p }, &settings, &mut g);
+        concentration_gradient(
+            &p,
+            &s,
+            SmoothingRule::PairMean,
+            &ListPairs {
+                list: &nl,
+                particles: &p,
+            },
+            &settings,
+            &mut g,
+        );
         assert!(g[2 * 210] > 0.0 && g[2 * 210 + 1].abs() < 1e-9);
     }
 }

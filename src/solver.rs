@@ -44,7 +44,7 @@ pub struct SolverSettings {
     pub ppe_tolerance: f64,
     /// Iteration limit of the iterative PPE solver (default 2000).
     pub ppe_max_iterations: usize,
-    /// The PPE solver (default BiCGSTAB with Jacobi).
+    /// The PPE solver (default BiCGSTAB with the AMG preconditioner).
     pub ppe_solver: PpeSolverKind,
     /// Discretisation of the PPE source (default high order).
     pub source_form: SourceForm,
@@ -77,7 +77,7 @@ impl Default for SolverSettings {
             gravity: [0.0, 0.0],
             ppe_tolerance: 1e-8,
             ppe_max_iterations: 2000,
-            ppe_solver: PpeSolverKind::BiCgStabJacobi,
+            ppe_solver: PpeSolverKind::BiCgStabAmg,
             source_form: SourceForm::HighOrder,
             source_rule: None,
             shifting: ShiftingSettings::default(),
@@ -550,8 +550,7 @@ impl Solver {
         let t0 = Instant::now();
         if s.viscosity > 0.0 {
             // The viscous Laplacians are used once: fitted list-free on a grid at r^n.
-            w.grid
-                .rebuild(&self.particles, smoothing, viscous_rule)?;
+            w.grid.rebuild(&self.particles, smoothing, viscous_rule)?;
             let pairs = GridPairs {
                 grid: &w.grid,
                 particles: &self.particles,
@@ -655,8 +654,7 @@ impl Solver {
                 OperatorOrder::Zeroth,
                 &s.operators,
             )?;
-            w.source
-                .divergence(&w.u_star, &w.v_star, &mut w.divergence);
+            w.source.divergence(&w.u_star, &w.v_star, &mut w.divergence);
         }
         self.stats.last_rules[Operation::PpeSource.index()] = Some(source_rule);
         let fallbacks = derivative_report.total().max(source_report.total());
@@ -725,8 +723,7 @@ impl Solver {
 
         // 4. Correction: u^{n+1} = u* - dt/rho0 grad p, r^{n+1} = r* + dt (u^{n+1} - u*).
         w.derivative.gradient(&w.pressure, &mut w.grad_p);
-        self.stats.last_rules[Operation::PressureGradient.index()] =
-            w.derivative.rule();
+        self.stats.last_rules[Operation::PressureGradient.index()] = w.derivative.rule();
         let c = dt / rho0;
         for i in 0..n {
             w.u_new[i] = w.u_star[i] - c * w.grad_p[2 * i];
@@ -760,8 +757,7 @@ impl Solver {
         // its lists found at r*, others from a grid built at r^{n+1}.
         self.stats.last_rules[Operation::Shifting.index()] = None;
         if sh.coefficient > 0.0 || own_scale || separation {
-            let shift_pairs =
-                kernel_pairs(shifting_rule, &mut w.grid, &w.star, smoothing)?;
+            let shift_pairs = kernel_pairs(shifting_rule, &mut w.grid, &w.star, smoothing)?;
             self.stats.last_rules[Operation::Shifting.index()] = shift_pairs.grid.rule();
             concentration_gradient(
                 &w.star,
@@ -849,8 +845,7 @@ impl Solver {
                 }
             }
         }
-        let density_pairs =
-            kernel_pairs(density_rule, &mut w.grid, &w.star, smoothing)?;
+        let density_pairs = kernel_pairs(density_rule, &mut w.grid, &w.star, smoothing)?;
         self.stats.last_rules[Operation::Density.index()] = density_pairs.grid.rule();
         kernel_density(
             &w.star,

@@ -318,7 +318,7 @@ fn physical_faults_are_distinct_errors() {
         mrisph_solver_destroy(s);
     }
     // Two separate 10 x 10 clusters: each has its own undetermined pressure level, so the PPE
-    // is singular beyond the one constant the solver fixes; both solvers report divergence.
+    // is singular beyond the one constant the solver fixes; every solver reports divergence.
     let mut pos = Vec::new();
     for c in [0.0, 5.0] {
         for j in 0..10 {
@@ -328,7 +328,11 @@ fn physical_faults_are_distinct_errors() {
         }
     }
     let vel: Vec<f64> = (0..400).map(|i| (f64::from(i) * 0.37).sin()).collect();
-    for solver in [MRISPH_PPE_BICGSTAB_JACOBI, MRISPH_PPE_SPARSE_LU] {
+    for solver in [
+        MRISPH_PPE_BICGSTAB_AMG,
+        MRISPH_PPE_BICGSTAB_JACOBI,
+        MRISPH_PPE_SPARSE_LU,
+    ] {
         let (mut p, mut s) = (null_mut(), null_mut());
         // SAFETY: buffers sized as passed.
         unsafe {

@@ -122,9 +122,8 @@ fn parse(args: &[String]) -> Result<Options, String> {
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let v = it.next().ok_or_else(|| format!("{a} needs a value"))?;
-        let num = |what: &str| -> Result<usize, String> {
-            v.parse().map_err(|e| format!("{what}: {e}"))
-        };
+        let num =
+            |what: &str| -> Result<usize, String> { v.parse().map_err(|e| format!("{what}: {e}")) };
         match a.as_str() {
             "--modes" => o.modes = list(v, mode_from)?,
             "--scale" => o.scale = v.parse().map_err(|e| format!("--scale: {e}"))?,
@@ -287,9 +286,7 @@ fn measure(
         // The total is the wall time of the steps (phases plus the checks between them).
         row[PHASES.len() - 1] = wall / o.steps as f64;
         per_step.push(row);
-        iterations.push(
-            (solver.stats().total_ppe_iterations - its_before) as f64 / o.steps as f64,
-        );
+        iterations.push((solver.stats().total_ppe_iterations - its_before) as f64 / o.steps as f64);
     }
     let f = tg.figures(&solver, 0.02);
     Ok(Measurement {
@@ -340,7 +337,9 @@ fn print_table(title: &str, ms: &[Measurement]) {
         );
         println!("{line}");
     }
-    println!("(milliseconds per step, median over repeats; us/p.st: microseconds per particle-step)");
+    println!(
+        "(milliseconds per step, median over repeats; us/p.st: microseconds per particle-step)"
+    );
 }
 
 fn ratios(ms: &[Measurement]) -> Vec<(String, f64, f64)> {
@@ -465,7 +464,11 @@ fn threads(o: &Options) -> Result<(), String> {
         if let (Some(one), true) = (of(1), o.threads_list.contains(&1)) {
             for &t in o.threads_list.iter().filter(|&&t| t != 1) {
                 if let Some(tt) = of(t) {
-                    println!("{}: {t} threads {:.2}x faster than 1", mode.name(), one / tt);
+                    println!(
+                        "{}: {t} threads {:.2}x faster than 1",
+                        mode.name(),
+                        one / tt
+                    );
                 }
             }
         }
@@ -519,10 +522,7 @@ fn scaling(o: &Options) -> Result<(), String> {
             }
         }
     }
-    print_table(
-        &format!("Size scaling, {} thread(s)", o.threads),
-        &ms,
-    );
+    print_table(&format!("Size scaling, {} thread(s)", o.threads), &ms);
     for &layout in &o.layouts {
         for &mode in &o.modes {
             let group: Vec<&Measurement> = ms

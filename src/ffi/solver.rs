@@ -42,7 +42,8 @@ pub const MRISPH_PARAM_SOURCE_SMOOTHING: c_int = 10;
 /// Parameter: PPE source form, `MRISPH_SOURCE_HIGH_ORDER` (default) or
 /// `MRISPH_SOURCE_KERNEL_GRADIENT`.
 pub const MRISPH_PARAM_SOURCE_FORM: c_int = 11;
-/// Parameter: PPE solver, `MRISPH_PPE_BICGSTAB_JACOBI` (default) or `MRISPH_PPE_SPARSE_LU`.
+/// Parameter: PPE solver, `MRISPH_PPE_BICGSTAB_AMG` (default), `MRISPH_PPE_BICGSTAB_JACOBI` or
+/// `MRISPH_PPE_SPARSE_LU`.
 pub const MRISPH_PARAM_PPE_SOLVER: c_int = 12;
 /// Parameter: least-squares weight, `MRISPH_WEIGHT_PAPER` (default) or `MRISPH_WEIGHT_OVER_R`.
 pub const MRISPH_PARAM_TAYLOR_WEIGHT: c_int = 13;
@@ -88,6 +89,9 @@ pub const MRISPH_SOURCE_KERNEL_GRADIENT: c_int = 1;
 pub const MRISPH_PPE_BICGSTAB_JACOBI: c_int = 0;
 /// PPE solver: sparse LU (direct).
 pub const MRISPH_PPE_SPARSE_LU: c_int = 1;
+/// PPE solver: BiCGSTAB preconditioned by a smoothed-aggregation algebraic multigrid V-cycle,
+/// warm-started (the default).
+pub const MRISPH_PPE_BICGSTAB_AMG: c_int = 2;
 
 /// Field: positions, 2 values per particle (x, y).
 pub const MRISPH_FIELD_POSITION: c_int = 0;
@@ -369,6 +373,7 @@ pub unsafe extern "C" fn mrisph_solver_set_parameter(
                 st.ppe_solver = match whole_code(value, "PPE solver")? {
                     MRISPH_PPE_BICGSTAB_JACOBI => PpeSolverKind::BiCgStabJacobi,
                     MRISPH_PPE_SPARSE_LU => PpeSolverKind::SparseLu,
+                    MRISPH_PPE_BICGSTAB_AMG => PpeSolverKind::BiCgStabAmg,
                     other => return Err(Failure::invalid(format!("unknown PPE solver {other}"))),
                 }
             }
@@ -430,6 +435,7 @@ pub unsafe extern "C" fn mrisph_solver_get_parameter(
             MRISPH_PARAM_PPE_SOLVER => f64::from(match st.ppe_solver {
                 PpeSolverKind::BiCgStabJacobi => MRISPH_PPE_BICGSTAB_JACOBI,
                 PpeSolverKind::SparseLu => MRISPH_PPE_SPARSE_LU,
+                PpeSolverKind::BiCgStabAmg => MRISPH_PPE_BICGSTAB_AMG,
             }),
             MRISPH_PARAM_TAYLOR_WEIGHT => f64::from(match st.operators.weight {
                 TaylorWeight::Paper => super::MRISPH_WEIGHT_PAPER,

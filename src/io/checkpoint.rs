@@ -168,6 +168,7 @@ pub fn save(solver: &Solver, threads: usize, path: &Path) -> Result<()> {
     w.u8(match s.ppe_solver {
         PpeSolverKind::BiCgStabJacobi => 0,
         PpeSolverKind::SparseLu => 1,
+        PpeSolverKind::BiCgStabAmg => 2,
     });
     w.u8(match s.source_form {
         SourceForm::HighOrder => 0,
@@ -307,6 +308,7 @@ pub fn load(path: &Path) -> Result<(Solver, usize)> {
         let ppe_solver = match r.u8()? {
             0 => PpeSolverKind::BiCgStabJacobi,
             1 => PpeSolverKind::SparseLu,
+            2 => PpeSolverKind::BiCgStabAmg,
             c => return Err(format!("unknown PPE solver code {c}")),
         };
         let source_form = match r.u8()? {

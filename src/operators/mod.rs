@@ -253,36 +253,39 @@ impl Stencils {
         };
         let grid = &self.grid;
         self.blocks.resize_with(n.div_ceil(BLOCK), Block::default);
-        self.blocks.par_iter_mut().enumerate().for_each(|(b, block)| {
-            let first = b * BLOCK;
-            let last = (first + BLOCK).min(n);
-            block.offsets.clear();
-            block.offsets.push(0);
-            block.columns.clear();
-            block.coefficients.clear();
-            block.rows.clear();
-            for i in first..last {
-                block.scratch.clear();
-                grid.visit(particles, smoothing, rule, i, |nb| block.scratch.push(nb));
-                let start = block.coefficients.len();
-                block
-                    .coefficients
-                    .resize(start + block.scratch.len(), [0.0; 5]);
-                let row = &mut block.coefficients[start..];
-                let info = match order {
-                    OperatorOrder::High => taylor::build_row(&input, i, &block.scratch, row),
-                    OperatorOrder::Zeroth => {
-                        zeroth::build_row(&input, i, &block.scratch, row);
-                        (StencilLevel::Zeroth, f64::NAN)
-                    }
-                };
-                block.rows.push(info);
-                block
-                    .columns
-                    .extend(block.scratch.iter().map(|nb| nb.j as u32));
-                block.offsets.push(block.columns.len());
-            }
-        });
+        self.blocks
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(b, block)| {
+                let first = b * BLOCK;
+                let last = (first + BLOCK).min(n);
+                block.offsets.clear();
+                block.offsets.push(0);
+                block.columns.clear();
+                block.coefficients.clear();
+                block.rows.clear();
+                for i in first..last {
+                    block.scratch.clear();
+                    grid.visit(particles, smoothing, rule, i, |nb| block.scratch.push(nb));
+                    let start = block.coefficients.len();
+                    block
+                        .coefficients
+                        .resize(start + block.scratch.len(), [0.0; 5]);
+                    let row = &mut block.coefficients[start..];
+                    let info = match order {
+                        OperatorOrder::High => taylor::build_row(&input, i, &block.scratch, row),
+                        OperatorOrder::Zeroth => {
+                            zeroth::build_row(&input, i, &block.scratch, row);
+                            (StencilLevel::Zeroth, f64::NAN)
+                        }
+                    };
+                    block.rows.push(info);
+                    block
+                        .columns
+                        .extend(block.scratch.iter().map(|nb| nb.j as u32));
+                    block.offsets.push(block.columns.len());
+                }
+            });
         self.order = Some(order);
         self.rule = Some(rule);
         self.len = n;

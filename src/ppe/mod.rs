@@ -9,37 +9,48 @@
 //! removing the right-hand side's mean. The pressure level is then fixed to a zero
 //! volume-weighted mean.
 //!
-//! Solvers: BiCGSTAB with a Jacobi preconditioner (faer's matrix-free BiCGSTAB over our own
-//! parallel, deterministic product) and sparse LU of the bordered matrix [A 1; w^T 0] (faer).
-//! All faer calls of the crate live in this module.
+//! Solvers: BiCGSTAB (the crate's own, deterministic whatever the thread count) preconditioned
+//! by smoothed-aggregation algebraic multigrid (default) or by Jacobi, and sparse LU of the
+//! bordered matrix [A 1; w^T 0] (faer). All faer calls of the crate live in this module.
 
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::matrix_free::bicgstab::{bicgstab, bicgstab_scratch, BicgParams};
-use faer::matrix_free::{IdentityPrecond, InitialGuessStatus, LinOp, Precond};
+mod amg;
+mod krylov;
+
 use faer::sparse::{SparseColMat, Triplet};
-use faer::{Conj, MatMut, MatRef, Par};
+use faer::{Conj, MatMut};
 use rayon::prelude::*;
+
+use amg::{Amg, AmgSettings};
+use krylov::{bicgstab, BicgstabWork, Operator, Outcome, Preconditioner};
 
 use crate::operators::{Stencils, BLOCK};
 
 /// The linear solver of the PPE.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PpeSolverKind {
-    /// BiCGSTAB with a Jacobi preconditioner, warm-started from the previous pressure (default).
+    /// BiCGSTAB with a Jacobi preconditioner, warm-started from the previous pressure.
     BiCgStabJacobi,
     /// Sparse LU (faer) of the bordered system; direct, exact to round-off, more memory.
     SparseLu,
+    /// BiCGSTAB preconditioned by one smoothed-aggregation AMG V-cycle, warm-started from the
+    /// previous pressure (default).
+    BiCgStabAmg,
 }
 
 impl PpeSolverKind {
     /// Every solver.
-    pub fn all() -> [PpeSolverKind; 2] {
-        [PpeSolverKind::BiCgStabJacobi, PpeSolverKind::SparseLu]
+    pub fn all() -> [PpeSolverKind; 3] {
+        [
+            PpeSolverKind::BiCgStabAmg,
+            PpeSolverKind::BiCgStabJacobi,
+            PpeSolverKind::SparseLu,
+        ]
     }
 
-    /// A short lower-case name ("jacobi", "lu").
+    /// A short lower-case name ("amg", "jacobi", "lu").
     pub fn name(self) -> &'static str {
         match self {
+            PpeSolverKind::BiCgStabAmg => "amg",
             PpeSolverKind::BiCgStabJacobi => "jacobi",
             PpeSolverKind::SparseLu => "lu",
         }
@@ -63,19 +74,24 @@ pub struct PpeReport {
     pub worst: usize,
 }
 
-/// Buffers of a PPE solve, kept between steps so that a warm solver allocates nothing.
-#[derive(Default)]
+/// Buffers of a PPE solve, kept between steps (vectors, the multigrid hierarchy's storage).
+#[derive(Debug, Default)]
 pub struct PpeWork {
     residual: Vec<f64>,
-    krylov: Option<(usize, MemBuffer)>,
+    krylov: BicgstabWork,
+    amg: Amg,
 }
 
-impl std::fmt::Debug for PpeWork {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("PpeWork")
-            .field("residual", &self.residual.len())
-            .field("krylov_rows", &self.krylov.as_ref().map(|k| k.0))
-            .finish()
+impl PpeWork {
+    /// Unknowns per level of the last multigrid hierarchy (empty before the first AMG solve).
+    pub fn multigrid_sizes(&self) -> Vec<usize> {
+        self.amg.sizes()
+    }
+
+    /// Operator complexity of the last multigrid hierarchy (entries of all levels over the
+    /// finest level's).
+    pub fn multigrid_complexity(&self) -> f64 {
+        self.amg.complexity()
     }
 }
 
@@ -127,9 +143,7 @@ impl PpeMatrix {
                     .values
                     .extend(coefficients.iter().map(|c| c[2] + c[4]));
                 for (k, d) in diagonal.iter_mut().enumerate() {
-                    *d = -block.values[offsets[k]..offsets[k + 1]]
-                        .iter()
-                        .sum::<f64>();
+                    *d = -block.values[offsets[k]..offsets[k + 1]].iter().sum::<f64>();
                 }
             });
         let total: f64 = volumes.iter().sum();
@@ -230,41 +244,50 @@ impl PpeMatrix {
             .map(|(b, a)| (b - a) * (b - a))
             .sum::<f64>()
             .sqrt();
+        // A Krylov breakdown (rho or omega vanishing: no progress is possible) counts as
+        // divergence unless the residual happens to meet the tolerance.
+        let mut breakdown = false;
         let gamma = match kind {
-            PpeSolverKind::BiCgStabJacobi => {
-                let params = BicgParams {
-                    initial_guess: InitialGuessStatus::MaybeNonZero,
-                    abs_tolerance: 0.0,
-                    rel_tolerance: tolerance,
-                    max_iters: max_iterations,
-                    ..BicgParams::default()
-                };
+            PpeSolverKind::BiCgStabJacobi | PpeSolverKind::BiCgStabAmg => {
                 let op = Augmented(self);
-                let pre = Jacobi(self);
-                // The scratch size depends only on n: reallocate when n changes.
-                if buffers.krylov.as_ref().map(|k| k.0) != Some(n) {
-                    let req = bicgstab_scratch(&pre, &pre, &op, 1, Par::Seq);
-                    buffers.krylov = Some((n, MemBuffer::new(req)));
-                }
-                let (_, buffer) = buffers.krylov.as_mut().expect("allocated above");
-                let stack = MemStack::new(buffer);
-                let result = bicgstab(
-                    MatMut::from_column_major_slice_mut(p, n, 1),
-                    IdentityPrecond { dim: n },
-                    &pre,
-                    &op,
-                    MatRef::from_column_major_slice(b, n, 1),
-                    params,
-                    |_| {},
-                    Par::Seq,
-                    stack,
-                );
-                // faer reports every failure as NoConvergence (a breakdown leaves NaN, which the
-                // residual below catches).
-                report.iterations = match result {
-                    Ok(info) => info.iter_count,
-                    Err(_) => max_iterations,
+                let (outcome, iterations) = if kind == PpeSolverKind::BiCgStabAmg {
+                    buffers.amg.setup(
+                        n,
+                        |i| {
+                            let block = &self.blocks[i / BLOCK];
+                            let (lo, hi) = (block.offsets[i % BLOCK], block.offsets[i % BLOCK + 1]);
+                            (
+                                self.diagonal[i],
+                                &block.columns[lo..hi],
+                                &block.values[lo..hi],
+                            )
+                        },
+                        &self.weights,
+                        self.shift,
+                        &AmgSettings::default(),
+                    );
+                    bicgstab(
+                        &op,
+                        &buffers.amg,
+                        b,
+                        p,
+                        tolerance,
+                        max_iterations,
+                        &mut buffers.krylov,
+                    )
+                } else {
+                    bicgstab(
+                        &op,
+                        &Jacobi(self),
+                        b,
+                        p,
+                        tolerance,
+                        max_iterations,
+                        &mut buffers.krylov,
+                    )
                 };
+                report.iterations = iterations;
+                breakdown = outcome == Outcome::Breakdown;
                 // The augmented equation's constant: A p = b - s (w . p) 1.
                 self.shift * self.weighted_sum(p)
             }
@@ -303,6 +326,7 @@ impl PpeMatrix {
         // matrix is (numerically) singular, which counts as divergence.
         report.diverged = !report.converged
             && (kind == PpeSolverKind::SparseLu
+                || breakdown
                 || !r2.is_finite()
                 || r2.sqrt() > 10.0 * initial.max(f64::MIN_POSITIVE));
         // Fix the pressure level: zero volume-weighted mean.
@@ -357,7 +381,7 @@ impl PpeMatrix {
     }
 }
 
-/// The augmented operator A + s 1 w^T as a faer linear operator.
+/// The augmented operator A + s 1 w^T.
 #[derive(Debug)]
 struct Augmented<'a>(&'a PpeMatrix);
 
@@ -365,70 +389,17 @@ struct Augmented<'a>(&'a PpeMatrix);
 #[derive(Debug)]
 struct Jacobi<'a>(&'a PpeMatrix);
 
-fn column<'a>(m: MatRef<'a, f64>) -> &'a [f64] {
-    m.col(0)
-        .try_as_col_major()
-        .expect("contiguous column")
-        .as_slice()
-}
-
-fn column_mut<'a>(m: MatMut<'a, f64>) -> &'a mut [f64] {
-    m.col_mut(0)
-        .try_as_col_major_mut()
-        .expect("contiguous column")
-        .as_slice_mut()
-}
-
-impl LinOp<f64> for Augmented<'_> {
-    fn apply_scratch(&self, _: usize, _: Par) -> faer::dyn_stack::StackReq {
-        faer::dyn_stack::StackReq::EMPTY
-    }
-    fn nrows(&self) -> usize {
-        self.0.len()
-    }
-    fn ncols(&self) -> usize {
-        self.0.len()
-    }
-    fn apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _: Par, _: &mut MemStack) {
-        assert_eq!(rhs.ncols(), 1);
-        self.0.multiply_augmented(column(rhs), column_mut(out));
-    }
-    fn conj_apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, par: Par, s: &mut MemStack) {
-        self.apply(out, rhs, par, s);
+impl Operator for Augmented<'_> {
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        self.0.multiply_augmented(x, y);
     }
 }
 
-impl LinOp<f64> for Jacobi<'_> {
-    fn apply_scratch(&self, _: usize, _: Par) -> faer::dyn_stack::StackReq {
-        faer::dyn_stack::StackReq::EMPTY
-    }
-    fn nrows(&self) -> usize {
-        self.0.len()
-    }
-    fn ncols(&self) -> usize {
-        self.0.len()
-    }
-    fn apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _: Par, _: &mut MemStack) {
-        let (x, y) = (column(rhs), column_mut(out));
-        for ((y, x), d) in y.iter_mut().zip(x).zip(&self.0.inverse_diagonal) {
-            *y = x * d;
-        }
-    }
-    fn conj_apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, par: Par, s: &mut MemStack) {
-        self.apply(out, rhs, par, s);
-    }
-}
-
-impl Precond<f64> for Jacobi<'_> {
-    fn apply_in_place_scratch(&self, _: usize, _: Par) -> faer::dyn_stack::StackReq {
-        faer::dyn_stack::StackReq::EMPTY
-    }
-    fn apply_in_place(&self, rhs: MatMut<'_, f64>, _: Par, _: &mut MemStack) {
-        for (x, d) in column_mut(rhs).iter_mut().zip(&self.0.inverse_diagonal) {
-            *x *= d;
-        }
-    }
-    fn conj_apply_in_place(&self, rhs: MatMut<'_, f64>, par: Par, s: &mut MemStack) {
-        self.apply_in_place(rhs, par, s);
+impl Preconditioner for Jacobi<'_> {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        z.par_iter_mut()
+            .zip(r)
+            .zip(&self.0.inverse_diagonal)
+            .for_each(|((z, r), d)| *z = r * d);
     }
 }

@@ -1,0 +1,551 @@
+//! Smoothed-aggregation algebraic multigrid (Vaněk, Mandel & Brezina 1996) as a preconditioner
+//! of the PPE, written in the crate (no system library).
+//!
+//! Setup, per level: strong connections |a_ij| >= theta sqrt(|a_ii a_jj|); greedy aggregation
+//! (a root and its strong neighbours, then stragglers join a neighbouring aggregate); the
+//! piecewise-constant tentative prolongator smoothed by one damped Jacobi step,
+//! P = (I - omega D^-1 A) P_tent; the Galerkin coarse matrix A_c = P^T A P. The coarsest level
+//! (a few hundred unknowns) is solved densely with the rank-one term s (P^T 1)(P^T w)^T of the
+//! augmented operator carried down, which makes it regular; the finer levels work on A, whose
+//! only null vector (the constant) the coarse levels represent exactly.
+//!
+//! Application: one V-cycle with one damped-Jacobi pre- and post-smoothing step per level, a
+//! fixed linear map (what BiCGSTAB needs). Everything is computed in a fixed order, so the
+//! preconditioner is bitwise independent of the thread count.
+
+use std::sync::Mutex;
+
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+
+use super::krylov::Preconditioner;
+
+/// A square or rectangular sparse matrix in compressed rows (diagonal included).
+#[derive(Debug, Default, Clone)]
+pub(crate) struct Csr {
+    rows: usize,
+    cols: usize,
+    offsets: Vec<usize>,
+    columns: Vec<usize>,
+    values: Vec<f64>,
+}
+
+impl Csr {
+    /// Starts an empty matrix of `rows` x `cols`, reusing the buffers.
+    pub(crate) fn reset(&mut self, rows: usize, cols: usize) {
+        self.rows = rows;
+        self.cols = cols;
+        self.offsets.clear();
+        self.offsets.push(0);
+        self.columns.clear();
+        self.values.clear();
+    }
+
+    /// Appends an entry to the current row.
+    #[inline]
+    pub(crate) fn push(&mut self, column: usize, value: f64) {
+        self.columns.push(column);
+        self.values.push(value);
+    }
+
+    /// Ends the current row.
+    #[inline]
+    pub(crate) fn end_row(&mut self) {
+        self.offsets.push(self.columns.len());
+    }
+
+    #[inline]
+    fn row(&self, i: usize) -> (&[usize], &[f64]) {
+        let (lo, hi) = (self.offsets[i], self.offsets[i + 1]);
+        (&self.columns[lo..hi], &self.values[lo..hi])
+    }
+
+    /// Stored entries.
+    pub(crate) fn nonzeros(&self) -> usize {
+        self.values.len()
+    }
+
+    /// y = A x (in parallel over rows).
+    fn multiply(&self, x: &[f64], y: &mut [f64]) {
+        y.par_iter_mut()
+            .enumerate()
+            .with_min_len(512)
+            .for_each(|(i, y)| {
+                let (c, v) = self.row(i);
+                *y = c.iter().zip(v).map(|(&j, a)| a * x[j]).sum();
+            });
+    }
+
+    /// y += A x.
+    fn multiply_add(&self, x: &[f64], y: &mut [f64]) {
+        y.par_iter_mut()
+            .enumerate()
+            .with_min_len(512)
+            .for_each(|(i, y)| {
+                let (c, v) = self.row(i);
+                *y += c.iter().zip(v).map(|(&j, a)| a * x[j]).sum::<f64>();
+            });
+    }
+
+    /// The transpose, into `out` (entries of each row in increasing column order).
+    fn transpose_into(&self, out: &mut Csr) {
+        out.rows = self.cols;
+        out.cols = self.rows;
+        out.offsets.clear();
+        out.offsets.resize(self.cols + 1, 0);
+        for &j in &self.columns {
+            out.offsets[j + 1] += 1;
+        }
+        for k in 0..self.cols {
+            out.offsets[k + 1] += out.offsets[k];
+        }
+        out.columns.clear();
+        out.columns.resize(self.nonzeros(), 0);
+        out.values.clear();
+        out.values.resize(self.nonzeros(), 0.0);
+        let mut fill = out.offsets[..self.cols].to_vec();
+        for i in 0..self.rows {
+            let (c, v) = self.row(i);
+            for (&j, &a) in c.iter().zip(v) {
+                out.columns[fill[j]] = i;
+                out.values[fill[j]] = a;
+                fill[j] += 1;
+            }
+        }
+    }
+}
+
+/// Rows per parallel task of a sparse product.
+const PRODUCT_ROWS: usize = 512;
+
+/// The partial result of a sparse product over one chunk of rows, kept between setups.
+#[derive(Debug, Default)]
+struct ProductChunk {
+    marker: Vec<usize>,
+    lengths: Vec<usize>,
+    columns: Vec<usize>,
+    values: Vec<f64>,
+}
+
+/// C = A B, in parallel over chunks of rows (each row's entries in the order its columns are
+/// first reached, so the result does not depend on the thread count).
+fn product_into(a: &Csr, b: &Csr, c: &mut Csr, chunks: &mut Vec<ProductChunk>) {
+    let count = a.rows.div_ceil(PRODUCT_ROWS);
+    chunks.resize_with(count.max(chunks.len()), ProductChunk::default);
+    chunks[..count]
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(k, chunk)| {
+            chunk.marker.clear();
+            chunk.marker.resize(b.cols, usize::MAX);
+            chunk.lengths.clear();
+            chunk.columns.clear();
+            chunk.values.clear();
+            for i in k * PRODUCT_ROWS..((k + 1) * PRODUCT_ROWS).min(a.rows) {
+                let start = chunk.columns.len();
+                let (ac, av) = a.row(i);
+                for (&m, &aim) in ac.iter().zip(av) {
+                    let (bc, bv) = b.row(m);
+                    for (&j, &bmj) in bc.iter().zip(bv) {
+                        let at = chunk.marker[j];
+                        if at != usize::MAX && at >= start {
+                            chunk.values[at] += aim * bmj;
+                        } else {
+                            chunk.marker[j] = chunk.columns.len();
+                            chunk.columns.push(j);
+                            chunk.values.push(aim * bmj);
+                        }
+                    }
+                }
+                chunk.lengths.push(chunk.columns.len() - start);
+            }
+        });
+    c.reset(a.rows, b.cols);
+    for chunk in &chunks[..count] {
+        for &len in &chunk.lengths {
+            let last = *c.offsets.last().expect("starts with 0");
+            c.offsets.push(last + len);
+        }
+        c.columns.extend_from_slice(&chunk.columns);
+        c.values.extend_from_slice(&chunk.values);
+    }
+}
+
+/// One level of the hierarchy: its matrix, the smoother, and the transfer to the next level.
+#[derive(Debug, Default)]
+struct Level {
+    a: Csr,
+    /// omega / a_ii of the damped Jacobi smoother.
+    smoother: Vec<f64>,
+    /// Prolongation from the next level (rows: this level).
+    p: Csr,
+    /// Restriction P^T to the next level.
+    r: Csr,
+}
+
+/// Buffers of one level during a V-cycle.
+#[derive(Debug, Default)]
+struct Scratch {
+    b: Vec<f64>,
+    x: Vec<f64>,
+    residual: Vec<f64>,
+    /// The coarsest level's right-hand side and solution.
+    coarse: DVector<f64>,
+}
+
+/// The settings of the hierarchy.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct AmgSettings {
+    /// Strength threshold theta: a connection is strong when |a_ij| >= theta max_k |a_ik|
+    /// (halved on each coarser level).
+    pub strength: f64,
+    /// Entries of a fine-level row below `filter` times the row's largest are dropped (added to
+    /// the diagonal) before the setup, for rows of up to `dense_row` entries; `dense_filter`
+    /// applies to denser rows (wide h_large stencils, whose small entries matter more).
+    pub filter: f64,
+    /// See `filter`.
+    pub dense_filter: f64,
+    /// See `filter`.
+    pub dense_row: usize,
+    /// Unknowns below which a level is solved densely.
+    pub coarse_size: usize,
+    /// Largest number of levels.
+    pub max_levels: usize,
+}
+
+impl Default for AmgSettings {
+    fn default() -> Self {
+        Self {
+            strength: 0.25,
+            filter: 0.4,
+            dense_filter: 0.1,
+            dense_row: 32,
+            coarse_size: 400,
+            max_levels: 12,
+        }
+    }
+}
+
+/// A smoothed-aggregation hierarchy.
+#[derive(Debug, Default)]
+pub(crate) struct Amg {
+    levels: Vec<Level>,
+    /// LU of the coarsest level's augmented matrix.
+    coarse: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+    scratch: Mutex<Vec<Scratch>>,
+    // Setup buffers.
+    aggregate: Vec<usize>,
+    chunks: Vec<ProductChunk>,
+    ap: Csr,
+    tentative: Csr,
+}
+
+impl Amg {
+    /// Rebuilds the hierarchy for the fine matrix `a` (diagonal included), the augmented term's
+    /// weights `w` and scale `shift`, reusing the buffers of an earlier setup.
+    ///
+    /// `row(i)` gives row i of the fine matrix: its diagonal entry, and its off-diagonal columns
+    /// and values. The finest level keeps only the strong entries of each row (the weak ones are
+    /// added to the diagonal, so that constants stay in the null space): a cheaper operator for
+    /// the smoother and the Galerkin products, and as good a preconditioner.
+    pub(crate) fn setup<'a, R>(
+        &mut self,
+        n: usize,
+        row: R,
+        w: &[f64],
+        shift: f64,
+        settings: &AmgSettings,
+    ) where
+        R: Fn(usize) -> (f64, &'a [u32], &'a [f64]) + Sync,
+    {
+        let mut ones = vec![1.0; n];
+        let mut weights = w.to_vec();
+        let mut levels = std::mem::take(&mut self.levels);
+        levels.truncate(1);
+        if levels.is_empty() {
+            levels.push(Level::default());
+        }
+        // Measured on the Taylor-Green case: 0.4 suits pair-mean rows (about 20 entries), whose
+        // iterations it leaves unchanged; wide rows (about 70) need 0.1 (0.4 doubles them).
+        let entries: usize = (0..n).map(|i| row(i).1.len()).sum();
+        let filter = if entries <= settings.dense_row * n {
+            settings.filter
+        } else {
+            settings.dense_filter
+        };
+        filter_into(n, &row, filter, &mut levels[0].a, &mut self.chunks);
+        let mut theta = settings.strength;
+        loop {
+            let l = levels.len() - 1;
+            let n = levels[l].a.rows;
+            levels[l].smoother = smoother(&levels[l].a);
+            if n <= settings.coarse_size || levels.len() >= settings.max_levels {
+                break;
+            }
+            let count = aggregate(&levels[l].a, theta, &mut self.aggregate);
+            if count == 0 || count as f64 > 0.9 * n as f64 {
+                break; // coarsening stalled
+            }
+            // Tentative prolongator: one 1 per row, in the row's aggregate.
+            self.tentative.reset(n, count);
+            for &g in &self.aggregate {
+                self.tentative.push(g, 1.0);
+                self.tentative.end_row();
+            }
+            let mut next = Level::default();
+            {
+                let level = &mut levels[l];
+                // P = P_tent - D^-1 omega A P_tent (the smoother's weights).
+                product_into(&level.a, &self.tentative, &mut self.ap, &mut self.chunks);
+                let ap = &self.ap;
+                level.p.reset(n, count);
+                for i in 0..n {
+                    let (c, v) = ap.row(i);
+                    let own = self.aggregate[i];
+                    let mut seen_own = false;
+                    for (&j, &x) in c.iter().zip(v) {
+                        let mut value = -level.smoother[i] * x;
+                        if j == own {
+                            value += 1.0;
+                            seen_own = true;
+                        }
+                        level.p.push(j, value);
+                    }
+                    if !seen_own {
+                        level.p.push(own, 1.0);
+                    }
+                    level.p.end_row();
+                }
+                level.p.transpose_into(&mut level.r);
+                product_into(&level.a, &level.p, &mut self.ap, &mut self.chunks);
+                product_into(&level.r, &self.ap, &mut next.a, &mut self.chunks);
+                // Carry the rank-one term down: s (P^T 1)(P^T w)^T.
+                let restrict = |x: &[f64]| {
+                    let mut y = vec![0.0; count];
+                    level.r.multiply(x, &mut y);
+                    y
+                };
+                ones = restrict(&ones);
+                weights = restrict(&weights);
+            }
+            levels.push(next);
+            theta *= 0.5;
+        }
+        // The coarsest level, densely, with the rank-one term that makes it regular.
+        let last = levels.last().expect("at least the finest level");
+        let n = last.a.rows;
+        let mut dense = DMatrix::<f64>::zeros(n, n);
+        for i in 0..n {
+            let (c, v) = last.a.row(i);
+            for (&j, &x) in c.iter().zip(v) {
+                dense[(i, j)] += x;
+            }
+            for j in 0..n {
+                dense[(i, j)] += shift * ones[i] * weights[j];
+            }
+        }
+        self.coarse = Some(dense.lu());
+        self.levels = levels;
+        let mut scratch = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        scratch.resize_with(self.levels.len(), Scratch::default);
+        for (s, level) in scratch.iter_mut().zip(&self.levels) {
+            for v in [&mut s.b, &mut s.x, &mut s.residual] {
+                v.clear();
+                v.resize(level.a.rows, 0.0);
+            }
+        }
+        if let Some(s) = scratch.last_mut() {
+            s.coarse = DVector::zeros(n);
+        }
+    }
+
+    /// Unknowns per level.
+    pub(crate) fn sizes(&self) -> Vec<usize> {
+        self.levels.iter().map(|l| l.a.rows).collect()
+    }
+
+    /// Operator complexity: stored entries of all levels over those of the finest.
+    pub(crate) fn complexity(&self) -> f64 {
+        let total: usize = self.levels.iter().map(|l| l.a.nonzeros()).sum();
+        total as f64 / self.levels.first().map_or(1, |l| l.a.nonzeros()).max(1) as f64
+    }
+
+    /// One V-cycle on level l: scratch[0] belongs to level l and holds its right-hand side.
+    fn cycle(&self, l: usize, scratch: &mut [Scratch]) {
+        let level = &self.levels[l];
+        let (s, below) = scratch.split_first_mut().expect("one scratch per level");
+        if l + 1 == self.levels.len() {
+            let lu = self.coarse.as_ref().expect("set up");
+            s.coarse.copy_from_slice(&s.b);
+            if lu.solve_mut(&mut s.coarse) {
+                s.x.copy_from_slice(s.coarse.as_slice());
+            } else {
+                s.x.fill(0.0);
+            }
+            return;
+        }
+        // Pre-smoothing from zero: x = omega D^-1 b.
+        s.x.par_iter_mut()
+            .zip(&s.b)
+            .zip(&level.smoother)
+            .for_each(|((x, b), d)| *x = d * b);
+        level.a.multiply(&s.x, &mut s.residual);
+        s.residual
+            .par_iter_mut()
+            .zip(&s.b)
+            .for_each(|(r, b)| *r = b - *r);
+        level.r.multiply(&s.residual, &mut below[0].b);
+        self.cycle(l + 1, below);
+        level.p.multiply_add(&below[0].x, &mut s.x);
+        // Post-smoothing: x += omega D^-1 (b - A x).
+        level.a.multiply(&s.x, &mut s.residual);
+        s.x.par_iter_mut()
+            .zip(&s.b)
+            .zip(s.residual.par_iter().zip(&level.smoother))
+            .for_each(|((x, b), (r, d))| *x += d * (b - r));
+    }
+}
+
+impl Preconditioner for Amg {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        let mut scratch = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        scratch[0].b.copy_from_slice(r);
+        self.cycle(0, &mut scratch);
+        z.copy_from_slice(&scratch[0].x);
+    }
+}
+
+/// The matrix of `row` with, in each row, only the entries |a_ij| >= theta max_k |a_ik| kept and
+/// the others added to the diagonal (built in parallel over chunks of rows).
+fn filter_into<'a, R>(n: usize, row: &R, theta: f64, out: &mut Csr, chunks: &mut Vec<ProductChunk>)
+where
+    R: Fn(usize) -> (f64, &'a [u32], &'a [f64]) + Sync,
+{
+    let count = n.div_ceil(PRODUCT_ROWS);
+    chunks.resize_with(count.max(chunks.len()), ProductChunk::default);
+    chunks[..count]
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(k, chunk)| {
+            chunk.lengths.clear();
+            chunk.columns.clear();
+            chunk.values.clear();
+            for i in k * PRODUCT_ROWS..((k + 1) * PRODUCT_ROWS).min(n) {
+                let (diagonal, c, v) = row(i);
+                let largest = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                let start = chunk.columns.len();
+                chunk.columns.push(i);
+                chunk.values.push(diagonal);
+                let mut dropped = 0.0;
+                for (&j, &x) in c.iter().zip(v) {
+                    if x.abs() >= theta * largest {
+                        chunk.columns.push(j as usize);
+                        chunk.values.push(x);
+                    } else {
+                        dropped += x;
+                    }
+                }
+                chunk.values[start] += dropped;
+                chunk.lengths.push(chunk.columns.len() - start);
+            }
+        });
+    out.reset(n, n);
+    for chunk in &chunks[..count] {
+        for &len in &chunk.lengths {
+            let last = *out.offsets.last().expect("starts with 0");
+            out.offsets.push(last + len);
+        }
+        out.columns.extend_from_slice(&chunk.columns);
+        out.values.extend_from_slice(&chunk.values);
+    }
+}
+
+/// omega / a_ii with omega = (4/3) / rho, rho the Gershgorin bound on D^-1 A.
+fn smoother(a: &Csr) -> Vec<f64> {
+    let mut diagonal = vec![0.0; a.rows];
+    let mut rho: f64 = 0.0;
+    for (i, d) in diagonal.iter_mut().enumerate() {
+        let (c, v) = a.row(i);
+        let mut sum = 0.0;
+        for (&j, &x) in c.iter().zip(v) {
+            if j == i {
+                *d = x;
+            }
+            sum += x.abs();
+        }
+        if *d != 0.0 {
+            rho = rho.max(sum / d.abs());
+        }
+    }
+    let omega = if rho > 0.0 { 4.0 / (3.0 * rho) } else { 0.0 };
+    diagonal
+        .iter()
+        .map(|&d| if d != 0.0 { omega / d } else { 0.0 })
+        .collect()
+}
+
+/// Greedy aggregation on the strong connections; fills `aggregate` (one per row) and returns
+/// the number of aggregates.
+fn aggregate(a: &Csr, theta: f64, aggregate: &mut Vec<usize>) -> usize {
+    const NONE: usize = usize::MAX;
+    let n = a.rows;
+    // Strength relative to the row's largest off-diagonal magnitude: high-order Laplacian rows
+    // mix many small entries of both signs, which a diagonal-based measure calls all weak.
+    let mut largest = vec![0.0f64; n];
+    for (i, m) in largest.iter_mut().enumerate() {
+        let (c, v) = a.row(i);
+        for (&j, &x) in c.iter().zip(v) {
+            if j != i {
+                *m = m.max(x.abs());
+            }
+        }
+    }
+    let strong = |i: usize, j: usize, x: f64| j != i && x.abs() >= theta * largest[i];
+    aggregate.clear();
+    aggregate.resize(n, NONE);
+    let mut count = 0;
+    // Pass 1: roots whose strong neighbourhood is still free.
+    for i in 0..n {
+        if aggregate[i] != NONE {
+            continue;
+        }
+        let (c, v) = a.row(i);
+        let free = c
+            .iter()
+            .zip(v)
+            .all(|(&j, &x)| !strong(i, j, x) || aggregate[j] == NONE);
+        if !free {
+            continue;
+        }
+        aggregate[i] = count;
+        for (&j, &x) in c.iter().zip(v) {
+            if strong(i, j, x) {
+                aggregate[j] = count;
+            }
+        }
+        count += 1;
+    }
+    // Pass 2: stragglers join the aggregate of their strongest aggregated neighbour.
+    let first_pass = aggregate.clone();
+    for i in 0..n {
+        if aggregate[i] != NONE {
+            continue;
+        }
+        let (c, v) = a.row(i);
+        let mut best = (NONE, 0.0);
+        for (&j, &x) in c.iter().zip(v) {
+            if strong(i, j, x) && first_pass[j] != NONE && x.abs() > best.1 {
+                best = (first_pass[j], x.abs());
+            }
+        }
+        aggregate[i] = best.0;
+    }
+    // Pass 3: what is left (no strong aggregated neighbour) forms aggregates of its own.
+    for i in 0..n {
+        if aggregate[i] == NONE {
+            aggregate[i] = count;
+            count += 1;
+        }
+    }
+    count
+}
