@@ -5,7 +5,7 @@ use std::time::Instant;
 use mrisph::neighbours::{CellGrid, GridPairs, ListPairs};
 use mrisph::operators::fused_derivatives;
 use mrisph::ppe::PpeMatrix;
-use mrisph::shifting::{concentration_gradient, kernel_density, ShiftingSettings};
+use mrisph::shifting::{kernel_density, shifting_terms, ShiftingSettings, ShiftingTerms};
 use mrisph::{
     layout, OperatorOrder, OperatorSettings, ParticleSet, PeriodicBox, Smoothing, SmoothingRule,
     Stencils,
@@ -42,6 +42,7 @@ fn main() {
         let u: Vec<f64> = pos.chunks(2).map(|q| (6.0 * q[0]).sin() * q[1]).collect();
         let v: Vec<f64> = pos.chunks(2).map(|q| (5.0 * q[1]).cos() * q[0]).collect();
         let sh = ShiftingSettings::default();
+        let mut g6 = vec![0.0; 6 * n];
         for rule in [SmoothingRule::PairMean, SmoothingRule::Large] {
             println!("-- {rule:?}, {n} particles, {threads} thread(s)");
             let mut nl = mrisph::NeighbourList::new();
@@ -105,14 +106,14 @@ fn main() {
                     smoothing: &s,
                     rule,
                 };
-                concentration_gradient(&p, &s, rule, &pairs, &sh, &mut g);
+                shifting_terms(&p, &s, rule, &pairs, &sh, ShiftingTerms::default(), &mut g6);
             });
             time("grad C on list", || {
                 let pairs = ListPairs {
                     list: &nl,
                     particles: &p,
                 };
-                concentration_gradient(&p, &s, rule, &pairs, &sh, &mut g);
+                shifting_terms(&p, &s, rule, &pairs, &sh, ShiftingTerms::default(), &mut g6);
             });
             time("density on list", || {
                 let pairs = ListPairs {

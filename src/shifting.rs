@@ -64,15 +64,36 @@ impl Default for ShiftingSettings {
     }
 }
 
-/// The concentration gradient grad C_i of every particle, at the particles' current positions,
-/// over the pairs `pairs` visits for `rule` (pairs out of range contribute zero through the
-/// kernel's support).
-pub fn concentration_gradient(
+/// Which terms of the shift [`shifting_terms`] computes besides the concentration gradient.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ShiftingTerms {
+    /// The own-scale concentration gradient on the pair mean (h_i + h_j)/2.
+    pub own_scale: bool,
+    /// The close-pair separation displacement.
+    pub separation: bool,
+}
+
+/// Values per particle written by [`shifting_terms`].
+pub const SHIFTING_TERMS_WIDTH: usize = 6;
+
+/// The shifting terms of every particle at the particles' current positions, in one pass over
+/// the pairs `pairs` visits for `rule` (pairs out of range contribute zero through the kernel's
+/// support). For particle i, `out[6i..6i+6]` receives:
+/// - (0, 1) the concentration gradient grad C_i on `rule`;
+/// - (2, 3) with `terms.own_scale`, the same on the pair mean (else 0);
+/// - (4, 5) with `terms.separation`, the close-pair separation (else 0): for r_ij < beta s_ij,
+///   s_ij = (d_i + d_j)/2, particle i moves by -gamma (beta s_ij - r_ij) V_j / (V_i + V_j) along
+///   x_ij / r_ij.
+///
+/// The pair-mean and separation pairs lie within any rule's pairs (h_i + h_j <= 2 h_large, and
+/// beta s_ij < h_i + h_j for k >= 1), so one pass serves all three.
+pub fn shifting_terms(
     particles: &ParticleSet,
     smoothing: &Smoothing,
     rule: SmoothingRule,
     pairs: &impl PairVisitor,
     settings: &ShiftingSettings,
+    terms: ShiftingTerms,
     out: &mut [f64],
 ) {
     let spacing = particles.spacing();
@@ -80,64 +101,59 @@ pub fn concentration_gradient(
         settings.anti_clumping_weight,
         settings.anti_clumping_exponent,
     );
-    out.par_chunks_mut(2).enumerate().for_each(|(i, g)| {
-        let (mut gx, mut gy) = (0.0, 0.0);
-        // The reference kernel value depends on the pair only through h_ij.
-        let mut reference = (f64::NAN, 0.0);
-        pairs.visit(i, |nb| {
-            let j = nb.j;
-            let h = smoothing.pair(rule, i, j);
-            let wij = w(nb.r, h);
-            if wij == 0.0 {
-                return;
-            }
-            if reference.0 != h {
-                reference = (h, w(spacing[i], h));
-            }
-            let ratio = wij / reference.1;
-            let power = if n_ac == 4 {
-                let r2 = ratio * ratio;
-                r2 * r2
-            } else {
-                ratio.powi(n_ac)
-            };
-            let factor = 1.0 + r_ac * power;
-            // grad_i W_ij = dW/dr (r_i - r_j) / r = -(dW/dr / r) x_ij.
-            let f = -spacing[j] * spacing[j] * factor * dw_dr_over_r(nb.r, h);
-            gx += f * nb.dx;
-            gy += f * nb.dy;
+    let (gamma, beta) = (
+        settings.separation_coefficient,
+        settings.separation_threshold,
+    );
+    // One gradient term: V_j [1 + R (W_ij / W(d_i, h))^n] grad_i W_ij / x_ij for length h.
+    let term = |i: usize, j: usize, r: f64, h: f64, reference: &mut (f64, f64)| -> f64 {
+        let wij = w(r, h);
+        if wij == 0.0 {
+            return 0.0;
+        }
+        // The reference kernel value depends on the pair only through h.
+        if reference.0 != h {
+            *reference = (h, w(spacing[i], h));
+        }
+        let ratio = wij / reference.1;
+        let power = if n_ac == 4 {
+            let r2 = ratio * ratio;
+            r2 * r2
+        } else {
+            ratio.powi(n_ac)
+        };
+        // grad_i W_ij = dW/dr (r_i - r_j) / r = -(dW/dr / r) x_ij.
+        -spacing[j] * spacing[j] * (1.0 + r_ac * power) * dw_dr_over_r(r, h)
+    };
+    out.par_chunks_mut(SHIFTING_TERMS_WIDTH)
+        .enumerate()
+        .for_each(|(i, o)| {
+            let mut acc = [0.0; SHIFTING_TERMS_WIDTH];
+            let (mut reference, mut own_reference) = ((f64::NAN, 0.0), (f64::NAN, 0.0));
+            let vi = spacing[i] * spacing[i];
+            pairs.visit(i, |nb| {
+                let j = nb.j;
+                let f = term(i, j, nb.r, smoothing.pair(rule, i, j), &mut reference);
+                acc[0] += f * nb.dx;
+                acc[1] += f * nb.dy;
+                if terms.own_scale {
+                    let h = smoothing.pair(SmoothingRule::PairMean, i, j);
+                    let f = term(i, j, nb.r, h, &mut own_reference);
+                    acc[2] += f * nb.dx;
+                    acc[3] += f * nb.dy;
+                }
+                if terms.separation {
+                    let target = beta * 0.5 * (spacing[i] + spacing[j]);
+                    if nb.r < target && nb.r != 0.0 {
+                        let vj = spacing[j] * spacing[j];
+                        let push = gamma * (target - nb.r) * vj / (vi + vj) / nb.r;
+                        acc[4] -= push * nb.dx;
+                        acc[5] -= push * nb.dy;
+                    }
+                }
+            });
+            o.copy_from_slice(&acc);
         });
-        g[0] = gx;
-        g[1] = gy;
-    });
-}
-
-/// The close-pair separation displacement of every particle (added to `out`, interleaved),
-/// at the particles' current positions over `pairs`: for r_ij < beta s_ij, s_ij = (d_i + d_j)/2,
-/// particle i moves by -gamma (beta s_ij - r_ij) V_j / (V_i + V_j) along x_ij / r_ij.
-pub fn separate_close_pairs(
-    particles: &ParticleSet,
-    pairs: &impl PairVisitor,
-    gamma: f64,
-    beta: f64,
-    out: &mut [f64],
-) {
-    let spacing = particles.spacing();
-    out.par_chunks_mut(2).enumerate().for_each(|(i, o)| {
-        let vi = spacing[i] * spacing[i];
-        pairs.visit(i, |nb| {
-            let j = nb.j;
-            let r = nb.r;
-            let target = beta * 0.5 * (spacing[i] + spacing[j]);
-            if r >= target || r == 0.0 {
-                return;
-            }
-            let vj = spacing[j] * spacing[j];
-            let push = gamma * (target - r) * vj / (vi + vj) / r;
-            o[0] -= push * nb.dx;
-            o[1] -= push * nb.dy;
-        });
-    });
 }
 
 /// Density by kernel summation rho_i = sum_j m_j W_ij + m_i W(0, h_ii), m = rho0 d^2, at the
@@ -189,21 +205,27 @@ mod tests {
         let mut nl = NeighbourList::new();
         nl.build(&p, &s, SmoothingRule::PairMean).unwrap();
         let settings = ShiftingSettings::default();
-        let mut g = vec![0.0; 800];
-        concentration_gradient(
+        let mut g = vec![0.0; 6 * 400];
+        let all = ShiftingTerms {
+            own_scale: true,
+            separation: true,
+        };
+        let pairs = ListPairs {
+            list: &nl,
+            particles: &p,
+        };
+        shifting_terms(
             &p,
             &s,
             SmoothingRule::PairMean,
-            &ListPairs {
-                list: &nl,
-                particles: &p,
-            },
+            &pairs,
             &settings,
+            all,
             &mut g,
         );
         assert!(
             g.iter().all(|v| v.abs() < 1e-9),
-            "lattice gradient not zero"
+            "lattice gradient and separation not zero"
         );
         let mut rho = vec![0.0; 400];
         kernel_density(
@@ -236,17 +258,30 @@ mod tests {
         // Move particle 210 towards +x: its gradient points to +x (denser there), so the shift
         // -D grad C moves it back.
         p.positions_mut().0[210] += 0.01;
-        concentration_gradient(
+        let pairs = ListPairs {
+            list: &nl,
+            particles: &p,
+        };
+        shifting_terms(
             &p,
             &s,
             SmoothingRule::PairMean,
-            &ListPairs {
-                list: &nl,
-                particles: &p,
-            },
+            &pairs,
             &settings,
+            all,
             &mut g,
         );
-        assert!(g[2 * 210] > 0.0 && g[2 * 210 + 1].abs() < 1e-9);
+        let gi = &g[6 * 210..6 * 211];
+        assert!(gi[0] > 0.0 && gi[1].abs() < 1e-9);
+        // On the pair mean (the rule of these pairs) the own-scale term is the main one.
+        assert_eq!((gi[0], gi[1]), (gi[2], gi[3]));
+        // 0.01 towards a neighbour at 0.05 leaves 0.04 < 0.9 * 0.05: particle 211 pushes back
+        // by gamma (0.045 - 0.04) / 2 = 1.25e-3 (equal volumes).
+        assert!(
+            (gi[4] + 0.5 * 0.005 / 2.0).abs() < 1e-12,
+            "separation {}",
+            gi[4]
+        );
+        assert!(gi[5].abs() < 1e-12);
     }
 }

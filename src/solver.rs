@@ -18,7 +18,7 @@ use crate::operators::{
 use crate::particles::ParticleSet;
 use crate::ppe::{PpeMatrix, PpeSolverKind, PpeWork};
 use crate::shifting::{
-    concentration_gradient, kernel_density, separate_close_pairs, ShiftingSettings,
+    kernel_density, shifting_terms, ShiftingSettings, ShiftingTerms, SHIFTING_TERMS_WIDTH,
 };
 
 /// How the PPE source (the density rate of the predicted velocity) is discretised.
@@ -238,8 +238,6 @@ struct Workspace {
     source: Stencils,
     /// The cell grid of the list-free passes (viscous term, source, kernel sums).
     grid: CellGrid,
-    /// A second grid, for the pair-mean terms of shifting.
-    grid_own: CellGrid,
     fused_rows: Vec<(StencilLevel, f64)>,
     lap_uv: Vec<f64>,
     ppe: PpeMatrix,
@@ -254,9 +252,7 @@ struct Workspace {
     grad_p: Vec<f64>,
     u_new: Vec<f64>,
     v_new: Vec<f64>,
-    grad_c: Vec<f64>,
-    grad_c_own: Vec<f64>,
-    separation: Vec<f64>,
+    shift_terms: Vec<f64>,
     grad_u: Vec<f64>,
     grad_v: Vec<f64>,
     density: Vec<f64>,
@@ -532,16 +528,10 @@ impl Solver {
         ] {
             buffer.resize(n, 0.0);
         }
-        for buffer in [
-            &mut w.grad_p,
-            &mut w.lap_uv,
-            &mut w.grad_c,
-            &mut w.grad_c_own,
-            &mut w.grad_u,
-            &mut w.grad_v,
-        ] {
+        for buffer in [&mut w.grad_p, &mut w.lap_uv, &mut w.grad_u, &mut w.grad_v] {
             buffer.resize(2 * n, 0.0);
         }
+        w.shift_terms.resize(SHIFTING_TERMS_WIDTH * n, 0.0);
         w.volumes.clear();
         w.volumes
             .extend(self.particles.spacing().iter().map(|d| d * d));
@@ -759,46 +749,19 @@ impl Solver {
         if sh.coefficient > 0.0 || own_scale || separation {
             let shift_pairs = kernel_pairs(shifting_rule, &mut w.grid, &w.star, smoothing)?;
             self.stats.last_rules[Operation::Shifting.index()] = shift_pairs.grid.rule();
-            concentration_gradient(
+            // The own-scale and separation terms ride along on the same pairs.
+            shifting_terms(
                 &w.star,
                 smoothing,
                 shifting_rule,
                 &shift_pairs,
                 &sh,
-                &mut w.grad_c,
+                ShiftingTerms {
+                    own_scale,
+                    separation,
+                },
+                &mut w.shift_terms,
             );
-            // The own-scale and separation terms run on the pair mean.
-            let own_pairs = if own_scale || separation {
-                Some(kernel_pairs(
-                    SmoothingRule::PairMean,
-                    &mut w.grid_own,
-                    &w.star,
-                    smoothing,
-                )?)
-            } else {
-                None
-            };
-            if let (true, Some(own_pairs)) = (own_scale, &own_pairs) {
-                concentration_gradient(
-                    &w.star,
-                    smoothing,
-                    SmoothingRule::PairMean,
-                    own_pairs,
-                    &sh,
-                    &mut w.grad_c_own,
-                );
-            }
-            w.separation.clear();
-            w.separation.resize(2 * n, 0.0);
-            if let (true, Some(own_pairs)) = (separation, &own_pairs) {
-                separate_close_pairs(
-                    &w.star,
-                    own_pairs,
-                    sh.separation_coefficient,
-                    sh.separation_threshold,
-                    &mut w.separation,
-                );
-            }
             w.derivative.gradient(&w.u_new, &mut w.grad_u);
             w.derivative.gradient(&w.v_new, &mut w.grad_v);
             let h = smoothing.h();
@@ -827,10 +790,9 @@ impl Solver {
                     (w.u_new[i] * w.u_new[i] + w.v_new[i] * w.v_new[i]).sqrt()
                 };
                 let d = h[i] * speed * dt;
-                let mut dx =
-                    -d * (a * w.grad_c[2 * i] + a_own * w.grad_c_own[2 * i]) + w.separation[2 * i];
-                let mut dy = -d * (a * w.grad_c[2 * i + 1] + a_own * w.grad_c_own[2 * i + 1])
-                    + w.separation[2 * i + 1];
+                let t = &w.shift_terms[SHIFTING_TERMS_WIDTH * i..SHIFTING_TERMS_WIDTH * (i + 1)];
+                let mut dx = -d * (a * t[0] + a_own * t[2]) + t[4];
+                let mut dy = -d * (a * t[1] + a_own * t[3]) + t[5];
                 let len = (dx * dx + dy * dy).sqrt();
                 let limit = sh.max_fraction * h[i];
                 if len > limit {
