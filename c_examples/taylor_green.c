@@ -15,6 +15,7 @@
  *   --dt DT          time step (default the CFL rule 0.15 d_small / U)
  *   --threads N      worker threads (default 0: every core)
  *   --own-scale A    hybrid mode's own-scale shifting coefficient (default: the library's)
+ *   --ppe NAME       PPE solver: amg (the library's default), jacobi or lu
  *   --out DIR        output directory (default output/taylor_green)
  *   --vtk-interval I write the VTK series every I simulated seconds (default 0.1; 0: none)
  *   --min-energy R   fail (exit 1) if E_k/E_k,exact at the end is below R (default: no check)
@@ -159,6 +160,7 @@ typedef struct {
     double scale, t_end, dt, own_scale, vtk_interval;
     long threads;
     const char *out;
+    int ppe; /* an MRISPH_PPE_* code, or -1 for the library's default */
 } Options;
 
 /* The library's messages (warnings and errors) go to stderr with the mode's name. */
@@ -224,6 +226,7 @@ static int run_mode(ModeRun *run, const Options *o, size_t n, const double *pos0
     CHECK(mrisph_solver_set_parameter(s, MRISPH_PARAM_VISCOSITY, NU));
     if (o->own_scale >= 0)
         CHECK(mrisph_solver_set_parameter(s, MRISPH_PARAM_SHIFTING_OWN_SCALE, o->own_scale));
+    if (o->ppe >= 0) CHECK(mrisph_solver_set_parameter(s, MRISPH_PARAM_PPE_SOLVER, o->ppe));
     for (size_t i = 0; i < n; ++i) {
         exact_velocity(pos0[2 * i], pos0[2 * i + 1], 0.0, &vel[2 * i], &vel[2 * i + 1]);
         pr[i] = exact_pressure(pos0[2 * i], pos0[2 * i + 1], 0.0);
@@ -426,13 +429,13 @@ static int write_maps(const char *dir, ModeRun *runs, size_t n, const double *d)
 static void usage(const char *prog) {
     fprintf(stderr,
             "usage: %s [--mode fixed|variable|hybrid|all] [--scale S] [--t-end T] [--dt DT]\n"
-            "          [--threads N] [--own-scale A] [--out DIR] [--vtk-interval I]\n"
-            "          [--min-energy R] [--max-pressure E]\n",
+            "          [--threads N] [--own-scale A] [--ppe amg|jacobi|lu] [--out DIR]\n"
+            "          [--vtk-interval I] [--min-energy R] [--max-pressure E]\n",
             prog);
 }
 
 int main(int argc, char **argv) {
-    Options o = {1.0, 2.0, -1.0, -1.0, 0.1, 0, "output/taylor_green"};
+    Options o = {1.0, 2.0, -1.0, -1.0, 0.1, 0, "output/taylor_green", -1};
     const char *mode = "all";
     double min_energy = -1, max_pressure = -1;
     for (int i = 1; i < argc; ++i) {
@@ -448,6 +451,16 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--dt")) o.dt = atof(v);
         else if (!strcmp(a, "--threads")) o.threads = atol(v);
         else if (!strcmp(a, "--own-scale")) o.own_scale = atof(v);
+        else if (!strcmp(a, "--ppe")) {
+            if (!strcmp(v, "amg")) o.ppe = MRISPH_PPE_BICGSTAB_AMG;
+            else if (!strcmp(v, "jacobi")) o.ppe = MRISPH_PPE_BICGSTAB_JACOBI;
+            else if (!strcmp(v, "lu")) o.ppe = MRISPH_PPE_SPARSE_LU;
+            else {
+                fprintf(stderr, "unknown PPE solver '%s'\n", v);
+                usage(argv[0]);
+                return 2;
+            }
+        }
         else if (!strcmp(a, "--out")) o.out = v;
         else if (!strcmp(a, "--vtk-interval")) o.vtk_interval = atof(v);
         else if (!strcmp(a, "--min-energy")) min_energy = atof(v);

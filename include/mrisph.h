@@ -377,6 +377,11 @@
 #define FORMAT_VERSION 1
 
 /**
+ * Values per particle written by [`shifting_terms`].
+ */
+#define SHIFTING_TERMS_WIDTH 6
+
+/**
  * An opaque particle set: positions, spacings, an optional periodic box, the operator settings
  * (smoothing ratio, least-squares weight, condition limit) and a thread pool of its own.
  */

@@ -5,6 +5,7 @@
 //! A step is atomic: it computes into work buffers and commits only when the PPE converged and
 //! every value is finite; otherwise it returns an error and the state is bitwise as before.
 
+use std::sync::OnceLock;
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -255,7 +256,6 @@ struct Workspace {
     shift_terms: Vec<f64>,
     grad_u: Vec<f64>,
     grad_v: Vec<f64>,
-    density: Vec<f64>,
     ppe_work: PpeWork,
 }
 
@@ -284,7 +284,9 @@ pub struct Solver {
     u: Vec<f64>,
     v: Vec<f64>,
     pressure: Vec<f64>,
-    density: Vec<f64>,
+    /// The kernel-sum density at the current positions: computed when first read after a step
+    /// (it feeds nothing in the step), or the values set.
+    density: OnceLock<Vec<f64>>,
     time: f64,
     mode: MrMode,
     settings: SolverSettings,
@@ -308,7 +310,7 @@ impl Solver {
             u: vec![0.0; n],
             v: vec![0.0; n],
             pressure: vec![0.0; n],
-            density: vec![settings.density; n],
+            density: OnceLock::from(vec![settings.density; n]),
             time: 0.0,
             mode: MrMode::Hybrid,
             settings,
@@ -336,7 +338,7 @@ impl Solver {
         solver.u = u;
         solver.v = v;
         solver.pressure = pressure;
-        solver.density = density;
+        solver.density = OnceLock::from(density);
         solver.time = time;
         solver.mode = mode;
         solver.stats = stats;
@@ -368,9 +370,38 @@ impl Solver {
         &self.pressure
     }
 
-    /// Density by kernel summation (rho0 until the first step).
+    /// Density by kernel summation at the current positions, rho_i = sum_j m_j W_ij + m_i W(0)
+    /// on the MR mode's density rule (rho0 until the first step; the values set by
+    /// [`Solver::set_density`] until the next step). Computed when first read after a step, on
+    /// the rayon pool of the caller (nothing in a step needs it).
     pub fn density(&self) -> &[f64] {
-        &self.density
+        self.density.get_or_init(|| self.kernel_sum_density())
+    }
+
+    /// The kernel-sum density of the current state.
+    fn kernel_sum_density(&self) -> Vec<f64> {
+        let rule = self.mode.rule(Operation::Density);
+        let mut grid = CellGrid::new();
+        let mut rho = vec![0.0; self.len()];
+        // The step that made this state built grids for the same positions and smoothing
+        // lengths (settings and mode changes settle the density first), so this cannot fail.
+        match kernel_pairs(rule, &mut grid, &self.particles, &self.smoothing) {
+            Ok(pairs) => kernel_density(
+                &self.particles,
+                &self.smoothing,
+                rule,
+                &pairs,
+                self.settings.density,
+                &mut rho,
+            ),
+            Err(_) => rho.fill(f64::NAN),
+        }
+        rho
+    }
+
+    /// Computes a stale density before what it depends on changes.
+    fn settle_density(&mut self) {
+        let _ = self.density();
     }
 
     /// Simulated time.
@@ -385,6 +416,7 @@ impl Solver {
 
     /// Sets the MR mode.
     pub fn set_mode(&mut self, mode: MrMode) {
+        self.settle_density();
         self.mode = mode;
     }
 
@@ -398,6 +430,7 @@ impl Solver {
         settings.validate()?;
         let smoothing =
             Smoothing::new(self.particles.spacing(), settings.operators.smoothing_ratio)?;
+        self.settle_density();
         self.settings = settings;
         self.smoothing = smoothing;
         Ok(())
@@ -426,6 +459,7 @@ impl Solver {
     /// Sets the positions (interleaved); every value must be finite.
     pub fn set_positions(&mut self, interleaved: &[f64]) -> Result<()> {
         self.check_field("positions", interleaved, 2)?;
+        self.settle_density();
         let (x, y) = self.particles.positions_mut();
         for (k, c) in interleaved.chunks_exact(2).enumerate() {
             x[k] = c[0];
@@ -450,7 +484,7 @@ impl Solver {
                 reason: format!("density {} is not positive", values[index]),
             });
         }
-        self.density.copy_from_slice(values);
+        self.density = OnceLock::from(values.to_vec());
         Ok(())
     }
 
@@ -524,7 +558,6 @@ impl Solver {
             &mut w.rhs,
             &mut w.u_new,
             &mut w.v_new,
-            &mut w.density,
         ] {
             buffer.resize(n, 0.0);
         }
@@ -807,16 +840,8 @@ impl Solver {
                 }
             }
         }
-        let density_pairs = kernel_pairs(density_rule, &mut w.grid, &w.star, smoothing)?;
-        self.stats.last_rules[Operation::Density.index()] = density_pairs.grid.rule();
-        kernel_density(
-            &w.star,
-            smoothing,
-            density_rule,
-            &density_pairs,
-            rho0,
-            &mut w.density,
-        );
+        // The density is computed when read (see `Solver::density`).
+        self.stats.last_rules[Operation::Density.index()] = Some(density_rule);
         let t5 = Instant::now();
         self.stats.times.shifting += (t5 - t4).as_secs_f64();
 
@@ -832,7 +857,6 @@ impl Solver {
         check("velocity", &w.v_new)?;
         check("position", w.star.x())?;
         check("position", w.star.y())?;
-        check("density", &w.density)?;
         Ok(())
     }
 
@@ -842,7 +866,7 @@ impl Solver {
         std::mem::swap(&mut self.u, &mut w.u_new);
         std::mem::swap(&mut self.v, &mut w.v_new);
         std::mem::swap(&mut self.pressure, &mut w.pressure);
-        std::mem::swap(&mut self.density, &mut w.density);
+        self.density = OnceLock::new();
         std::mem::swap(&mut self.particles, &mut w.star);
         self.time += dt;
         self.stats.steps += 1;

@@ -9,6 +9,7 @@
 //! mrisph-bench threads      [--threads-list 1,2] [--modes ...] [--scale S] [--steps N] ...
 //! mrisph-bench solvers      [--ppe-list jacobi,amg,lu] [--modes ...] [--scale S] [--steps N] ...
 //! mrisph-bench operators    [--scale S] [--threads N] [--repeat R]
+//! mrisph-bench floor        [--scale S] [--threads N] [--repeat R] [--json FILE]
 //! ```
 //!
 //! `taylor-green` runs the Taylor-Green case of method.md §6 (band layout, 25,000 particles at
@@ -18,7 +19,9 @@
 //! non-zeros, and the hybrid/fixed and variable/fixed ratios of the medians measured side by side
 //! in the same run. `scaling` prints the per-particle-step cost for several sizes and layouts;
 //! `threads` the same case at several thread counts; `solvers` the PPE solvers side by side.
-//! `--json FILE` writes every number.
+//! `floor` measures this machine's memory bandwidth (a STREAM-like triad, in and out of cache)
+//! and sets the PPE matrix-vector product, the stencil build and a grid pass of the Taylor-Green
+//! case against the time their bytes need at that bandwidth. `--json FILE` writes every number.
 
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -30,7 +33,7 @@ use mrisph::{
     layout, MrMode, OperatorOrder, OperatorSettings, ParticleSet, PeriodicBox, Smoothing, Stencils,
 };
 
-const USAGE: &str = "usage: mrisph-bench taylor-green|scaling|threads|solvers|operators [options]
+const USAGE: &str = "usage: mrisph-bench taylor-green|scaling|threads|solvers|operators|floor [options]
   --modes fixed,variable,hybrid   MR modes (default: all three)
   --scale S                       resolution scale (1: 25,000 band particles)
   --steps N --warmup W --repeat R timed steps per repeat (10), untimed steps first (3), repeats (5)
@@ -612,6 +615,127 @@ fn operators(o: &Options) {
     println!("(hybrid mode uses the variable mode's pair-mean stencils for derivatives)");
 }
 
+/// The best (smallest) time of `repeat` runs of `f`, after one warm-up run.
+fn best_of<F: FnMut()>(repeat: usize, mut f: F) -> f64 {
+    f();
+    (0..repeat)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Bytes per second of the triad a = b + s c over arrays of `len` doubles (24 bytes per entry:
+/// two reads and one write; write-allocate traffic not counted, as in STREAM).
+fn triad_bandwidth(len: usize, repeat: usize) -> f64 {
+    use rayon::prelude::*;
+    let b = vec![1.0f64; len];
+    let c = vec![2.0f64; len];
+    let mut a = vec![0.0f64; len];
+    let t = best_of(repeat, || {
+        a.par_chunks_mut(1 << 14)
+            .zip(b.par_chunks(1 << 14).zip(c.par_chunks(1 << 14)))
+            .for_each(|(a, (b, c))| {
+                for ((a, b), c) in a.iter_mut().zip(b).zip(c) {
+                    *a = b + 3.0 * c;
+                }
+            });
+        std::hint::black_box(&a);
+    });
+    24.0 * len as f64 / t
+}
+
+fn floor(o: &Options) -> Result<(), String> {
+    use mrisph::ppe::PpeMatrix;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(o.threads)
+        .build()
+        .map_err(|e| e.to_string())?;
+    pool.install(|| {
+        let repeat = o.repeat.max(3);
+        // 3 x 512 MiB (beyond every cache) and 3 x 1 MiB (within L2).
+        let dram = triad_bandwidth(64 << 20, repeat);
+        let cache = triad_bandwidth(1 << 17, 50 * repeat);
+        println!(
+            "memory bandwidth ({} thread(s), triad): {:.1} GB/s from memory, {:.1} GB/s within cache",
+            o.threads,
+            dram * 1e-9,
+            cache * 1e-9
+        );
+        let (pos, spacing) = layout::band_layout(0.01 / o.scale, 0.005 / o.scale, 0.0);
+        let mut particles = ParticleSet::new();
+        particles.add(&pos, &spacing).expect("valid layout");
+        particles.set_periodic(Some(PeriodicBox::new([0.0, 0.0], [1.0, 1.0]).unwrap()));
+        let n = particles.len();
+        let settings = OperatorSettings::default();
+        let smoothing = Smoothing::new(particles.spacing(), settings.smoothing_ratio).unwrap();
+        let volumes: Vec<f64> = spacing.iter().map(|d| d * d).collect();
+        let x: Vec<f64> = pos.chunks(2).map(|p| (6.0 * p[0]).sin() + p[1]).collect();
+        let mut y = vec![0.0; n];
+        let mut json = format!(
+            "{{\n  \"threads\": {},\n  \"triad_bytes_per_second\": {{\"memory\": {dram:e}, \"cache\": {cache:e}}},\n  \"cases\": [",
+            o.threads
+        );
+        for (k, mode) in [MrMode::Hybrid, MrMode::Fixed].into_iter().enumerate() {
+            let rule = mode.derivative_rule();
+            let mut stencils = Stencils::new();
+            let build = best_of(repeat, || {
+                stencils
+                    .build(&particles, &smoothing, rule, OperatorOrder::High, &settings)
+                    .unwrap()
+            });
+            let pairs = stencils.pair_count();
+            let mut matrix = PpeMatrix::new();
+            matrix.assemble(&stencils, &volumes);
+            let nnz = matrix.nonzeros();
+            let spmv = best_of(20 * repeat, || matrix.multiply(&x, &mut y));
+            // Off-diagonal value and column, diagonal, x_i, y_i and the row offset per row
+            // (x_j gathered from cache).
+            let spmv_bytes = (12 * nnz + 32 * n) as f64;
+            // Written by the build: index and five coefficients per pair; read: the particles.
+            let build_bytes = (44 * pairs + 32 * n) as f64;
+            let floor_of = |bytes: f64| (bytes / dram, bytes / cache);
+            let (spmv_dram, spmv_cache) = floor_of(spmv_bytes);
+            let (build_dram, _) = floor_of(build_bytes);
+            println!(
+                "{} ({} rule): {n} particles, {nnz} matrix non-zeros, {pairs} pairs",
+                mode.name(),
+                if rule == mrisph::SmoothingRule::Large { "h_large" } else { "pair-mean" }
+            );
+            println!(
+                "  PPE product: {:.3} ms for {:.2} MB = {:.2}x the memory floor ({:.3} ms), {:.2}x the cache floor ({:.3} ms)",
+                spmv * 1e3,
+                spmv_bytes * 1e-6,
+                spmv / spmv_dram,
+                spmv_dram * 1e3,
+                spmv / spmv_cache,
+                spmv_cache * 1e3
+            );
+            println!(
+                "  stencil build (grid, search, fit): {:.2} ms for {:.1} MB written = {:.1}x one pass at memory bandwidth ({:.3} ms)",
+                build * 1e3,
+                build_bytes * 1e-6,
+                build / build_dram,
+                build_dram * 1e3
+            );
+            let _ = write!(
+                json,
+                "{}\n    {{\"mode\": \"{}\", \"particles\": {n}, \"nonzeros\": {nnz}, \"pairs\": {pairs}, \"spmv_seconds\": {spmv:e}, \"spmv_bytes\": {spmv_bytes:e}, \"spmv_memory_floor_seconds\": {spmv_dram:e}, \"spmv_cache_floor_seconds\": {spmv_cache:e}, \"build_seconds\": {build:e}, \"build_bytes\": {build_bytes:e}, \"build_memory_floor_seconds\": {build_dram:e}}}",
+                if k == 0 { "" } else { "," },
+                mode.name()
+            );
+        }
+        json.push_str("\n  ]\n}\n");
+        if let Some(path) = &o.json {
+            std::fs::write(path, json).map_err(|e| format!("{path}: {e}"))?;
+            println!("numbers written to {path}");
+        }
+        Ok(())
+    })
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let command = args.first().map(String::as_str).unwrap_or("");
@@ -628,6 +752,7 @@ fn main() {
             operators(&o);
             Ok(())
         }
+        "floor" => floor(&o),
         _ => Err(format!("unknown command '{command}'")),
     });
     if let Err(e) = result {

@@ -72,7 +72,9 @@ pub unsafe extern "C" fn mrisph_solver_write_vtk(
         // SAFETY: by contract.
         let path = unsafe { c_path(path)? };
         let t0 = Instant::now();
-        let result = write_vtp(&path, h.solver());
+        // The density may be computed here: on the handle's threads.
+        let solver = h.solver();
+        let result = h.pool.install(|| write_vtp(&path, solver));
         h.add_output_time(t0.elapsed().as_secs_f64());
         result?;
         Ok(())
@@ -118,7 +120,8 @@ pub unsafe extern "C" fn mrisph_vtk_series_write(
         // SAFETY: by contract.
         let h = unsafe { solver_ref(s)? };
         let t0 = Instant::now();
-        let result = series.series.write(h.solver());
+        let solver = h.solver();
+        let result = h.pool.install(|| series.series.write(solver));
         h.add_output_time(t0.elapsed().as_secs_f64());
         result?;
         Ok(())

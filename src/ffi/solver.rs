@@ -123,7 +123,7 @@ pub type MrisphLogCallback =
 /// statistics and a thread pool of its own.
 pub struct MrisphSolver {
     solver: Solver,
-    pool: rayon::ThreadPool,
+    pub(super) pool: rayon::ThreadPool,
     threads: usize,
     /// Output seconds added by functions that only read the solver (f64 bits).
     output_seconds: AtomicU64,
@@ -526,7 +526,8 @@ pub unsafe extern "C" fn mrisph_solver_get_field(
                 interleave(out, u, v)
             }
             MRISPH_FIELD_PRESSURE => out.copy_from_slice(solver.pressure()),
-            MRISPH_FIELD_DENSITY => out.copy_from_slice(solver.density()),
+            // Computed on first read after a step, on the handle's threads.
+            MRISPH_FIELD_DENSITY => h.pool.install(|| out.copy_from_slice(solver.density())),
             MRISPH_FIELD_SPACING => out.copy_from_slice(p.spacing()),
             _ => {
                 let k = solver.settings().operators.smoothing_ratio;
@@ -714,7 +715,10 @@ pub unsafe extern "C" fn mrisph_solver_save(s: *const MrisphSolver, path: *const
         // SAFETY: by contract.
         let path = unsafe { super::output::c_path(path)? };
         let t0 = std::time::Instant::now();
-        let result = crate::io::checkpoint::save(&h.solver, h.threads, &path);
+        let (solver, threads) = (&h.solver, h.threads);
+        let result = h
+            .pool
+            .install(|| crate::io::checkpoint::save(solver, threads, &path));
         h.add_output_time(t0.elapsed().as_secs_f64());
         result?;
         Ok(())

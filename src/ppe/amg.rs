@@ -217,7 +217,7 @@ impl Default for AmgSettings {
     fn default() -> Self {
         Self {
             strength: 0.25,
-            filter: 0.4,
+            filter: 0.25,
             dense_filter: 0.1,
             dense_row: 32,
             coarse_size: 400,
@@ -265,8 +265,10 @@ impl Amg {
         if levels.is_empty() {
             levels.push(Level::default());
         }
-        // Measured on the Taylor-Green case: 0.4 suits pair-mean rows (about 20 entries), whose
-        // iterations it leaves unchanged; wide rows (about 70) need 0.1 (0.4 doubles them).
+        // Measured on the Taylor-Green case: 0.25 suits pair-mean rows (about 20 entries), whose
+        // iterations it leaves about unchanged (0.4 is cheaper on a lattice but needs a quarter
+        // more iterations on a disordered set); wide rows (about 70) need 0.1 (0.25 and 0.4
+        // double their iterations).
         let entries: usize = (0..n).map(|i| row(i).1.len()).sum();
         let filter = if entries <= settings.dense_row * n {
             settings.filter
@@ -548,4 +550,119 @@ fn aggregate(a: &Csr, theta: f64, aggregate: &mut Vec<usize>) -> usize {
         }
     }
     count
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sparse matrix from a dense one (zeros left out).
+    fn sparse(dense: &[Vec<f64>]) -> Csr {
+        let mut a = Csr::default();
+        a.reset(dense.len(), dense[0].len());
+        for row in dense {
+            for (j, &x) in row.iter().enumerate() {
+                if x != 0.0 {
+                    a.push(j, x);
+                }
+            }
+            a.end_row();
+        }
+        a
+    }
+
+    fn dense(a: &Csr) -> Vec<Vec<f64>> {
+        let mut d = vec![vec![0.0; a.cols]; a.rows];
+        for (i, row) in d.iter_mut().enumerate() {
+            let (c, v) = a.row(i);
+            for (&j, &x) in c.iter().zip(v) {
+                row[j] += x;
+            }
+        }
+        d
+    }
+
+    /// Products and transposes against dense arithmetic, on matrices taller than one chunk.
+    #[test]
+    fn sparse_products_match_dense_ones() {
+        let (n, m) = (1300, 7);
+        let a: Vec<Vec<f64>> = (0..n)
+            .map(|i| {
+                (0..n)
+                    .map(|j| match (i as i64 - j as i64).abs() {
+                        0 => 4.0,
+                        1 => -1.0 - 0.001 * i as f64,
+                        37 => 0.25,
+                        _ => 0.0,
+                    })
+                    .collect()
+            })
+            .collect();
+        let p: Vec<Vec<f64>> = (0..n)
+            .map(|i| (0..m).map(|k| if (i * 7 / n) == k { 1.0 + k as f64 } else { 0.0 }).collect())
+            .collect();
+        let (sa, sp) = (sparse(&a), sparse(&p));
+        let mut chunks = Vec::new();
+        let mut ap = Csr::default();
+        product_into(&sa, &sp, &mut ap, &mut chunks);
+        let mut pt = Csr::default();
+        sp.transpose_into(&mut pt);
+        let mut ptap = Csr::default();
+        product_into(&pt, &ap, &mut ptap, &mut chunks);
+        let got = dense(&ptap);
+        for r in 0..m {
+            for c in 0..m {
+                let mut exact = 0.0;
+                for i in 0..n {
+                    for j in 0..n {
+                        exact += p[i][r] * a[i][j] * p[j][c];
+                    }
+                }
+                assert!(
+                    (got[r][c] - exact).abs() <= 1e-12 * exact.abs().max(1.0),
+                    "({r}, {c}): {} vs {exact}",
+                    got[r][c]
+                );
+            }
+        }
+    }
+
+    /// On a 2-D Laplacian the hierarchy coarsens and one V-cycle reduces the error of a rough
+    /// vector.
+    #[test]
+    fn v_cycle_reduces_the_error_of_a_laplacian() {
+        let side = 60;
+        let n = side * side;
+        let mut rows: Vec<(f64, Vec<u32>, Vec<f64>)> = Vec::with_capacity(n);
+        for y in 0..side {
+            for x in 0..side {
+                let mut cols = Vec::new();
+                for (dx, dy) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                    let (xx, yy) = ((x as i64 + dx).rem_euclid(side as i64), (y as i64 + dy).rem_euclid(side as i64));
+                    cols.push((yy as usize * side + xx as usize) as u32);
+                }
+                rows.push((-4.0, cols, vec![1.0; 4]));
+            }
+        }
+        let w = vec![1.0 / n as f64; n];
+        let mut amg = Amg::default();
+        amg.setup(n, |i| (rows[i].0, &rows[i].1[..], &rows[i].2[..]), &w, 4.0, &AmgSettings::default());
+        let sizes = amg.sizes();
+        assert!(sizes.len() >= 2 && sizes[1] < n / 3, "levels {sizes:?}");
+        // Error propagation of the preconditioned Richardson step: e <- e - M A e on a
+        // zero-mean rough vector.
+        let e: Vec<f64> = (0..n).map(|i| if (i * 7919) % 13 < 6 { 1.0 } else { -1.0 }).collect();
+        let mean = e.iter().sum::<f64>() / n as f64;
+        let e: Vec<f64> = e.iter().map(|v| v - mean).collect();
+        let mut ae = vec![0.0; n];
+        for (i, (d, c, v)) in rows.iter().enumerate() {
+            ae[i] = d * e[i] + c.iter().zip(v).map(|(&j, x)| x * e[j as usize]).sum::<f64>();
+        }
+        let mut z = vec![0.0; n];
+        amg.apply(&ae, &mut z);
+        let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let after: Vec<f64> = e.iter().zip(&z).map(|(e, z)| e - z).collect();
+        let reduction = norm(&after) / norm(&e);
+        assert!(reduction < 0.5, "one V-cycle reduced the error only to {reduction}");
+    }
 }

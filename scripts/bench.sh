@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# The performance benchmark (issue 5): builds mrisph-bench in release mode and runs, on the
+# Taylor-Green band case (25,000 particles), the three MR modes side by side (per-phase medians
+# and spreads, PPE iterations, ratios), 1 against 2 threads, the PPE solvers side by side, and
+# the memory-bandwidth floor. Numbers go to stdout and, as JSON, to the directory given (default
+# output/bench). With --scaling it also runs the size scaling, 25k to 1.6M particles (about 10
+# more minutes and 10 GB of memory).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out="output/bench"
+scaling=0
+for a in "$@"; do
+  case "$a" in
+    --scaling) scaling=1 ;;
+    *) out="$a" ;;
+  esac
+done
+mkdir -p "$out"
+cargo build --release --locked --bin mrisph-bench
+bench=./target/release/mrisph-bench
+$bench taylor-green --threads 2 --steps 10 --repeat 5 --json "$out/taylor_green.json"
+$bench threads --threads-list 1,2 --steps 5 --repeat 5 --json "$out/threads.json"
+$bench solvers --modes hybrid,fixed --threads 2 --steps 5 --repeat 3 --json "$out/solvers.json"
+$bench floor --threads 2 --json "$out/floor.json"
+if [ "$scaling" = 1 ]; then
+  $bench scaling --modes hybrid,fixed --threads 2 --steps 2 --repeat 3 --warmup 1 \
+    --json "$out/scaling.json"
+fi

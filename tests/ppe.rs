@@ -1,0 +1,94 @@
+//! The PPE solvers against a known solution: with b = A p_e for a field p_e, the solution is
+//! p_e up to the constant the solver fixes (zero volume-weighted mean). Checked for every solver
+//! on the Taylor-Green band layout with jittered particles, in both smoothing rules.
+
+use mrisph::layout::band_layout;
+use mrisph::ppe::{PpeMatrix, PpeSolverKind, PpeWork};
+use mrisph::{
+    MrMode, OperatorOrder, OperatorSettings, ParticleSet, PeriodicBox, Smoothing, Stencils,
+};
+
+/// The band layout at resolution 0.4 (4,000 particles), periodic, each particle moved by up to
+/// 0.1 of its spacing (a fixed pseudo-random pattern).
+fn jittered_band() -> ParticleSet {
+    let (mut pos, spacing) = band_layout(0.025, 0.0125, 0.0);
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for (k, c) in pos.iter_mut().enumerate() {
+        *c += 0.2 * spacing[k / 2] * next();
+    }
+    let mut p = ParticleSet::new();
+    p.add(&pos, &spacing).unwrap();
+    p.set_periodic(Some(PeriodicBox::new([0.0, 0.0], [1.0, 1.0]).unwrap()));
+    p
+}
+
+#[test]
+fn every_solver_recovers_a_known_pressure() {
+    let particles = jittered_band();
+    let n = particles.len();
+    let settings = OperatorSettings::default();
+    let smoothing = Smoothing::new(particles.spacing(), settings.smoothing_ratio).unwrap();
+    let volumes: Vec<f64> = particles.spacing().iter().map(|d| d * d).collect();
+    let total: f64 = volumes.iter().sum();
+    // A smooth field with both Taylor-Green wave numbers and a non-zero mean.
+    let (x, y) = (particles.x(), particles.y());
+    let exact: Vec<f64> = (0..n)
+        .map(|i| {
+            let (a, b) = (2.0 * std::f64::consts::PI * x[i], 2.0 * std::f64::consts::PI * y[i]);
+            3.0 + (2.0 * a).cos() + (2.0 * b).cos() + 0.3 * (a + b).sin()
+        })
+        .collect();
+    let mean: f64 = exact.iter().zip(&volumes).map(|(p, v)| p * v).sum::<f64>() / total;
+    for mode in [MrMode::Hybrid, MrMode::Fixed] {
+        let mut stencils = Stencils::new();
+        stencils
+            .build(
+                &particles,
+                &smoothing,
+                mode.derivative_rule(),
+                OperatorOrder::High,
+                &settings,
+            )
+            .unwrap();
+        let mut matrix = PpeMatrix::new();
+        matrix.assemble(&stencils, &volumes);
+        let mut b = vec![0.0; n];
+        matrix.multiply(&exact, &mut b);
+        let mut iterations = Vec::new();
+        for kind in PpeSolverKind::all() {
+            let mut p = vec![0.0; n];
+            let mut work = PpeWork::default();
+            let report = matrix.solve(kind, &b, &mut p, 1e-10, 2000, &mut work);
+            assert!(
+                report.converged && !report.diverged,
+                "{mode:?} {kind:?}: {report:?}"
+            );
+            assert!(report.relative_residual <= 1e-10, "{mode:?} {kind:?}");
+            // The error of p is the residual amplified by the condition number of A (about
+            // 1e4 here): well below 1e-5 of the field's size for a 1e-10 residual.
+            let worst = p
+                .iter()
+                .zip(&exact)
+                .map(|(p, e)| (p - (e - mean)).abs())
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-5, "{mode:?} {kind:?}: largest error {worst:e}");
+            iterations.push((kind, report.iterations));
+        }
+        let of = |k: PpeSolverKind| iterations.iter().find(|(q, _)| *q == k).unwrap().1;
+        let (amg, jacobi) = (
+            of(PpeSolverKind::BiCgStabAmg),
+            of(PpeSolverKind::BiCgStabJacobi),
+        );
+        println!("{mode:?}: iterations AMG {amg}, Jacobi {jacobi}");
+        // From a zero guess at 1e-10: AMG's iterations stay near 10 and Jacobi's grow with the
+        // resolution (about 1/h); at this size Jacobi already needs over three times as many.
+        assert!(amg <= 25, "{mode:?}: AMG needed {amg} iterations");
+        assert!(3 * amg <= jacobi, "{mode:?}: AMG {amg}, Jacobi {jacobi}");
+    }
+}
