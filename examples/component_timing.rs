@@ -85,7 +85,7 @@ fn main() {
                     &mut rows,
                 );
             });
-            let mut cnt = vec![0usize; 1];
+            let mut cnt = [0usize; 1];
             time("grid visit count only", || {
                 let pairs = GridPairs {
                     grid: &grid,

@@ -342,7 +342,8 @@
 #define MRISPH_FIELD_PRESSURE 2
 
 /**
- * Field: density by kernel summation, 1 value per particle.
+ * Field: density by kernel summation, 1 value per particle (computed, on the solver's threads,
+ * when first read after a step).
  */
 #define MRISPH_FIELD_DENSITY 3
 
@@ -465,7 +466,7 @@ typedef struct MrisphStats {
    */
   double time_correction;
   /**
-   * Particle shifting, velocity correction and density.
+   * Particle shifting and velocity correction (the density is computed when read).
    */
   double time_shifting;
   /**

@@ -4,14 +4,17 @@
 # and spreads, PPE iterations, ratios), 1 against 2 threads, the PPE solvers side by side, and
 # the memory-bandwidth floor. Numbers go to stdout and, as JSON, to the directory given (default
 # output/bench). With --scaling it also runs the size scaling, 25k to 1.6M particles (about 10
-# more minutes and 10 GB of memory).
+# more minutes and 10 GB of memory); with --lu one step with the sparse-LU PPE solver (about
+# 4 minutes).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out="output/bench"
 scaling=0
+lu=0
 for a in "$@"; do
   case "$a" in
     --scaling) scaling=1 ;;
+    --lu) lu=1 ;;
     *) out="$a" ;;
   esac
 done
@@ -20,7 +23,13 @@ cargo build --release --locked --bin mrisph-bench
 bench=./target/release/mrisph-bench
 $bench taylor-green --threads 2 --steps 10 --repeat 5 --json "$out/taylor_green.json"
 $bench threads --threads-list 1,2 --steps 5 --repeat 5 --json "$out/threads.json"
-$bench solvers --modes hybrid,fixed --threads 2 --steps 5 --repeat 3 --json "$out/solvers.json"
+$bench solvers --modes hybrid,fixed --ppe-list amg,jacobi --threads 2 --steps 5 --repeat 3 \
+  --json "$out/solvers.json"
+if [ "$lu" = 1 ]; then
+  # Sparse LU refactorises every step (about 200 s per step here): one hybrid step.
+  $bench solvers --modes hybrid --ppe-list lu --threads 2 --steps 1 --repeat 1 --warmup 0 \
+    --json "$out/solvers_lu.json"
+fi
 $bench floor --threads 2 --json "$out/floor.json"
 if [ "$scaling" = 1 ]; then
   $bench scaling --modes hybrid,fixed --threads 2 --steps 2 --repeat 3 --warmup 1 \

@@ -183,7 +183,8 @@ pub struct PhaseTimes {
     pub ppe_solve: f64,
     /// Correction, part 3: pressure gradient, velocity and position update.
     pub pressure_gradient: f64,
-    /// Particle shifting with the Taylor correction of velocity, and the density.
+    /// Particle shifting with the Taylor correction of velocity (the density is computed when
+    /// read).
     pub shifting: f64,
     /// Output (files written through the library).
     pub output: f64,

@@ -40,7 +40,10 @@ fn every_solver_recovers_a_known_pressure() {
     let (x, y) = (particles.x(), particles.y());
     let exact: Vec<f64> = (0..n)
         .map(|i| {
-            let (a, b) = (2.0 * std::f64::consts::PI * x[i], 2.0 * std::f64::consts::PI * y[i]);
+            let (a, b) = (
+                2.0 * std::f64::consts::PI * x[i],
+                2.0 * std::f64::consts::PI * y[i],
+            );
             3.0 + (2.0 * a).cos() + (2.0 * b).cos() + 0.3 * (a + b).sin()
         })
         .collect();

@@ -33,7 +33,8 @@ use mrisph::{
     layout, MrMode, OperatorOrder, OperatorSettings, ParticleSet, PeriodicBox, Smoothing, Stencils,
 };
 
-const USAGE: &str = "usage: mrisph-bench taylor-green|scaling|threads|solvers|operators|floor [options]
+const USAGE: &str =
+    "usage: mrisph-bench taylor-green|scaling|threads|solvers|operators|floor [options]
   --modes fixed,variable,hybrid   MR modes (default: all three)
   --scale S                       resolution scale (1: 25,000 band particles)
   --steps N --warmup W --repeat R timed steps per repeat (10), untimed steps first (3), repeats (5)
@@ -101,7 +102,7 @@ fn size_from(s: &str) -> Result<usize, String> {
         _ => (s, 1.0),
     };
     let v: f64 = num.parse().map_err(|e| format!("size {s}: {e}"))?;
-    if !(v > 0.0) {
+    if v.is_nan() || v <= 0.0 {
         return Err(format!("size {s} must be positive"));
     }
     Ok((v * mult).round() as usize)
@@ -177,7 +178,10 @@ fn median_min_max(v: &[f64]) -> (f64, f64, f64) {
 }
 
 /// The phases reported, with how to read them from the accumulated times.
-const PHASES: [(&str, fn(&PhaseTimes) -> f64); 7] = [
+/// A phase's name and how to read it from accumulated times.
+type Phase = (&'static str, fn(&PhaseTimes) -> f64);
+
+const PHASES: [Phase; 7] = [
     ("prediction", |t| t.prediction),
     ("ppe_build", |t| t.ppe_build),
     ("ppe_solve", |t| t.ppe_solve),

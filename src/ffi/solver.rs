@@ -99,7 +99,8 @@ pub const MRISPH_FIELD_POSITION: c_int = 0;
 pub const MRISPH_FIELD_VELOCITY: c_int = 1;
 /// Field: pressure, 1 value per particle (zero volume-weighted mean after a step).
 pub const MRISPH_FIELD_PRESSURE: c_int = 2;
-/// Field: density by kernel summation, 1 value per particle.
+/// Field: density by kernel summation, 1 value per particle (computed, on the solver's threads,
+/// when first read after a step).
 pub const MRISPH_FIELD_DENSITY: c_int = 3;
 /// Field: spacing d, 1 value per particle (read only).
 pub const MRISPH_FIELD_SPACING: c_int = 4;
@@ -176,7 +177,7 @@ pub struct MrisphStats {
     pub time_pressure_gradient: f64,
     /// Correction phase in total (the three above).
     pub time_correction: f64,
-    /// Particle shifting, velocity correction and density.
+    /// Particle shifting and velocity correction (the density is computed when read).
     pub time_shifting: f64,
     /// Output written through the library.
     pub time_output: f64,

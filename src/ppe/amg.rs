@@ -529,8 +529,8 @@ fn aggregate(a: &Csr, theta: f64, aggregate: &mut Vec<usize>) -> usize {
     }
     // Pass 2: stragglers join the aggregate of their strongest aggregated neighbour.
     let first_pass = aggregate.clone();
-    for i in 0..n {
-        if aggregate[i] != NONE {
+    for (i, g) in aggregate.iter_mut().enumerate() {
+        if *g != NONE {
             continue;
         }
         let (c, v) = a.row(i);
@@ -540,14 +540,12 @@ fn aggregate(a: &Csr, theta: f64, aggregate: &mut Vec<usize>) -> usize {
                 best = (first_pass[j], x.abs());
             }
         }
-        aggregate[i] = best.0;
+        *g = best.0;
     }
     // Pass 3: what is left (no strong aggregated neighbour) forms aggregates of its own.
-    for i in 0..n {
-        if aggregate[i] == NONE {
-            aggregate[i] = count;
-            count += 1;
-        }
+    for g in aggregate.iter_mut().filter(|g| **g == NONE) {
+        *g = count;
+        count += 1;
     }
     count
 }
@@ -599,7 +597,17 @@ mod tests {
             })
             .collect();
         let p: Vec<Vec<f64>> = (0..n)
-            .map(|i| (0..m).map(|k| if (i * 7 / n) == k { 1.0 + k as f64 } else { 0.0 }).collect())
+            .map(|i| {
+                (0..m)
+                    .map(|k| {
+                        if (i * 7 / n) == k {
+                            1.0 + k as f64
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect()
+            })
             .collect();
         let (sa, sp) = (sparse(&a), sparse(&p));
         let mut chunks = Vec::new();
@@ -638,7 +646,10 @@ mod tests {
             for x in 0..side {
                 let mut cols = Vec::new();
                 for (dx, dy) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
-                    let (xx, yy) = ((x as i64 + dx).rem_euclid(side as i64), (y as i64 + dy).rem_euclid(side as i64));
+                    let (xx, yy) = (
+                        (x as i64 + dx).rem_euclid(side as i64),
+                        (y as i64 + dy).rem_euclid(side as i64),
+                    );
                     cols.push((yy as usize * side + xx as usize) as u32);
                 }
                 rows.push((-4.0, cols, vec![1.0; 4]));
@@ -646,23 +657,38 @@ mod tests {
         }
         let w = vec![1.0 / n as f64; n];
         let mut amg = Amg::default();
-        amg.setup(n, |i| (rows[i].0, &rows[i].1[..], &rows[i].2[..]), &w, 4.0, &AmgSettings::default());
+        amg.setup(
+            n,
+            |i| (rows[i].0, &rows[i].1[..], &rows[i].2[..]),
+            &w,
+            4.0,
+            &AmgSettings::default(),
+        );
         let sizes = amg.sizes();
         assert!(sizes.len() >= 2 && sizes[1] < n / 3, "levels {sizes:?}");
         // Error propagation of the preconditioned Richardson step: e <- e - M A e on a
         // zero-mean rough vector.
-        let e: Vec<f64> = (0..n).map(|i| if (i * 7919) % 13 < 6 { 1.0 } else { -1.0 }).collect();
+        let e: Vec<f64> = (0..n)
+            .map(|i| if (i * 7919) % 13 < 6 { 1.0 } else { -1.0 })
+            .collect();
         let mean = e.iter().sum::<f64>() / n as f64;
         let e: Vec<f64> = e.iter().map(|v| v - mean).collect();
         let mut ae = vec![0.0; n];
         for (i, (d, c, v)) in rows.iter().enumerate() {
-            ae[i] = d * e[i] + c.iter().zip(v).map(|(&j, x)| x * e[j as usize]).sum::<f64>();
+            ae[i] = d * e[i]
+                + c.iter()
+                    .zip(v)
+                    .map(|(&j, x)| x * e[j as usize])
+                    .sum::<f64>();
         }
         let mut z = vec![0.0; n];
         amg.apply(&ae, &mut z);
         let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
         let after: Vec<f64> = e.iter().zip(&z).map(|(e, z)| e - z).collect();
         let reduction = norm(&after) / norm(&e);
-        assert!(reduction < 0.5, "one V-cycle reduced the error only to {reduction}");
+        assert!(
+            reduction < 0.5,
+            "one V-cycle reduced the error only to {reduction}"
+        );
     }
 }
