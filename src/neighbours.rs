@@ -1,10 +1,13 @@
 //! Cell-list neighbour search for particles of mixed sizes, periodic or not.
 //!
-//! A pair (i, j), i != j, is listed when r_ij < 2 h_ij, h_ij given by a [`SmoothingRule`]. The cell
-//! size is the smallest cut-off of the rule; each particle scans as many cells around its own as
-//! its largest possible cut-off needs, so fine particles in a mixed set do not scan the coarse
-//! particles' wide neighbourhood. Each particle's list is in a fixed order (cells scanned in
-//! order, particles in a cell by index), independent of the thread count.
+//! A pair (i, j), i != j, is a neighbour pair when r_ij < 2 h_ij, h_ij given by a
+//! [`SmoothingRule`]. A [`CellGrid`] sorts copies of the particles into cells of half the rule's
+//! smallest cut-off; each particle scans only the cell rows and columns its own largest cut-off
+//! circle touches, so fine particles in a mixed set do not scan the coarse particles' wide
+//! neighbourhood. Each particle's neighbours come in a fixed order (cell rows bottom to top,
+//! cells left to right, particles in a cell by index), independent of the thread count.
+//! [`NeighbourList`] stores them (one pass, per-block buffers); [`PairVisitor`]s give them to
+//! kernel sums and list-free operators without storing anything.
 
 use rayon::prelude::*;
 

@@ -199,7 +199,7 @@ struct Measurement {
     particles: usize,
     threads: usize,
     ppe: PpeSolverKind,
-    /// [repeat][phase] seconds per step.
+    /// Seconds per step, indexed `[repeat][phase]`.
     per_step: Vec<[f64; PHASES.len()]>,
     /// PPE iterations per step, per repeat.
     iterations: Vec<f64>,

@@ -2,9 +2,11 @@
 //! Taylor-series-consistent least squares (method.md §3.2), both in stencil form.
 //!
 //! Every operator is a stencil: L phi_i = sum_j c_ij (phi_j - phi_i). A [`Stencils`] holds, for one
-//! smoothing rule, the neighbour lists and one coefficient row per pair with the five derivatives
-//! (d/dx, d/dy, d2/dx2, d2/dxdy, d2/dy2). The Laplacian's coefficient is c_xx + c_yy. Stencils are
-//! built once and applied to any number of fields.
+//! smoothing rule, each particle's neighbour indices and one coefficient row per pair with the
+//! five derivatives (d/dx, d/dy, d2/dx2, d2/dxdy, d2/dy2), in blocks of consecutive particles.
+//! The Laplacian's coefficient is c_xx + c_yy. Stencils are built once and applied to any number
+//! of fields; [`fused_derivatives`] fits fields directly, without storing a stencil, for
+//! operators used once per set of positions.
 
 mod taylor;
 mod zeroth;
