@@ -261,8 +261,9 @@ struct Workspace {
 }
 
 /// The pairs for `rule` at the current positions of `particles`, from `grid` rebuilt for them
-/// (a grid scan costs less than re-reading stored lists with recomputed separations).
-fn kernel_pairs<'a>(
+/// (for kernel sums and list-free fits: a grid scan costs less than re-reading stored lists with
+/// recomputed separations).
+fn grid_pairs<'a>(
     rule: SmoothingRule,
     grid: &'a mut CellGrid,
     particles: &'a ParticleSet,
@@ -386,7 +387,7 @@ impl Solver {
         let mut rho = vec![0.0; self.len()];
         // The step that made this state built grids for the same positions and smoothing
         // lengths (settings and mode changes settle the density first), so this cannot fail.
-        match kernel_pairs(rule, &mut grid, &self.particles, &self.smoothing) {
+        match grid_pairs(rule, &mut grid, &self.particles, &self.smoothing) {
             Ok(pairs) => kernel_density(
                 &self.particles,
                 &self.smoothing,
@@ -574,13 +575,7 @@ impl Solver {
         let t0 = Instant::now();
         if s.viscosity > 0.0 {
             // The viscous Laplacians are used once: fitted list-free on a grid at r^n.
-            w.grid.rebuild(&self.particles, smoothing, viscous_rule)?;
-            let pairs = GridPairs {
-                grid: &w.grid,
-                particles: &self.particles,
-                smoothing,
-                rule: viscous_rule,
-            };
+            let pairs = grid_pairs(viscous_rule, &mut w.grid, &self.particles, smoothing)?;
             fused_derivatives(
                 &self.particles,
                 smoothing,
@@ -652,13 +647,7 @@ impl Solver {
                 .divergence(&w.u_star, &w.v_star, &mut w.divergence);
         } else if s.source_form == SourceForm::HighOrder {
             // The source's divergence is used once: fitted list-free on a grid at r*.
-            w.grid.rebuild(&w.star, smoothing, source_rule)?;
-            let pairs = GridPairs {
-                grid: &w.grid,
-                particles: &w.star,
-                smoothing,
-                rule: source_rule,
-            };
+            let pairs = grid_pairs(source_rule, &mut w.grid, &w.star, smoothing)?;
             source_report = fused_derivatives(
                 &w.star,
                 smoothing,
@@ -781,7 +770,7 @@ impl Solver {
         // its lists found at r*, others from a grid built at r^{n+1}.
         self.stats.last_rules[Operation::Shifting.index()] = None;
         if sh.coefficient > 0.0 || own_scale || separation {
-            let shift_pairs = kernel_pairs(shifting_rule, &mut w.grid, &w.star, smoothing)?;
+            let shift_pairs = grid_pairs(shifting_rule, &mut w.grid, &w.star, smoothing)?;
             self.stats.last_rules[Operation::Shifting.index()] = shift_pairs.grid.rule();
             // The own-scale and separation terms ride along on the same pairs.
             shifting_terms(

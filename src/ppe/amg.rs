@@ -60,6 +60,18 @@ impl Csr {
         (&self.columns[lo..hi], &self.values[lo..hi])
     }
 
+    /// Appends the rows computed chunk by chunk, in chunk order.
+    fn append_chunks(&mut self, chunks: &[ProductChunk]) {
+        for chunk in chunks {
+            for &len in &chunk.lengths {
+                let last = *self.offsets.last().expect("starts with 0");
+                self.offsets.push(last + len);
+            }
+            self.columns.extend_from_slice(&chunk.columns);
+            self.values.extend_from_slice(&chunk.values);
+        }
+    }
+
     /// Stored entries.
     pub(crate) fn nonzeros(&self) -> usize {
         self.values.len()
@@ -88,7 +100,7 @@ impl Csr {
     }
 
     /// The transpose, into `out` (entries of each row in increasing column order).
-    fn transpose_into(&self, out: &mut Csr) {
+    fn transpose_into(&self, out: &mut Csr, fill: &mut Vec<usize>) {
         out.rows = self.cols;
         out.cols = self.rows;
         out.offsets.clear();
@@ -103,7 +115,8 @@ impl Csr {
         out.columns.resize(self.nonzeros(), 0);
         out.values.clear();
         out.values.resize(self.nonzeros(), 0.0);
-        let mut fill = out.offsets[..self.cols].to_vec();
+        fill.clear();
+        fill.extend_from_slice(&out.offsets[..self.cols]);
         for i in 0..self.rows {
             let (c, v) = self.row(i);
             for (&j, &a) in c.iter().zip(v) {
@@ -161,14 +174,7 @@ fn product_into(a: &Csr, b: &Csr, c: &mut Csr, chunks: &mut Vec<ProductChunk>) {
             }
         });
     c.reset(a.rows, b.cols);
-    for chunk in &chunks[..count] {
-        for &len in &chunk.lengths {
-            let last = *c.offsets.last().expect("starts with 0");
-            c.offsets.push(last + len);
-        }
-        c.columns.extend_from_slice(&chunk.columns);
-        c.values.extend_from_slice(&chunk.values);
-    }
+    c.append_chunks(&chunks[..count]);
 }
 
 /// One level of the hierarchy: its matrix, the smoother, and the transfer to the next level.
@@ -233,16 +239,28 @@ pub(crate) struct Amg {
     /// LU of the coarsest level's augmented matrix.
     coarse: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
     scratch: Mutex<Vec<Scratch>>,
-    // Setup buffers.
+    buffers: SetupBuffers,
+}
+
+/// Buffers of the setup, kept between setups.
+#[derive(Debug, Default)]
+struct SetupBuffers {
     aggregate: Vec<usize>,
+    first_pass: Vec<usize>,
+    largest: Vec<f64>,
+    fill: Vec<usize>,
+    ones: Vec<f64>,
+    weights: Vec<f64>,
+    restricted: Vec<f64>,
     chunks: Vec<ProductChunk>,
     ap: Csr,
     tentative: Csr,
 }
 
 impl Amg {
-    /// Rebuilds the hierarchy for the fine matrix `a` (diagonal included), the augmented term's
-    /// weights `w` and scale `shift`, reusing the buffers of an earlier setup.
+    /// Rebuilds the hierarchy for the fine matrix given by `row`, the augmented term's weights
+    /// `w` and scale `shift`, reusing the buffers of an earlier setup (only the coarsest level's
+    /// small dense matrix and its LU are allocated anew).
     ///
     /// `row(i)` gives row i of the fine matrix: its diagonal entry, and its off-diagonal columns
     /// and values. The finest level keeps only the strong entries of each row (the weak ones are
@@ -258,12 +276,13 @@ impl Amg {
     ) where
         R: Fn(usize) -> (f64, &'a [u32], &'a [f64]) + Sync,
     {
-        let mut ones = vec![1.0; n];
-        let mut weights = w.to_vec();
-        let mut levels = std::mem::take(&mut self.levels);
-        levels.truncate(1);
-        if levels.is_empty() {
-            levels.push(Level::default());
+        let b = &mut self.buffers;
+        b.ones.clear();
+        b.ones.resize(n, 1.0);
+        b.weights.clear();
+        b.weights.extend_from_slice(w);
+        if self.levels.is_empty() {
+            self.levels.push(Level::default());
         }
         // Measured on the Taylor-Green case: 0.25 suits pair-mean rows (about 20 entries), whose
         // iterations it leaves about unchanged (0.4 is cheaper on a lattice but needs a quarter
@@ -275,66 +294,67 @@ impl Amg {
         } else {
             settings.dense_filter
         };
-        filter_into(n, &row, filter, &mut levels[0].a, &mut self.chunks);
+        filter_into(n, &row, filter, &mut self.levels[0].a, &mut b.chunks);
         let mut theta = settings.strength;
+        let mut used = 1;
         loop {
-            let l = levels.len() - 1;
-            let n = levels[l].a.rows;
-            levels[l].smoother = smoother(&levels[l].a);
-            if n <= settings.coarse_size || levels.len() >= settings.max_levels {
+            let level = &mut self.levels[used - 1];
+            let n = level.a.rows;
+            smoother_into(&level.a, &mut level.smoother);
+            if n <= settings.coarse_size || used >= settings.max_levels {
                 break;
             }
-            let count = aggregate(&levels[l].a, theta, &mut self.aggregate);
+            let count = aggregate(&level.a, theta, b);
             if count == 0 || count as f64 > 0.9 * n as f64 {
                 break; // coarsening stalled
             }
             // Tentative prolongator: one 1 per row, in the row's aggregate.
-            self.tentative.reset(n, count);
-            for &g in &self.aggregate {
-                self.tentative.push(g, 1.0);
-                self.tentative.end_row();
+            b.tentative.reset(n, count);
+            for &g in &b.aggregate {
+                b.tentative.push(g, 1.0);
+                b.tentative.end_row();
             }
-            let mut next = Level::default();
-            {
-                let level = &mut levels[l];
-                // P = P_tent - D^-1 omega A P_tent (the smoother's weights).
-                product_into(&level.a, &self.tentative, &mut self.ap, &mut self.chunks);
-                let ap = &self.ap;
-                level.p.reset(n, count);
-                for i in 0..n {
-                    let (c, v) = ap.row(i);
-                    let own = self.aggregate[i];
-                    let mut seen_own = false;
-                    for (&j, &x) in c.iter().zip(v) {
-                        let mut value = -level.smoother[i] * x;
-                        if j == own {
-                            value += 1.0;
-                            seen_own = true;
-                        }
-                        level.p.push(j, value);
+            if self.levels.len() == used {
+                self.levels.push(Level::default());
+            }
+            let (upper, lower) = self.levels.split_at_mut(used);
+            let (level, next) = (&mut upper[used - 1], &mut lower[0]);
+            // P = P_tent - D^-1 omega A P_tent (the smoother's weights).
+            product_into(&level.a, &b.tentative, &mut b.ap, &mut b.chunks);
+            level.p.reset(n, count);
+            for i in 0..n {
+                let (c, v) = b.ap.row(i);
+                let own = b.aggregate[i];
+                let mut seen_own = false;
+                for (&j, &x) in c.iter().zip(v) {
+                    let mut value = -level.smoother[i] * x;
+                    if j == own {
+                        value += 1.0;
+                        seen_own = true;
                     }
-                    if !seen_own {
-                        level.p.push(own, 1.0);
-                    }
-                    level.p.end_row();
+                    level.p.push(j, value);
                 }
-                level.p.transpose_into(&mut level.r);
-                product_into(&level.a, &level.p, &mut self.ap, &mut self.chunks);
-                product_into(&level.r, &self.ap, &mut next.a, &mut self.chunks);
-                // Carry the rank-one term down: s (P^T 1)(P^T w)^T.
-                let restrict = |x: &[f64]| {
-                    let mut y = vec![0.0; count];
-                    level.r.multiply(x, &mut y);
-                    y
-                };
-                ones = restrict(&ones);
-                weights = restrict(&weights);
+                if !seen_own {
+                    level.p.push(own, 1.0);
+                }
+                level.p.end_row();
             }
-            levels.push(next);
+            level.p.transpose_into(&mut level.r, &mut b.fill);
+            product_into(&level.a, &level.p, &mut b.ap, &mut b.chunks);
+            product_into(&level.r, &b.ap, &mut next.a, &mut b.chunks);
+            // Carry the rank-one term down: s (P^T 1)(P^T w)^T.
+            for v in [&mut b.ones, &mut b.weights] {
+                b.restricted.clear();
+                b.restricted.resize(count, 0.0);
+                level.r.multiply(v, &mut b.restricted);
+                std::mem::swap(v, &mut b.restricted);
+            }
+            used += 1;
             theta *= 0.5;
         }
+        self.levels.truncate(used);
         // The coarsest level, densely, with the rank-one term that makes it regular.
-        let last = levels.last().expect("at least the finest level");
+        let last = self.levels.last().expect("at least the finest level");
         let n = last.a.rows;
         let mut dense = DMatrix::<f64>::zeros(n, n);
         for i in 0..n {
@@ -343,11 +363,10 @@ impl Amg {
                 dense[(i, j)] += x;
             }
             for j in 0..n {
-                dense[(i, j)] += shift * ones[i] * weights[j];
+                dense[(i, j)] += shift * b.ones[i] * b.weights[j];
             }
         }
         self.coarse = Some(dense.lu());
-        self.levels = levels;
         let mut scratch = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
         scratch.resize_with(self.levels.len(), Scratch::default);
         for (s, level) in scratch.iter_mut().zip(&self.levels) {
@@ -357,7 +376,9 @@ impl Amg {
             }
         }
         if let Some(s) = scratch.last_mut() {
-            s.coarse = DVector::zeros(n);
+            if s.coarse.len() != n {
+                s.coarse = DVector::zeros(n);
+            }
         }
     }
 
@@ -452,21 +473,15 @@ where
             }
         });
     out.reset(n, n);
-    for chunk in &chunks[..count] {
-        for &len in &chunk.lengths {
-            let last = *out.offsets.last().expect("starts with 0");
-            out.offsets.push(last + len);
-        }
-        out.columns.extend_from_slice(&chunk.columns);
-        out.values.extend_from_slice(&chunk.values);
-    }
+    out.append_chunks(&chunks[..count]);
 }
 
-/// omega / a_ii with omega = (4/3) / rho, rho the Gershgorin bound on D^-1 A.
-fn smoother(a: &Csr) -> Vec<f64> {
-    let mut diagonal = vec![0.0; a.rows];
+/// omega / a_ii into `out`, with omega = (4/3) / rho, rho the Gershgorin bound on D^-1 A.
+fn smoother_into(a: &Csr, out: &mut Vec<f64>) {
+    out.clear();
+    out.resize(a.rows, 0.0);
     let mut rho: f64 = 0.0;
-    for (i, d) in diagonal.iter_mut().enumerate() {
+    for (i, d) in out.iter_mut().enumerate() {
         let (c, v) = a.row(i);
         let mut sum = 0.0;
         for (&j, &x) in c.iter().zip(v) {
@@ -480,20 +495,26 @@ fn smoother(a: &Csr) -> Vec<f64> {
         }
     }
     let omega = if rho > 0.0 { 4.0 / (3.0 * rho) } else { 0.0 };
-    diagonal
-        .iter()
-        .map(|&d| if d != 0.0 { omega / d } else { 0.0 })
-        .collect()
+    for d in out.iter_mut() {
+        *d = if *d != 0.0 { omega / *d } else { 0.0 };
+    }
 }
 
-/// Greedy aggregation on the strong connections; fills `aggregate` (one per row) and returns
-/// the number of aggregates.
-fn aggregate(a: &Csr, theta: f64, aggregate: &mut Vec<usize>) -> usize {
+/// Greedy aggregation on the strong connections; fills `buffers.aggregate` (one per row) and
+/// returns the number of aggregates.
+fn aggregate(a: &Csr, theta: f64, buffers: &mut SetupBuffers) -> usize {
     const NONE: usize = usize::MAX;
     let n = a.rows;
     // Strength relative to the row's largest off-diagonal magnitude: high-order Laplacian rows
     // mix many small entries of both signs, which a diagonal-based measure calls all weak.
-    let mut largest = vec![0.0f64; n];
+    let SetupBuffers {
+        aggregate,
+        first_pass,
+        largest,
+        ..
+    } = buffers;
+    largest.clear();
+    largest.resize(n, 0.0);
     for (i, m) in largest.iter_mut().enumerate() {
         let (c, v) = a.row(i);
         for (&j, &x) in c.iter().zip(v) {
@@ -528,7 +549,8 @@ fn aggregate(a: &Csr, theta: f64, aggregate: &mut Vec<usize>) -> usize {
         count += 1;
     }
     // Pass 2: stragglers join the aggregate of their strongest aggregated neighbour.
-    let first_pass = aggregate.clone();
+    first_pass.clear();
+    first_pass.extend_from_slice(aggregate);
     for (i, g) in aggregate.iter_mut().enumerate() {
         if *g != NONE {
             continue;
@@ -614,7 +636,7 @@ mod tests {
         let mut ap = Csr::default();
         product_into(&sa, &sp, &mut ap, &mut chunks);
         let mut pt = Csr::default();
-        sp.transpose_into(&mut pt);
+        sp.transpose_into(&mut pt, &mut Vec::new());
         let mut ptap = Csr::default();
         product_into(&pt, &ap, &mut ptap, &mut chunks);
         let got = dense(&ptap);
