@@ -11,31 +11,40 @@
 # with the vtk module, the image checks Python 3.
 cmake_minimum_required(VERSION 3.16)
 project(mrisph_examples C)
+# scripts/test-all.sh sets it: there a missing optional part is an error, not a skipped test.
+option(MRISPH_REQUIRE_ALL "fail when the C++ or Fortran compiler or Python's VTK is missing" OFF)
+function(mrisph_optional_missing what)
+  if(MRISPH_REQUIRE_ALL)
+    message(FATAL_ERROR "mrisph: ${what} (MRISPH_REQUIRE_ALL is ON)")
+  else()
+    message(STATUS "mrisph: ${what}")
+  endif()
+endfunction()
 include(CheckLanguage)
 check_language(CXX)
 if(CMAKE_CXX_COMPILER)
   enable_language(CXX)
 else()
-  message(STATUS "mrisph: no C++ compiler found: the C++ driver and header check are skipped")
+  mrisph_optional_missing("no C++ compiler found: the C++ driver and header check are skipped")
 endif()
 check_language(Fortran)
 if(CMAKE_Fortran_COMPILER)
   enable_language(Fortran)
 else()
-  message(STATUS "mrisph: no Fortran compiler found: the Fortran driver is skipped")
+  mrisph_optional_missing("no Fortran compiler found: the Fortran driver is skipped")
 endif()
 find_package(Python3 COMPONENTS Interpreter)
 set(MRISPH_PYTHON_VTK FALSE)
 if(Python3_Interpreter_FOUND)
-  execute_process(COMMAND "${Python3_EXECUTABLE}" -c "import vtk" RESULT_VARIABLE vtk_missing
+  execute_process(COMMAND "${Python3_EXECUTABLE}" -c "import vtkmodules.vtkIOXML" RESULT_VARIABLE vtk_missing
                   OUTPUT_QUIET ERROR_QUIET)
   if(vtk_missing EQUAL 0)
     set(MRISPH_PYTHON_VTK TRUE)
   else()
-    message(STATUS "mrisph: Python 3 lacks the vtk module: the VTK read-back test is skipped")
+    mrisph_optional_missing("Python 3 lacks the vtk module: the VTK read-back test is skipped")
   endif()
 else()
-  message(STATUS "mrisph: no Python 3: the VTK read-back and image checks are skipped")
+  mrisph_optional_missing("no Python 3: the VTK read-back and image checks are skipped")
 endif()
 
 get_filename_component(MRISPH_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/.." ABSOLUTE)
@@ -76,6 +85,19 @@ enable_testing()
 mrisph_c_driver(discretization)
 add_test(NAME discretization
   COMMAND discretization --threads 2 "${CMAKE_CURRENT_BINARY_DIR}/discretization_out")
+
+# The wall-bounded cases (docs/method.md, "Benchmarks 3 to 6"; docs/walls.md) at a small size
+# and a short time: they must set up, step and write their outputs.
+mrisph_c_driver(wall_cases)
+foreach(case_args IN ITEMS "poiseuille;--runs;mr_fixed,mr_hybrid;--n;16;--t-end;0.3"
+                           "tank;--n;16;--t-end;2" "wave;--runs;uniform;--n;40;--t-end;0.5"
+                           "dam;--runs;uniform;--n;16;--t-end;1")
+  list(GET case_args 0 case_name)
+  list(REMOVE_AT case_args 0)
+  add_test(NAME wall_cases_${case_name}
+    COMMAND wall_cases --case ${case_name} ${case_args} --threads 2
+            --out "${CMAKE_CURRENT_BINARY_DIR}/wall_cases_${case_name}")
+endforeach()
 
 # The README's C example.
 mrisph_c_driver(quickstart)

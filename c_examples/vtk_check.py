@@ -7,12 +7,12 @@ import os
 import sys
 import xml.etree.ElementTree as ET
 
-import vtk
-from vtk.util.numpy_support import vtk_to_numpy
+from vtkmodules.util.numpy_support import vtk_to_numpy
+from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
 
 
 def read(path):
-    reader = vtk.vtkXMLPolyDataReader()
+    reader = vtkXMLPolyDataReader()
     reader.SetFileName(path)
     reader.Update()
     if reader.GetErrorCode() != 0:
@@ -45,7 +45,8 @@ def main(out):
         points = vtk_to_numpy(data.GetPoints().GetData())
         pd = data.GetPointData()
         arrays = {pd.GetArrayName(i): vtk_to_numpy(pd.GetArray(i)) for i in range(pd.GetNumberOfArrays())}
-        expected_names = {"velocity", "pressure", "density", "spacing", "smoothing_length", "id"}
+        expected_names = {"velocity", "pressure", "density", "spacing", "smoothing_length", "id",
+                          "kind", "free_surface"}
         assert set(arrays) == expected_names, set(arrays)
         checks = [
             ("position", points[:, :2].ravel()),
@@ -62,6 +63,8 @@ def main(out):
             assert worst == 0.0, f"{path}: {name} differs by {worst}"
         assert (points[:, 2] == 0).all() and (arrays["velocity"][:, 2] == 0).all()
         assert list(arrays["id"]) == list(range(n))
+        # vtk_output.c writes a periodic fluid set: every particle fluid, none on a surface.
+        assert (arrays["kind"] == 0).all() and (arrays["free_surface"] == 0).all()
         cells = vtk_to_numpy(data.GetVerts().GetConnectivityArray())
         assert list(cells) == list(range(n))
     print(f"VTK readers: {len(sets)} series files and last.vtp, {n} points, every array equal to get_field")

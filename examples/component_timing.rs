@@ -84,6 +84,7 @@ fn main() {
                     |d| [d[0][0] + d[1][1]],
                     &mut div,
                     &mut rows,
+                    &[],
                 );
             });
             let mut cnt = [0usize; 1];

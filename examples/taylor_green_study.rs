@@ -101,7 +101,8 @@ fn run() -> Result<(), String> {
     for k in 1..=steps {
         if let Err(e) = solver.step(dt) {
             println!("stopped at t = {:.4} s (step {k}): {e}", solver.time());
-            return Ok(());
+            // A refused step is a failed run: exit status 1 (usage and set-up errors give 2).
+            std::process::exit(1);
         }
         if k % report == 0 || k == steps {
             let f = tg.figures(&solver, band);

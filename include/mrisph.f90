@@ -27,6 +27,9 @@ module mrisph
   integer(c_int), parameter, public :: MRISPH_ERROR_PPE_DIVERGED = 11
   integer(c_int), parameter, public :: MRISPH_ERROR_CHECKPOINT = 12
   integer(c_int), parameter, public :: MRISPH_ERROR_UNSUPPORTED = 13
+  integer(c_int), parameter, public :: MRISPH_ERROR_LEFT_DOMAIN = 14
+  integer(c_int), parameter, public :: MRISPH_KIND_FLUID = 0
+  integer(c_int), parameter, public :: MRISPH_KIND_WALL = 1
   integer(c_int), parameter, public :: MRISPH_MR_FIXED = 0
   integer(c_int), parameter, public :: MRISPH_MR_VARIABLE = 1
   integer(c_int), parameter, public :: MRISPH_MR_HYBRID = 2
@@ -57,6 +60,13 @@ module mrisph
   integer(c_int), parameter, public :: MRISPH_PARAM_ANTI_CLUMPING_EXPONENT = 22
   integer(c_int), parameter, public :: MRISPH_PARAM_SHIFTING_GLOBAL_SPEED = 23
   integer(c_int), parameter, public :: MRISPH_PARAM_SHIFTING_VELOCITY_CORRECTION = 24
+  integer(c_int), parameter, public :: MRISPH_PARAM_FREE_SURFACE = 25
+  integer(c_int), parameter, public :: MRISPH_PARAM_FREE_SURFACE_THRESHOLD = 26
+  integer(c_int), parameter, public :: MRISPH_PARAM_DOMAIN_MARGIN = 27
+  integer(c_int), parameter, public :: MRISPH_PARAM_DRY_WALL_DEPTH = 28
+  integer(c_int), parameter, public :: MRISPH_PARAM_WALL_GAP = 29
+  integer(c_int), parameter, public :: MRISPH_PARAM_CLAMP_NEGATIVE_PRESSURE = 30
+  integer(c_int), parameter, public :: MRISPH_PARAM_SLIP_WALLS = 31
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_MODE = 0
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_LARGE = 1
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_PAIR_MEAN = 2
@@ -67,12 +77,17 @@ module mrisph
   integer(c_int), parameter, public :: MRISPH_PPE_BICGSTAB_AMG = 2
   integer(c_int), parameter, public :: MRISPH_WEIGHT_PAPER = 0
   integer(c_int), parameter, public :: MRISPH_WEIGHT_OVER_R = 1
+  integer(c_int), parameter, public :: MRISPH_FREE_SURFACE_AUTO = 0
+  integer(c_int), parameter, public :: MRISPH_FREE_SURFACE_ON = 1
+  integer(c_int), parameter, public :: MRISPH_FREE_SURFACE_OFF = 2
   integer(c_int), parameter, public :: MRISPH_FIELD_POSITION = 0
   integer(c_int), parameter, public :: MRISPH_FIELD_VELOCITY = 1
   integer(c_int), parameter, public :: MRISPH_FIELD_PRESSURE = 2
   integer(c_int), parameter, public :: MRISPH_FIELD_DENSITY = 3
   integer(c_int), parameter, public :: MRISPH_FIELD_SPACING = 4
   integer(c_int), parameter, public :: MRISPH_FIELD_SMOOTHING_LENGTH = 5
+  integer(c_int), parameter, public :: MRISPH_FIELD_KIND = 6
+  integer(c_int), parameter, public :: MRISPH_FIELD_FREE_SURFACE = 7
   integer(c_int), parameter, public :: MRISPH_LOG_ERROR = 0
   integer(c_int), parameter, public :: MRISPH_LOG_WARNING = 1
   integer(c_int), parameter, public :: MRISPH_LOG_INFO = 2
@@ -148,6 +163,52 @@ module mrisph
       real(c_double), intent(in) :: positions(*)
       real(c_double), intent(in) :: spacing(*)
     end function mrisph_particles_add
+
+    function mrisph_particles_add_kind(p, kind, n, positions, spacing) bind(c, name='mrisph_particles_add_kind')
+      import
+      integer(c_int) :: mrisph_particles_add_kind
+      type(c_ptr), value :: p
+      integer(c_int), value :: kind
+      integer(c_size_t), value :: n
+      real(c_double), intent(in) :: positions(*)
+      real(c_double), intent(in) :: spacing(*)
+    end function mrisph_particles_add_kind
+
+    function mrisph_particles_add_block(p, kind, x_min, y_min, x_max, y_max, d) bind(c, name='mrisph_particles_add_block')
+      import
+      integer(c_int) :: mrisph_particles_add_block
+      type(c_ptr), value :: p
+      integer(c_int), value :: kind
+      real(c_double), value :: x_min
+      real(c_double), value :: y_min
+      real(c_double), value :: x_max
+      real(c_double), value :: y_max
+      real(c_double), value :: d
+    end function mrisph_particles_add_block
+
+    function mrisph_particles_add_tank_walls(p, x_min, y_min, x_max, y_max, d, layers) bind(c, name='mrisph_particles_add_tank_walls')
+      import
+      integer(c_int) :: mrisph_particles_add_tank_walls
+      type(c_ptr), value :: p
+      real(c_double), value :: x_min
+      real(c_double), value :: y_min
+      real(c_double), value :: x_max
+      real(c_double), value :: y_max
+      real(c_double), value :: d
+      integer(c_size_t), value :: layers
+    end function mrisph_particles_add_tank_walls
+
+    function mrisph_particles_set_periodic_axes(p, periodic_x, periodic_y, x_min, y_min, x_max, y_max) bind(c, name='mrisph_particles_set_periodic_axes')
+      import
+      integer(c_int) :: mrisph_particles_set_periodic_axes
+      type(c_ptr), value :: p
+      integer(c_int), value :: periodic_x
+      integer(c_int), value :: periodic_y
+      real(c_double), value :: x_min
+      real(c_double), value :: y_min
+      real(c_double), value :: x_max
+      real(c_double), value :: y_max
+    end function mrisph_particles_set_periodic_axes
 
     function mrisph_particles_set_periodic(p, x_min, y_min, x_max, y_max) bind(c, name='mrisph_particles_set_periodic')
       import
@@ -354,6 +415,14 @@ module mrisph
       type(c_ptr), value :: user_data
       integer(c_int), value :: max_level
     end function mrisph_solver_set_log_callback
+
+    function mrisph_solver_suggest_dt(s, cfl, dt) bind(c, name='mrisph_solver_suggest_dt')
+      import
+      integer(c_int) :: mrisph_solver_suggest_dt
+      type(c_ptr), value :: s
+      real(c_double), value :: cfl
+      real(c_double), intent(out) :: dt
+    end function mrisph_solver_suggest_dt
 
     function mrisph_solver_time(s, t) bind(c, name='mrisph_solver_time')
       import

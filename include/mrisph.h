@@ -1,8 +1,8 @@
 /*
  * mrisph: multi-resolution incompressible SPH with high-order operators.
  *
- * Scope: two-dimensional flows in periodic or unbounded domains (no walls or free surfaces
- * yet), on Unix-like systems. The method, every formula and every deviation from the source
+ * Scope: two-dimensional incompressible flows, periodic along any axis, bounded by fixed or
+ * moving walls (wall particles) and free surfaces, on Unix-like systems. The method, every formula and every deviation from the source
  * study are in docs/method.md of the mrisph repository.
  *
  * Conventions
@@ -128,6 +128,22 @@
  * cargo feature).
  */
 #define MRISPH_ERROR_UNSUPPORTED 13
+
+/**
+ * A fluid particle would leave the domain the walls enclose (beyond their bounding box by more
+ * than `MRISPH_PARAM_DOMAIN_MARGIN` of its size); the step was not taken.
+ */
+#define MRISPH_ERROR_LEFT_DOMAIN 14
+
+/**
+ * Particle kind: fluid (moves with the flow).
+ */
+#define MRISPH_KIND_FLUID 0
+
+/**
+ * Particle kind: wall (fixed, or moving with its prescribed velocity).
+ */
+#define MRISPH_KIND_WALL 1
 
 /**
  * Multi-resolution mode: every operation on the largest smoothing length.
@@ -300,6 +316,52 @@
 #define MRISPH_PARAM_SHIFTING_VELOCITY_CORRECTION 24
 
 /**
+ * Parameter: free-surface detection (free-surface particles get p = 0 in the PPE), an
+ * MRISPH_FREE_SURFACE_* code (default MRISPH_FREE_SURFACE_AUTO).
+ */
+#define MRISPH_PARAM_FREE_SURFACE 25
+
+/**
+ * Parameter: the divergence of position below which a fluid particle is a free-surface candidate
+ * (2 in the fluid's interior, about 1 on a flat surface; a candidate is on the surface when
+ * nothing lies one smoothing length out along its normal) (default 1.75; accepted (0, 2)).
+ */
+#define MRISPH_PARAM_FREE_SURFACE_THRESHOLD 26
+
+/**
+ * Parameter: how far beyond the walls' bounding box, as a fraction of its size, a fluid particle
+ * may go before a step is refused with MRISPH_ERROR_LEFT_DOMAIN (sets with walls) (default 0.5;
+ * accepted [0, inf)).
+ */
+#define MRISPH_PARAM_DOMAIN_MARGIN 27
+
+/**
+ * Parameter: a wall particle is wet when the pressure extrapolated to it is at least this times
+ * rho0 |g| d (its depth below the free surface in spacings); a dry one gets p = 0 and is left out
+ * of the fluid's operators (default 0.3; accepted [-1, 10]).
+ */
+#define MRISPH_PARAM_DRY_WALL_DEPTH 28
+
+/**
+ * Parameter: a fluid particle nearer a wall surface than this times its spacing loses the part of
+ * its velocity that approaches the wall (0: off) (default 0.25; accepted [0, 1)).
+ */
+#define MRISPH_PARAM_WALL_GAP 29
+
+/**
+ * Parameter: 1: with a free surface, negative pressures from the PPE are set to 0 (the ambient
+ * pressure) before the velocity correction; 0: kept (default 1; 0 or 1).
+ */
+#define MRISPH_PARAM_CLAMP_NEGATIVE_PRESSURE 30
+
+/**
+ * Parameter: 1: wall particles enter the velocity's derivatives (PPE source, velocity filter,
+ * shifting correction) with the fluid's tangential velocity; 0: with their own (the viscous term
+ * always sees no-slip) (default 1; 0 or 1).
+ */
+#define MRISPH_PARAM_SLIP_WALLS 31
+
+/**
  * Smoothing-length choice: as the MR mode's table says.
  */
 #define MRISPH_SMOOTHING_MODE 0
@@ -351,6 +413,21 @@
 #define MRISPH_WEIGHT_OVER_R 1
 
 /**
+ * Free surface: detected when the domain has an axis that is not periodic (default).
+ */
+#define MRISPH_FREE_SURFACE_AUTO 0
+
+/**
+ * Free surface: always detected.
+ */
+#define MRISPH_FREE_SURFACE_ON 1
+
+/**
+ * Free surface: never detected (a closed or periodic domain).
+ */
+#define MRISPH_FREE_SURFACE_OFF 2
+
+/**
  * Field: positions, 2 values per particle (x, y). In a periodic set they are read back
  * wrapped into the box.
  */
@@ -381,6 +458,17 @@
  * Field: smoothing length h = k d, 1 value per particle (read only).
  */
 #define MRISPH_FIELD_SMOOTHING_LENGTH 5
+
+/**
+ * Field: each particle's kind, `MRISPH_KIND_FLUID` or `MRISPH_KIND_WALL` (1 value, read only).
+ */
+#define MRISPH_FIELD_KIND 6
+
+/**
+ * Field: 1 on particles flagged as free surface by the last step (or at creation), else 0 (1
+ * value, read only; all 0 when free-surface detection is off).
+ */
+#define MRISPH_FIELD_FREE_SURFACE 7
 
 /**
  * Log level: a step failed (the message says why).
@@ -601,6 +689,85 @@ int mrisph_particles_add(struct MrisphParticles *p,
                          const double *spacing);
 
 /**
+ * Appends `n` >= 1 particles of one kind (`MRISPH_KIND_FLUID` or `MRISPH_KIND_WALL`), with
+ * positions and spacings as for `mrisph_particles_add`. Wall particles stay where they are put
+ * and move only with the velocity prescribed through `MRISPH_FIELD_VELOCITY` (default 0); the
+ * layers a wall needs are checked when a solver is created. On any error no particle is added.
+ *
+ * Errors: MRISPH_ERROR_NULL_POINTER (`p`, `positions` or `spacing`),
+ * MRISPH_ERROR_INVALID_HANDLE (`p`), MRISPH_ERROR_INVALID_ARGUMENT (an unknown kind, `n` = 0,
+ * a bad coordinate or spacing, a misaligned buffer), MRISPH_ERROR_BUFFER_SIZE (`n` too large).
+ *
+ * Safety: as for `mrisph_particles_add`.
+ */
+int mrisph_particles_add_kind(struct MrisphParticles *p,
+                              int kind,
+                              size_t n,
+                              const double *positions,
+                              const double *spacing);
+
+/**
+ * Appends a rectangular block [x_min, x_max) x [y_min, y_max) of particles of one kind and
+ * spacing `d`, one on the centre of each lattice cell (x_min + (i + 1/2) d, ...), row by row
+ * from the bottom. Both sides must be whole multiples of `d` (within 1e-9 d).
+ *
+ * Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
+ * (an unknown kind, non-finite or empty bounds, a side that is not a whole multiple of `d`, a
+ * bad spacing).
+ *
+ * Safety: `p` must be NULL or a live handle.
+ */
+int mrisph_particles_add_block(struct MrisphParticles *p,
+                               int kind,
+                               double x_min,
+                               double y_min,
+                               double x_max,
+                               double y_max,
+                               double d);
+
+/**
+ * Appends the wall particles of an open-topped rectangular tank whose inside is
+ * [x_min, x_max) x [y_min, y_max): `layers` layers of spacing `d` below the bottom (corners
+ * included) and beside both sides up to y_max. The sides must be whole multiples of `d`. For a
+ * full kernel support of the fluid next to the wall, `layers` must be at least
+ * (2 h_large - d/2) / d: 3 when walls and the coarsest fluid share one spacing (k = 1.3), more
+ * when the fluid is coarser than the wall; `mrisph_solver_create` checks it and names the
+ * first thin place.
+ *
+ * Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
+ * (`layers` = 0, non-finite or empty bounds, a side that is not a whole multiple of `d`).
+ *
+ * Safety: `p` must be NULL or a live handle.
+ */
+int mrisph_particles_add_tank_walls(struct MrisphParticles *p,
+                                    double x_min,
+                                    double y_min,
+                                    double x_max,
+                                    double y_max,
+                                    double d,
+                                    size_t layers);
+
+/**
+ * Makes the set periodic along the axes whose flag is 1 (`periodic_x`, `periodic_y`: 0 or 1,
+ * at least one 1) on the box [x_min, x_max) x [y_min, y_max); an axis that is not periodic
+ * ignores its bounds (any values). Both flags 0 makes the set non-periodic again. A periodic
+ * axis must not be closed by walls: `mrisph_solver_create` refuses a set with a wall facing
+ * along a periodic axis and names the first such wall particle.
+ *
+ * Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
+ * (a flag other than 0 or 1, non-finite or empty bounds along a periodic axis).
+ *
+ * Safety: `p` must be NULL or a live handle.
+ */
+int mrisph_particles_set_periodic_axes(struct MrisphParticles *p,
+                                       int periodic_x,
+                                       int periodic_y,
+                                       double x_min,
+                                       double y_min,
+                                       double x_max,
+                                       double y_max);
+
+/**
  * Makes the set periodic on [x_min, x_max) x [y_min, y_max) (minimum-image distances; particles
  * outside the box count as their periodic images). The corners must be finite with
  * x_max > x_min and y_max > y_min. The box must be at least twice the largest interaction
@@ -770,13 +937,18 @@ int mrisph_stencil_fallbacks(const struct MrisphParticles *p,
                              size_t *zeroth_order);
 
 /**
- * Creates a solver over a copy of the particle set `p` (positions, spacings, periodic box,
- * operator settings and thread count are copied; later changes to `p` do not affect it). The
- * flow starts at rest with zero pressure, time 0, hybrid MR mode and default parameters.
- * `*out` is set to NULL first. Destroy with `mrisph_solver_destroy`.
+ * Creates a solver over a copy of the particle set `p` (positions, spacings, kinds, periodic
+ * box, operator settings and thread count are copied; later changes to `p` do not affect it).
+ * The flow starts at rest with zero pressure, time 0, hybrid MR mode and default parameters.
+ * A set with wall particles is checked first: it must hold fluid, no fluid particle may lie
+ * closer than half a spacing to a wall particle, every wall must be deep enough for the
+ * widest kernel support (2 h_large), and no wall may close a periodic axis; the message names
+ * the first particle (or pair) at fault. `*out` is set to NULL first. Destroy with
+ * `mrisph_solver_destroy`.
  *
  * Errors: MRISPH_ERROR_NULL_POINTER (`p` or `out`), MRISPH_ERROR_INVALID_HANDLE (`p` is not a
- * live particle set), MRISPH_ERROR_INVALID_ARGUMENT (an empty set).
+ * live particle set), MRISPH_ERROR_INVALID_ARGUMENT (an empty set, a wall-only set, fluid
+ * inside a wall, a wall too thin, a wall across a periodic axis).
  *
  * Safety: `p` must be NULL or a live particle handle; `out` NULL or writable.
  */
@@ -883,8 +1055,10 @@ int mrisph_solver_field_len(const struct MrisphSolver *s, int field, size_t *len
 int mrisph_solver_get_field(const struct MrisphSolver *s, int field, double *out, size_t len);
 
 /**
- * Sets a field from `values` (`len` must equal `mrisph_solver_field_len`): position, velocity
- * or pressure (the next PPE warm start). Every value must be finite. Density, spacing and
+ * Sets a field from `values` (`len` must equal `mrisph_solver_field_len`): position (in a set
+ * with walls the walls are checked again as by `mrisph_solver_create`), velocity (on wall
+ * particles: the wall's prescribed velocity, with which it moves) or pressure (the next PPE
+ * warm start). Every value must be finite. Density, spacing and
  * smoothing length are read only. On error nothing changes.
  *
  * Errors: MRISPH_ERROR_NULL_POINTER (`s`, or `values` with `len` > 0),
@@ -907,7 +1081,8 @@ int mrisph_solver_set_field(struct MrisphSolver *s, int field, const double *val
  * MRISPH_ERROR_DEFICIENT_STENCILS (more than `MRISPH_PARAM_MAX_FALLBACK_FRACTION` of the
  * particles on lower-order stencils), MRISPH_ERROR_SOLVER (the PPE did not converge within its
  * iteration limit), MRISPH_ERROR_PPE_DIVERGED (the PPE solve broke down or diverged),
- * MRISPH_ERROR_NON_FINITE (a NaN or infinity appeared). Each message names the particle.
+ * MRISPH_ERROR_NON_FINITE (a NaN or infinity appeared), MRISPH_ERROR_LEFT_DOMAIN (a fluid
+ * particle would leave the domain the walls enclose). Each message names the particle.
  *
  * Safety: `s` must be NULL or a live solver handle.
  */
@@ -928,6 +1103,21 @@ int mrisph_solver_set_log_callback(struct MrisphSolver *s,
                                    MrisphLogCallback callback,
                                    void *user_data,
                                    int max_level);
+
+/**
+ * Stores in `*dt` a time step that keeps the next step stable: the smallest of the CFL limit
+ * `cfl` d_i / |u_i| over the particles, the viscous limit 0.125 d_min^2 / nu and the body-force
+ * limit cfl sqrt(d_min / |g|) (a particle starting from rest falls cfl^2 d_min / 2 in it).
+ * `cfl` must lie in (0, 1]; 0.2 to 0.3 suits the defaults. Call it before every step when
+ * speeds change during a run (a dam break). On error `*dt` is unchanged.
+ *
+ * Errors: MRISPH_ERROR_NULL_POINTER (`s` or `dt`), MRISPH_ERROR_INVALID_HANDLE,
+ * MRISPH_ERROR_INVALID_ARGUMENT (`cfl` outside (0, 1], or nothing limits the step: fluid at
+ * rest with no body force and no viscosity).
+ *
+ * Safety: `s` must be NULL or a live solver handle; `dt` NULL or writable.
+ */
+int mrisph_solver_suggest_dt(const struct MrisphSolver *s, double cfl, double *dt);
 
 /**
  * Stores the simulated time in `*t`.

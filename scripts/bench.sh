@@ -6,8 +6,11 @@
 # output/bench). With --scaling it also runs the size scaling, 25k to 1.6M particles (about 10
 # more minutes and 10 GB of memory); with --lu one step with the sparse-LU PPE solver (about
 # 4 minutes).
-set -euo pipefail
+set -uo pipefail
 cd "$(dirname "$0")/.."
+# Every benchmark runs even when one fails; the exit status says whether any failed.
+failed=0
+run() { "$@" || { echo "bench.sh: failed: $*" >&2; failed=1; }; }
 out="output/bench"
 scaling=0
 lu=0
@@ -19,19 +22,20 @@ for a in "$@"; do
   esac
 done
 mkdir -p "$out"
-cargo build --release --locked -p mrisph-bench
+cargo build --release --locked -p mrisph-bench || exit 1
 bench=./target/release/mrisph-bench
-$bench taylor-green --threads 2 --steps 10 --repeat 5 --json "$out/taylor_green.json"
-$bench threads --threads-list 1,2 --steps 5 --repeat 5 --json "$out/threads.json"
-$bench solvers --modes hybrid,fixed --ppe-list amg,jacobi --threads 2 --steps 5 --repeat 3 \
+run $bench taylor-green --threads 2 --steps 10 --repeat 5 --json "$out/taylor_green.json"
+run $bench threads --threads-list 1,2 --steps 5 --repeat 5 --json "$out/threads.json"
+run $bench solvers --modes hybrid,fixed --ppe-list amg,jacobi --threads 2 --steps 5 --repeat 3 \
   --json "$out/solvers.json"
 if [ "$lu" = 1 ]; then
   # Sparse LU refactorises every step (about 200 s per step here): one hybrid step.
-  $bench solvers --modes hybrid --ppe-list lu --threads 2 --steps 1 --repeat 1 --warmup 0 \
+  run $bench solvers --modes hybrid --ppe-list lu --threads 2 --steps 1 --repeat 1 --warmup 0 \
     --json "$out/solvers_lu.json"
 fi
-$bench floor --threads 2 --json "$out/floor.json"
+run $bench floor --threads 2 --json "$out/floor.json"
 if [ "$scaling" = 1 ]; then
-  $bench scaling --modes hybrid,fixed --threads 2 --steps 2 --repeat 3 --warmup 1 \
+  run $bench scaling --modes hybrid,fixed --threads 2 --steps 2 --repeat 3 --warmup 1 \
     --json "$out/scaling.json"
 fi
+exit $failed

@@ -26,8 +26,9 @@ mrisph_apt_install() {
   command -v apt-get >/dev/null 2>&1 || return 1
   echo "mrisph: installing $* (Debian packages)"
   export DEBIAN_FRONTEND=noninteractive
-  $sudo apt-get update -qq >/dev/null 2>&1 || return 1
-  $sudo apt-get install -y -qq --no-install-recommends "$@" >/dev/null 2>&1 || return 1
+  # Standard output is quiet; apt's errors stay visible.
+  $sudo apt-get update -qq >/dev/null || return 1
+  $sudo apt-get install -y -qq --no-install-recommends "$@" >/dev/null || return 1
 }
 
 # Installs Python's vtk module with pip, or returns 1.
@@ -38,7 +39,7 @@ mrisph_pip_install_vtk() {
   python3 -m pip install --quiet $user vtk >/dev/null 2>&1 ||
     python3 -m pip install --quiet $user --break-system-packages vtk >/dev/null 2>&1 ||
     return 1
-  python3 -c "import vtk" >/dev/null 2>&1
+  python3 -c "import vtkmodules.vtkIOXML" >/dev/null 2>&1
 }
 
 require() {
@@ -60,14 +61,19 @@ require() {
   command -v c++ >/dev/null 2>&1 || packages+=(g++)
   command -v gfortran >/dev/null 2>&1 || packages+=(gfortran)
   command -v pkg-config >/dev/null 2>&1 || packages+=(pkgconf)
-  command -v python3 >/dev/null 2>&1 || packages+=(python3 python3-pip)
+  if ! command -v python3 >/dev/null 2>&1; then
+    packages+=(python3 python3-pip)
+  elif ! python3 -c "import vtkmodules.vtkIOXML" >/dev/null 2>&1 &&
+    ! python3 -m pip --version >/dev/null 2>&1; then
+    packages+=(python3-pip)
+  fi
   if [ ${#packages[@]} -gt 0 ]; then
     mrisph_apt_install "${packages[@]}" ||
       mrisph_missing_message "$job" "missing ${packages[*]}, and they cannot be installed here (no root or no network)" \
         "sudo apt-get install -y --no-install-recommends ${packages[*]}" \
         "then run the command again"
   fi
-  if ! python3 -c "import vtk" >/dev/null 2>&1; then
+  if ! python3 -c "import vtkmodules.vtkIOXML" >/dev/null 2>&1; then
     mrisph_pip_install_vtk ||
       mrisph_missing_message "$job" "Python 3 lacks the vtk module, and pip cannot install it here" \
         "python3 -m pip install --user vtk" \

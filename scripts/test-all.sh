@@ -11,6 +11,6 @@ source scripts/prerequisites.sh
 require tests
 cargo test --release --locked --workspace
 cargo check --locked --lib --no-default-features
-cmake -S c_examples -B target/ctest -DCMAKE_BUILD_TYPE=Release
+cmake -S c_examples -B target/ctest -DCMAKE_BUILD_TYPE=Release -DMRISPH_REQUIRE_ALL=ON
 cmake --build target/ctest -j 2
 ctest --test-dir target/ctest --output-on-failure

@@ -82,6 +82,15 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
+    /// A fluid particle left the domain the walls enclose (the step was rolled back).
+    LeftDomain {
+        /// The first particle outside, in insertion order.
+        index: usize,
+        /// Where it would be.
+        position: [f64; 2],
+        /// The accepted box: lower and upper corners.
+        bounds: [[f64; 2]; 2],
+    },
     /// The library was built without a feature the call needs.
     Unsupported(String),
     /// A step produced a non-finite value (the step was rolled back).
@@ -151,6 +160,18 @@ impl fmt::Display for Error {
             ),
             Error::Io { path, reason } => write!(f, "{path}: {reason}"),
             Error::Unsupported(what) => write!(f, "not supported by this build: {what}"),
+            Error::LeftDomain {
+                index,
+                position,
+                bounds,
+            } => write!(
+                f,
+                "fluid particle {index} would be at ({}, {}), outside the domain the walls \
+                 enclose ({}..{} x {}..{}, with the margin MRISPH_PARAM_DOMAIN_MARGIN); the \
+                 step was not taken (the fluid escaped the walls: check the wall layout, or \
+                 widen the margin)",
+                position[0], position[1], bounds[0][0], bounds[1][0], bounds[0][1], bounds[1][1]
+            ),
             Error::Checkpoint { path, reason } => {
                 write!(f, "{path}: unusable checkpoint: {reason}")
             }

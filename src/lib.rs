@@ -34,7 +34,9 @@
 //! assert!((lap[210] - 4.0).abs() < 1e-9);
 //! ```
 
+pub mod cases;
 pub mod error;
+pub mod free_surface;
 pub mod ffi;
 pub mod io;
 pub mod kernel;
@@ -48,6 +50,7 @@ pub mod particles;
 pub mod ppe;
 pub mod step;
 pub mod taylor_green;
+pub mod walls;
 
 pub use error::{Error, Result};
 pub use mr::{MrMode, Operation, Smoothing, SmoothingRule};
@@ -55,5 +58,5 @@ pub use neighbours::{Neighbour, NeighbourList};
 pub use operators::{
     evaluate, Derivative, FallbackReport, OperatorOrder, OperatorSettings, Stencils, TaylorWeight,
 };
-pub use particles::{ParticleSet, PeriodicBox};
+pub use particles::{ParticleKind, ParticleSet, PeriodicBox};
 pub use step::{Solver, SolverSettings, SolverStats};

@@ -195,6 +195,31 @@ impl PairVisitor for GridPairs<'_> {
     }
 }
 
+/// The pairs of another visitor restricted to the neighbours `keep` flags (all of them when it
+/// is empty).
+#[derive(Debug, Clone, Copy)]
+pub struct OnlyPairs<'a, V> {
+    /// The pairs.
+    pub pairs: &'a V,
+    /// Which particles may be neighbours.
+    pub keep: &'a [bool],
+}
+
+impl<V: PairVisitor> PairVisitor for OnlyPairs<'_, V> {
+    #[inline]
+    fn visit<G: FnMut(Neighbour)>(&self, i: usize, mut f: G) {
+        if self.keep.is_empty() {
+            self.pairs.visit(i, f);
+        } else {
+            self.pairs.visit(i, |nb| {
+                if self.keep[nb.j] {
+                    f(nb)
+                }
+            });
+        }
+    }
+}
+
 /// A particle as stored in its cell: raw coordinates, smoothing length and index.
 #[derive(Debug, Clone, Copy, Default)]
 struct CellEntry {
@@ -213,6 +238,7 @@ pub struct CellGrid {
     cell_size: [f64; 2],
     cells: [usize; 2],
     periodic: Option<PeriodicBox>,
+    periodic_axes: [bool; 2],
     cell_start: Vec<usize>,
     entries: Vec<CellEntry>,
     /// Each particle's position relative to the origin (wrapped into the box when periodic).
@@ -246,38 +272,42 @@ impl CellGrid {
         let min_cut = smoothing.min_cutoff(rule);
         // Under either rule no pair reaches further than 2 h_large.
         let max_cut = 2.0 * smoothing.h_large();
-        let (origin, extent) = match particles.periodic() {
-            Some(b) => {
-                let l = b.lengths();
-                for (d, &len) in l.iter().enumerate() {
+        let pbox = particles.periodic().copied();
+        let periodic = [0, 1].map(|d| pbox.is_some_and(|b| b.is_periodic(d)));
+        // Along an axis that is not periodic the grid spans the particles' bounding box.
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        if !(periodic[0] && periodic[1]) {
+            for (&x, &y) in particles.x().iter().zip(particles.y()) {
+                lo = [lo[0].min(x), lo[1].min(y)];
+                hi = [hi[0].max(x), hi[1].max(y)];
+            }
+        }
+        let (mut origin, mut extent) = ([0.0; 2], [0.0; 2]);
+        for d in 0..2 {
+            match pbox {
+                Some(b) if periodic[d] => {
+                    let len = b.lengths()[d];
                     if max_cut > 0.5 * len {
                         return Err(Error::InvalidArgument(format!(
                             "periodic box length {len} in direction {d} is less than twice the \
                              largest interaction radius {max_cut}: the minimum image is ambiguous"
                         )));
                     }
+                    (origin[d], extent[d]) = (b.min[d], len);
                 }
-                (b.min, l)
+                _ => (origin[d], extent[d]) = (lo[d], hi[d] - lo[d]),
             }
-            None => {
-                let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-                for (&x, &y) in particles.x().iter().zip(particles.y()) {
-                    lo = [lo[0].min(x), lo[1].min(y)];
-                    hi = [hi[0].max(x), hi[1].max(y)];
-                }
-                (lo, [hi[0] - lo[0], hi[1] - lo[1]])
-            }
-        };
+        }
         self.rule = Some(rule);
-        self.periodic = particles.periodic().copied();
-        let periodic = self.periodic.is_some();
+        self.periodic = pbox;
+        self.periodic_axes = periodic;
         self.origin = origin;
         let max_cells = (MAX_CELLS_PER_PARTICLE * n).max(64);
         let mut size = min_cut / CELLS_PER_CUTOFF;
         loop {
             let cells = [0, 1].map(|d| {
                 let c = (extent[d] / size).floor();
-                if periodic {
+                if periodic[d] {
                     (c as usize).max(1)
                 } else {
                     c as usize + 1
@@ -285,11 +315,13 @@ impl CellGrid {
             });
             if cells[0].saturating_mul(cells[1]) <= max_cells {
                 self.cells = cells;
-                self.cell_size = if periodic {
-                    [extent[0] / cells[0] as f64, extent[1] / cells[1] as f64]
-                } else {
-                    [size, size]
-                };
+                self.cell_size = [0, 1].map(|d| {
+                    if periodic[d] {
+                        extent[d] / cells[d] as f64
+                    } else {
+                        size
+                    }
+                });
                 break;
             }
             size *= 2.0;
@@ -348,7 +380,7 @@ impl CellGrid {
         let inv = 1.0 / self.cell_size[d];
         let lo = ((at - reach) * inv).floor() as isize;
         let hi = ((at + reach) * inv).floor() as isize;
-        if self.periodic.is_some() {
+        if self.periodic_axes[d] {
             if hi - lo + 1 >= n {
                 (0, n - 1)
             } else {

@@ -1,4 +1,5 @@
-//! Particle sets: 2D positions and one spacing per particle, with an optional periodic box.
+//! Particle sets: 2D positions, one spacing and one kind (fluid or wall) per particle, with an
+//! optional periodic box (periodic along one axis or both).
 //!
 //! The set is a structure of arrays. A particle's spacing d_i is its initial lattice spacing; its
 //! volume is V_i = d_i^2 and its smoothing length h_i = k d_i (see [`crate::mr::Smoothing`]).
@@ -6,22 +7,68 @@
 
 use crate::error::{Error, Result};
 
-/// An axis-aligned periodic box [x_min, x_max) x [y_min, y_max).
+/// The kind of a particle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[repr(u8)]
+pub enum ParticleKind {
+    /// A fluid particle: moves with the flow.
+    #[default]
+    Fluid = 0,
+    /// A wall particle: part of a solid wall; moves only with its prescribed velocity.
+    Wall = 1,
+}
+
+impl ParticleKind {
+    /// The kind of a code (`MRISPH_KIND_*`: 0 fluid, 1 wall).
+    pub fn from_code(code: i32) -> Option<Self> {
+        match code {
+            0 => Some(ParticleKind::Fluid),
+            1 => Some(ParticleKind::Wall),
+            _ => None,
+        }
+    }
+
+    /// The kind's code.
+    pub fn code(self) -> i32 {
+        self as i32
+    }
+}
+
+/// An axis-aligned box [x_min, x_max) x [y_min, y_max), periodic along one axis or both.
 ///
-/// Distances are taken by the minimum-image convention; positions outside the box are treated as
-/// their periodic images (no ghost particles are made).
+/// Along a periodic axis distances are taken by the minimum-image convention and positions
+/// outside the box are treated as their periodic images (no ghost particles are made); along an
+/// axis that is not periodic the bounds are ignored.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PeriodicBox {
     /// Lower corner (x_min, y_min).
     pub min: [f64; 2],
     /// Upper corner (x_max, y_max).
     pub max: [f64; 2],
+    /// Whether each axis (x, y) is periodic.
+    pub axes: [bool; 2],
 }
 
 impl PeriodicBox {
-    /// A box from its corners; the extent must be finite and positive in both directions.
+    /// A box periodic in both directions; the extent must be finite and positive in both.
     pub fn new(min: [f64; 2], max: [f64; 2]) -> Result<Self> {
+        Self::with_axes([true, true], min, max)
+    }
+
+    /// A box periodic along the axes flagged in `axes` (at least one); the extent must be finite
+    /// and positive along each periodic axis, the other axis's bounds are ignored.
+    pub fn with_axes(axes: [bool; 2], min: [f64; 2], max: [f64; 2]) -> Result<Self> {
+        if !axes[0] && !axes[1] {
+            return Err(Error::InvalidArgument(
+                "a periodic box must be periodic along at least one axis".into(),
+            ));
+        }
+        let (mut min, mut max) = (min, max);
         for d in 0..2 {
+            if !axes[d] {
+                (min[d], max[d]) = (0.0, 1.0);
+                continue;
+            }
             if !(min[d].is_finite() && max[d].is_finite()) {
                 return Err(Error::InvalidArgument(
                     "periodic box corners must be finite".into(),
@@ -29,22 +76,32 @@ impl PeriodicBox {
             }
             if max[d] - min[d] <= 0.0 || !(max[d] - min[d]).is_finite() {
                 return Err(Error::InvalidArgument(format!(
-                    "periodic box must have max > min in each direction (got {} .. {} in direction {})",
+                    "periodic box must have max > min along each periodic axis (got {} .. {} in direction {})",
                     min[d], max[d], d
                 )));
             }
         }
-        Ok(Self { min, max })
+        Ok(Self { min, max, axes })
     }
 
-    /// Side lengths (L_x, L_y).
+    /// Whether axis `dim` is periodic.
+    #[inline]
+    pub fn is_periodic(&self, dim: usize) -> bool {
+        self.axes[dim]
+    }
+
+    /// Side lengths (L_x, L_y) (meaningless along an axis that is not periodic).
     pub fn lengths(&self) -> [f64; 2] {
         [self.max[0] - self.min[0], self.max[1] - self.min[1]]
     }
 
-    /// The minimum image of a separation vector component along direction `dim`.
+    /// The minimum image of a separation vector component along direction `dim` (the component
+    /// itself along an axis that is not periodic).
     #[inline]
     pub fn minimum_image(&self, delta: f64, dim: usize) -> f64 {
+        if !self.axes[dim] {
+            return delta;
+        }
         let l = self.max[dim] - self.min[dim];
         // Most pairs do not cross the box: skip the rounding (a library call on baseline x86-64)
         // for them. Below half a box length `round` gives 0 anyway.
@@ -55,9 +112,13 @@ impl PeriodicBox {
         }
     }
 
-    /// A coordinate wrapped into [min, max) along direction `dim`.
+    /// A coordinate wrapped into [min, max) along direction `dim` (unchanged along an axis that
+    /// is not periodic).
     #[inline]
     pub fn wrap(&self, x: f64, dim: usize) -> f64 {
+        if !self.axes[dim] {
+            return x;
+        }
         let l = self.max[dim] - self.min[dim];
         let w = self.min[dim] + (x - self.min[dim]).rem_euclid(l);
         // rem_euclid can round up to exactly l for tiny negative offsets.
@@ -76,12 +137,14 @@ pub const MAX_COORDINATE: f64 = 1e15;
 /// Accepted range of particle spacings (so that h^4 and 1/h^4 stay normal numbers).
 pub const SPACING_RANGE: (f64, f64) = (1e-12, 1e12);
 
-/// A set of particles: positions and spacings, in insertion order.
+/// A set of particles: positions, spacings and kinds, in insertion order.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ParticleSet {
     x: Vec<f64>,
     y: Vec<f64>,
     spacing: Vec<f64>,
+    kind: Vec<ParticleKind>,
+    walls: usize,
     periodic: Option<PeriodicBox>,
 }
 
@@ -91,11 +154,22 @@ impl ParticleSet {
         Self::default()
     }
 
-    /// Appends particles from interleaved positions `[x0, y0, x1, y1, ...]` and spacings.
+    /// Appends fluid particles from interleaved positions `[x0, y0, x1, y1, ...]` and spacings.
     ///
     /// Every coordinate must be finite and every spacing finite and positive; on error nothing is
     /// added.
     pub fn add(&mut self, positions: &[f64], spacing: &[f64]) -> Result<()> {
+        self.add_kind(ParticleKind::Fluid, positions, spacing)
+    }
+
+    /// Appends particles of one kind from interleaved positions and spacings (as
+    /// [`ParticleSet::add`]).
+    pub fn add_kind(
+        &mut self,
+        kind: ParticleKind,
+        positions: &[f64],
+        spacing: &[f64],
+    ) -> Result<()> {
         if positions.len() != 2 * spacing.len() {
             return Err(Error::LengthMismatch {
                 what: "positions (2 per particle)",
@@ -131,10 +205,41 @@ impl ParticleSet {
             self.y.push(p[1]);
         }
         self.spacing.extend_from_slice(spacing);
+        self.kind.resize(self.spacing.len(), kind);
+        if kind == ParticleKind::Wall {
+            self.walls += spacing.len();
+        }
         Ok(())
     }
 
-    /// Makes the set periodic in both directions (or non-periodic with `None`).
+    /// Each particle's kind.
+    pub fn kinds(&self) -> &[ParticleKind] {
+        &self.kind
+    }
+
+    /// Particle i's kind.
+    #[inline]
+    pub fn kind(&self, i: usize) -> ParticleKind {
+        self.kind[i]
+    }
+
+    /// True when particle i is a fluid particle.
+    #[inline]
+    pub fn is_fluid(&self, i: usize) -> bool {
+        self.kind[i] == ParticleKind::Fluid
+    }
+
+    /// Number of wall particles.
+    pub fn wall_count(&self) -> usize {
+        self.walls
+    }
+
+    /// Number of fluid particles.
+    pub fn fluid_count(&self) -> usize {
+        self.len() - self.walls
+    }
+
+    /// Makes the set periodic along the box's axes (or non-periodic with `None`).
     pub fn set_periodic(&mut self, periodic: Option<PeriodicBox>) {
         self.periodic = periodic;
     }

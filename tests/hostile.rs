@@ -141,7 +141,7 @@ impl World {
     /// handles are live, NULL, destroyed, garbage or of another kind, all of which the ABI must
     /// refuse or handle.
     unsafe fn call(&mut self) -> (&'static str, i32) {
-        let which = self.rng.below(38);
+        let which = self.rng.below(43);
         let (d, i, len) = (self.double(), self.int(), self.len());
         let p = self.particles_handle();
         let s = self.solver_handle();
@@ -292,7 +292,7 @@ impl World {
                 ),
                 25 => (
                     "mrisph_solver_set_field",
-                    mrisph_solver_set_field(s, i.rem_euclid(7), buf, len),
+                    mrisph_solver_set_field(s, i.rem_euclid(9), buf, len),
                 ),
                 26 => {
                     let dt = if self.rng.below(2) == 0 { 1e-3 } else { d };
@@ -371,6 +371,47 @@ impl World {
                     let path = self.path();
                     ("mrisph_solver_save", mrisph_solver_save(s, path))
                 }
+                37 => (
+                    "mrisph_particles_add_kind",
+                    mrisph_particles_add_kind(p, i.rem_euclid(4) - 1, len.min(1000), buf, buf),
+                ),
+                38 => {
+                    let (x_max, h) = (self.double(), self.double());
+                    (
+                        "mrisph_particles_add_block",
+                        mrisph_particles_add_block(p, i.rem_euclid(3), d, 0.0, x_max, 0.2, h),
+                    )
+                }
+                39 => {
+                    let (x_max, h) = (self.double(), self.double());
+                    (
+                        "mrisph_particles_add_tank_walls",
+                        mrisph_particles_add_tank_walls(p, d, 0.0, x_max, 0.2, h, len % 5),
+                    )
+                }
+                40 => {
+                    let x_max = self.double();
+                    (
+                        "mrisph_particles_set_periodic_axes",
+                        mrisph_particles_set_periodic_axes(
+                            p,
+                            i.rem_euclid(3),
+                            self.int().rem_euclid(3),
+                            d,
+                            0.0,
+                            x_max,
+                            1.0,
+                        ),
+                    )
+                }
+                41 => (
+                    "mrisph_solver_suggest_dt",
+                    mrisph_solver_suggest_dt(
+                        s,
+                        self.double(),
+                        if d > 0.0 { &mut out_d } else { null_mut() },
+                    ),
+                ),
                 _ => {
                     let path = self.path();
                     let mut h = null_mut();

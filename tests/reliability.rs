@@ -85,7 +85,7 @@ fn checkpoint_restart_is_bitwise_and_damage_is_detected() {
             version_1,
             "version1.ckpt",
             MRISPH_ERROR_CHECKPOINT,
-            "format version 1; this build reads version 2 (an older mrisph wrote it",
+            "format version 1; this build reads versions 2 to 3 (an older mrisph wrote it",
         ),
         (
             good[..good.len() - 17].to_vec(),
@@ -251,8 +251,9 @@ fn physical_faults_are_distinct_errors() {
         assert_eq!(state(s, 300), before);
         mrisph_solver_destroy(s);
     }
-    // Two separate 10 x 10 clusters: each has its own undetermined pressure level, so the PPE
-    // is singular beyond the one constant the solver fixes; every solver reports divergence.
+    // Two separate 10 x 10 clusters, free-surface detection off: each has its own undetermined
+    // pressure level, so the PPE is singular beyond the one constant the solver fixes; every
+    // solver reports divergence.
     let mut pos = Vec::new();
     for c in [0.0, 5.0] {
         for j in 0..10 {
@@ -279,6 +280,16 @@ fn physical_faults_are_distinct_errors() {
             mrisph_particles_destroy(p);
             assert_eq!(
                 mrisph_solver_set_parameter(s, MRISPH_PARAM_PPE_SOLVER, f64::from(solver)),
+                MRISPH_OK
+            );
+            // Without free-surface detection nothing fixes either cluster's pressure level
+            // (with it, p = 0 on their surfaces makes the problem well posed).
+            assert_eq!(
+                mrisph_solver_set_int_parameter(
+                    s,
+                    MRISPH_PARAM_FREE_SURFACE,
+                    MRISPH_FREE_SURFACE_OFF
+                ),
                 MRISPH_OK
             );
             assert_eq!(

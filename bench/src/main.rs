@@ -8,6 +8,9 @@
 //!   hybrid/fixed and variable/fixed ratios of the same run.
 //! - `threads`, `solvers`, `scaling`: the same case at several thread counts, PPE solvers, or
 //!   sizes and layouts.
+//! - `walls`: the dam break and the still tank (mrisph::cases), the uniform layout at the fine
+//!   spacing against the multi-resolution layout in each MR mode, from t = 0 at the fine
+//!   spacing's body-force time step; per-phase times, PPE iterations and the MR/uniform ratio.
 //! - `operators`: stencil build + gradient + Laplacian; `floor`: memory bandwidth and the PPE
 //!   product and stencil build against it.
 //!
@@ -73,6 +76,13 @@ impl From<Ppe> for PpeSolverKind {
 enum Layout {
     Band,
     Uniform,
+}
+
+/// A wall-bounded case of the `walls` command.
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+enum WallCase {
+    Dam,
+    Tank,
 }
 
 /// Options shared by the stepping commands.
@@ -151,6 +161,17 @@ enum Command {
         /// Particle counts, about (25k, 1.6M, ...).
         #[arg(long, value_delimiter = ',', default_values = ["25k", "100k", "400k", "1.6M"], value_parser = size)]
         sizes: Vec<usize>,
+    },
+    /// The dam break and the still tank: uniform fine against multi-resolution.
+    Walls {
+        #[command(flatten)]
+        common: Common,
+        /// Cases.
+        #[arg(long, value_delimiter = ',', default_values = ["dam", "tank"])]
+        cases: Vec<WallCase>,
+        /// Coarse spacings per column width (dam) or depth (tank); the fine spacing is half.
+        #[arg(long, default_value_t = 20)]
+        n: usize,
     },
     /// Stencil build + gradient + Laplacian.
     Operators {
@@ -288,6 +309,11 @@ fn run(command: Command) -> Result<(), String> {
             layouts,
             sizes,
         } => scaling(&c, &layouts, &sizes),
+        Command::Walls {
+            common: c,
+            cases,
+            n,
+        } => walls(&c, &cases, n),
         Command::Operators {
             scale,
             threads,
@@ -367,6 +393,85 @@ fn scaling(c: &Common, layouts: &[Layout], sizes: &[usize]) -> Result<(), String
         }
     }
     finish("scaling", c.plan(), &runs, c.json.as_deref())
+}
+
+/// The wall-bounded cases: for each, the uniform layout at the fine spacing (hybrid mode), then
+/// the MR layout in each mode, side by side, with the MR/uniform per-step ratios.
+fn walls(c: &Common, cases: &[WallCase], n: usize) -> Result<(), String> {
+    use mrisph::cases::{dam_break, tank, Layout as CaseLayout, G};
+    let t = c.threads as usize;
+    let ppe = c.ppe.map(Into::into);
+    let mut runs = Vec::new();
+    for &case in cases {
+        let name = if case == WallCase::Dam { "dam" } else { "tank" };
+        let build = |layout| match case {
+            WallCase::Dam if layout == CaseLayout::Uniform => dam_break::case(2 * n, layout),
+            WallCase::Dam => dam_break::case(n, layout),
+            WallCase::Tank if layout == CaseLayout::Uniform => tank::case(2 * n, layout),
+            WallCase::Tank => tank::case(n, layout),
+        };
+        let mut configs = vec![(CaseLayout::Uniform, MrMode::Hybrid)];
+        configs.extend(
+            c.modes()
+                .into_iter()
+                .map(|m| (CaseLayout::MultiResolution, m)),
+        );
+        let mut group = Vec::new();
+        for (layout, mode) in configs {
+            let kind = if layout == CaseLayout::Uniform {
+                "uniform fine"
+            } else {
+                "MR"
+            };
+            let label = format!("{name} {kind} {}", mode.name());
+            let outcome = build(layout).map_err(|e| e.to_string()).and_then(|setup| {
+                let mut solver = setup.solver(mode, t).map_err(|e| e.to_string())?;
+                measure::configure(&mut solver, mode, t, ppe)?;
+                let dt = 0.1 * (setup.d_fine / G).sqrt() * c.dt_scale;
+                let figures: measure::Figures = if case == WallCase::Dam {
+                    Box::new(|s| vec![("front_over_a", dam_break::front(s))])
+                } else {
+                    Box::new(|s| {
+                        let (u, v) = s.velocity();
+                        let max = u
+                            .iter()
+                            .zip(v)
+                            .map(|(a, b)| a.hypot(*b))
+                            .fold(0.0, f64::max);
+                        vec![("max_speed", max)]
+                    })
+                };
+                measure(
+                    c.plan(),
+                    measure::Case {
+                        solver,
+                        dt,
+                        figures,
+                    },
+                )
+            });
+            group.push(runs.len());
+            runs.push(Run { label, outcome });
+        }
+        let uniform = runs[group[0]].ok().map(|m| m.total());
+        for &k in &group[1..] {
+            if let (Some(u), Some(m)) = (uniform, runs[k].ok()) {
+                println!(
+                    "{}: per step {:.3}x the uniform fine layout",
+                    runs[k].label,
+                    m.total() / u
+                );
+            }
+        }
+    }
+    print_table(
+        &format!(
+            "Wall-bounded cases, {t} thread(s), {} steps x {} repeats",
+            c.steps, c.repeat
+        ),
+        &runs,
+    );
+    finish("walls", c.plan(), &runs, c.json.as_deref())
 }
 
 fn main() {

@@ -84,6 +84,14 @@ pub const MRISPH_ERROR_CHECKPOINT: c_int = 12;
 /// The library was built without the feature the call needs (PNG output without the `png`
 /// cargo feature).
 pub const MRISPH_ERROR_UNSUPPORTED: c_int = 13;
+/// A fluid particle would leave the domain the walls enclose (beyond their bounding box by more
+/// than `MRISPH_PARAM_DOMAIN_MARGIN` of its size); the step was not taken.
+pub const MRISPH_ERROR_LEFT_DOMAIN: c_int = 14;
+
+/// Particle kind: fluid (moves with the flow).
+pub const MRISPH_KIND_FLUID: c_int = 0;
+/// Particle kind: wall (fixed, or moving with its prescribed velocity).
+pub const MRISPH_KIND_WALL: c_int = 1;
 
 /// Multi-resolution mode: every operation on the largest smoothing length.
 pub const MRISPH_MR_FIXED: c_int = 0;
@@ -137,6 +145,7 @@ impl From<Error> for Failure {
             Error::Io { .. } => MRISPH_ERROR_IO,
             Error::Checkpoint { .. } => MRISPH_ERROR_CHECKPOINT,
             Error::Unsupported(_) => MRISPH_ERROR_UNSUPPORTED,
+            Error::LeftDomain { .. } => MRISPH_ERROR_LEFT_DOMAIN,
         };
         Self::new(status, e.to_string())
     }
@@ -295,6 +304,7 @@ pub extern "C" fn mrisph_status_name(status: c_int) -> *const c_char {
         MRISPH_ERROR_PPE_DIVERGED => c"MRISPH_ERROR_PPE_DIVERGED",
         MRISPH_ERROR_CHECKPOINT => c"MRISPH_ERROR_CHECKPOINT",
         MRISPH_ERROR_UNSUPPORTED => c"MRISPH_ERROR_UNSUPPORTED",
+        MRISPH_ERROR_LEFT_DOMAIN => c"MRISPH_ERROR_LEFT_DOMAIN",
         _ => c"unknown status",
     };
     name.as_ptr()

@@ -98,6 +98,38 @@ pub const MRISPH_PARAM_SHIFTING_GLOBAL_SPEED: c_int = 23;
 /// = u + grad u . dr; 0: not corrected (default 1; 0 or 1).
 pub const MRISPH_PARAM_SHIFTING_VELOCITY_CORRECTION: c_int = 24;
 
+/// Parameter: free-surface detection (free-surface particles get p = 0 in the PPE), an
+/// MRISPH_FREE_SURFACE_* code (default MRISPH_FREE_SURFACE_AUTO).
+pub const MRISPH_PARAM_FREE_SURFACE: c_int = 25;
+
+/// Parameter: the divergence of position below which a fluid particle is a free-surface candidate
+/// (2 in the fluid's interior, about 1 on a flat surface; a candidate is on the surface when
+/// nothing lies one smoothing length out along its normal) (default 1.75; accepted (0, 2)).
+pub const MRISPH_PARAM_FREE_SURFACE_THRESHOLD: c_int = 26;
+
+/// Parameter: how far beyond the walls' bounding box, as a fraction of its size, a fluid particle
+/// may go before a step is refused with MRISPH_ERROR_LEFT_DOMAIN (sets with walls) (default 0.5;
+/// accepted [0, inf)).
+pub const MRISPH_PARAM_DOMAIN_MARGIN: c_int = 27;
+
+/// Parameter: a wall particle is wet when the pressure extrapolated to it is at least this times
+/// rho0 |g| d (its depth below the free surface in spacings); a dry one gets p = 0 and is left out
+/// of the fluid's operators (default 0.3; accepted [-1, 10]).
+pub const MRISPH_PARAM_DRY_WALL_DEPTH: c_int = 28;
+
+/// Parameter: a fluid particle nearer a wall surface than this times its spacing loses the part of
+/// its velocity that approaches the wall (0: off) (default 0.25; accepted [0, 1)).
+pub const MRISPH_PARAM_WALL_GAP: c_int = 29;
+
+/// Parameter: 1: with a free surface, negative pressures from the PPE are set to 0 (the ambient
+/// pressure) before the velocity correction; 0: kept (default 1; 0 or 1).
+pub const MRISPH_PARAM_CLAMP_NEGATIVE_PRESSURE: c_int = 30;
+
+/// Parameter: 1: wall particles enter the velocity's derivatives (PPE source, velocity filter,
+/// shifting correction) with the fluid's tangential velocity; 0: with their own (the viscous term
+/// always sees no-slip) (default 1; 0 or 1).
+pub const MRISPH_PARAM_SLIP_WALLS: c_int = 31;
+
 /// Smoothing-length choice: as the MR mode's table says.
 pub const MRISPH_SMOOTHING_MODE: c_int = 0;
 
@@ -128,3 +160,12 @@ pub const MRISPH_WEIGHT_PAPER: c_int = 0;
 
 /// Least-squares weight V_j |dW/dr| / r (Bonet-Lok-like, about 15 % more accurate).
 pub const MRISPH_WEIGHT_OVER_R: c_int = 1;
+
+/// Free surface: detected when the domain has an axis that is not periodic (default).
+pub const MRISPH_FREE_SURFACE_AUTO: c_int = 0;
+
+/// Free surface: always detected.
+pub const MRISPH_FREE_SURFACE_ON: c_int = 1;
+
+/// Free surface: never detected (a closed or periodic domain).
+pub const MRISPH_FREE_SURFACE_OFF: c_int = 2;

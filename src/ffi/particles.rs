@@ -4,9 +4,10 @@ use std::ffi::c_int;
 
 use super::handles::{self, Kind};
 use super::{expect_len, guard, input_slice, output_slice, write_out, Failure};
+use crate::layout::{block, tank_walls};
 use crate::operators::{OperatorSettings, TaylorWeight};
 use crate::parallel::{resolve_threads, thread_pool};
-use crate::particles::{ParticleSet, PeriodicBox};
+use crate::particles::{ParticleKind, ParticleSet, PeriodicBox};
 
 /// An opaque particle set: positions, spacings, an optional periodic box, the operator settings
 /// (smoothing ratio, least-squares weight, condition limit) and a thread pool of its own.
@@ -88,18 +89,174 @@ pub unsafe extern "C" fn mrisph_particles_add(
 ) -> c_int {
     guard("mrisph_particles_add", || {
         // SAFETY: contract of this function.
+        unsafe { add_particles(p, ParticleKind::Fluid, n, positions, spacing) }
+    })
+}
+
+/// Appends `n` particles of one kind from C buffers (the body of `mrisph_particles_add` and
+/// `mrisph_particles_add_kind`).
+///
+/// Safety: as for `mrisph_particles_add`.
+unsafe fn add_particles(
+    p: *mut MrisphParticles,
+    kind: ParticleKind,
+    n: usize,
+    positions: *const f64,
+    spacing: *const f64,
+) -> Result<(), Failure> {
+    // SAFETY: contract of this function.
+    let handle = unsafe { particles_mut(p)? };
+    if n == 0 {
+        return Err(Failure::invalid("n must be at least 1"));
+    }
+    let two_n = n
+        .checked_mul(2)
+        .ok_or_else(|| Failure::new(super::MRISPH_ERROR_BUFFER_SIZE, "n is too large"))?;
+    // SAFETY: contract of this function.
+    let positions = unsafe { input_slice(positions, two_n, "positions")? };
+    // SAFETY: contract of this function.
+    let spacing = unsafe { input_slice(spacing, n, "spacing")? };
+    handle.set.add_kind(kind, positions, spacing)?;
+    Ok(())
+}
+
+/// The kind of a C kind code, or an InvalidArgument failure naming the valid codes.
+fn kind_of(kind: c_int) -> Result<ParticleKind, Failure> {
+    ParticleKind::from_code(kind).ok_or_else(|| {
+        Failure::invalid(format!(
+            "unknown particle kind {kind} (MRISPH_KIND_FLUID = 0, MRISPH_KIND_WALL = 1)"
+        ))
+    })
+}
+
+/// Appends `n` >= 1 particles of one kind (`MRISPH_KIND_FLUID` or `MRISPH_KIND_WALL`), with
+/// positions and spacings as for `mrisph_particles_add`. Wall particles stay where they are put
+/// and move only with the velocity prescribed through `MRISPH_FIELD_VELOCITY` (default 0); the
+/// layers a wall needs are checked when a solver is created. On any error no particle is added.
+///
+/// Errors: MRISPH_ERROR_NULL_POINTER (`p`, `positions` or `spacing`),
+/// MRISPH_ERROR_INVALID_HANDLE (`p`), MRISPH_ERROR_INVALID_ARGUMENT (an unknown kind, `n` = 0,
+/// a bad coordinate or spacing, a misaligned buffer), MRISPH_ERROR_BUFFER_SIZE (`n` too large).
+///
+/// Safety: as for `mrisph_particles_add`.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_particles_add_kind(
+    p: *mut MrisphParticles,
+    kind: c_int,
+    n: usize,
+    positions: *const f64,
+    spacing: *const f64,
+) -> c_int {
+    guard("mrisph_particles_add_kind", || {
+        let kind = kind_of(kind)?;
+        // SAFETY: contract of this function.
+        unsafe { add_particles(p, kind, n, positions, spacing) }
+    })
+}
+
+/// Appends a rectangular block [x_min, x_max) x [y_min, y_max) of particles of one kind and
+/// spacing `d`, one on the centre of each lattice cell (x_min + (i + 1/2) d, ...), row by row
+/// from the bottom. Both sides must be whole multiples of `d` (within 1e-9 d).
+///
+/// Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
+/// (an unknown kind, non-finite or empty bounds, a side that is not a whole multiple of `d`, a
+/// bad spacing).
+///
+/// Safety: `p` must be NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_particles_add_block(
+    p: *mut MrisphParticles,
+    kind: c_int,
+    x_min: f64,
+    y_min: f64,
+    x_max: f64,
+    y_max: f64,
+    d: f64,
+) -> c_int {
+    guard("mrisph_particles_add_block", || {
+        // SAFETY: contract of this function.
         let handle = unsafe { particles_mut(p)? };
-        if n == 0 {
-            return Err(Failure::invalid("n must be at least 1"));
-        }
-        let two_n = n
-            .checked_mul(2)
-            .ok_or_else(|| Failure::new(super::MRISPH_ERROR_BUFFER_SIZE, "n is too large"))?;
+        let kind = kind_of(kind)?;
+        let (positions, spacing) = block([x_min, y_min], [x_max, y_max], d)?;
+        handle.set.add_kind(kind, &positions, &spacing)?;
+        Ok(())
+    })
+}
+
+/// Appends the wall particles of an open-topped rectangular tank whose inside is
+/// [x_min, x_max) x [y_min, y_max): `layers` layers of spacing `d` below the bottom (corners
+/// included) and beside both sides up to y_max. The sides must be whole multiples of `d`. For a
+/// full kernel support of the fluid next to the wall, `layers` must be at least
+/// (2 h_large - d/2) / d: 3 when walls and the coarsest fluid share one spacing (k = 1.3), more
+/// when the fluid is coarser than the wall; `mrisph_solver_create` checks it and names the
+/// first thin place.
+///
+/// Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
+/// (`layers` = 0, non-finite or empty bounds, a side that is not a whole multiple of `d`).
+///
+/// Safety: `p` must be NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_particles_add_tank_walls(
+    p: *mut MrisphParticles,
+    x_min: f64,
+    y_min: f64,
+    x_max: f64,
+    y_max: f64,
+    d: f64,
+    layers: usize,
+) -> c_int {
+    guard("mrisph_particles_add_tank_walls", || {
         // SAFETY: contract of this function.
-        let positions = unsafe { input_slice(positions, two_n, "positions")? };
+        let handle = unsafe { particles_mut(p)? };
+        let (positions, spacing) = tank_walls([x_min, y_min], [x_max, y_max], d, layers)?;
+        handle
+            .set
+            .add_kind(ParticleKind::Wall, &positions, &spacing)?;
+        Ok(())
+    })
+}
+
+/// Makes the set periodic along the axes whose flag is 1 (`periodic_x`, `periodic_y`: 0 or 1,
+/// at least one 1) on the box [x_min, x_max) x [y_min, y_max); an axis that is not periodic
+/// ignores its bounds (any values). Both flags 0 makes the set non-periodic again. A periodic
+/// axis must not be closed by walls: `mrisph_solver_create` refuses a set with a wall facing
+/// along a periodic axis and names the first such wall particle.
+///
+/// Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
+/// (a flag other than 0 or 1, non-finite or empty bounds along a periodic axis).
+///
+/// Safety: `p` must be NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_particles_set_periodic_axes(
+    p: *mut MrisphParticles,
+    periodic_x: c_int,
+    periodic_y: c_int,
+    x_min: f64,
+    y_min: f64,
+    x_max: f64,
+    y_max: f64,
+) -> c_int {
+    guard("mrisph_particles_set_periodic_axes", || {
         // SAFETY: contract of this function.
-        let spacing = unsafe { input_slice(spacing, n, "spacing")? };
-        handle.set.add(positions, spacing)?;
+        let handle = unsafe { particles_mut(p)? };
+        let flag = |f: c_int, axis: &str| match f {
+            0 => Ok(false),
+            1 => Ok(true),
+            _ => Err(Failure::invalid(format!(
+                "periodic_{axis} = {f} must be 0 or 1"
+            ))),
+        };
+        let axes = [flag(periodic_x, "x")?, flag(periodic_y, "y")?];
+        let periodic = if axes == [false, false] {
+            None
+        } else {
+            Some(PeriodicBox::with_axes(
+                axes,
+                [x_min, y_min],
+                [x_max, y_max],
+            )?)
+        };
+        handle.set.set_periodic(periodic);
         Ok(())
     })
 }

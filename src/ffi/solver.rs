@@ -23,6 +23,11 @@ pub const MRISPH_FIELD_DENSITY: c_int = 3;
 pub const MRISPH_FIELD_SPACING: c_int = 4;
 /// Field: smoothing length h = k d, 1 value per particle (read only).
 pub const MRISPH_FIELD_SMOOTHING_LENGTH: c_int = 5;
+/// Field: each particle's kind, `MRISPH_KIND_FLUID` or `MRISPH_KIND_WALL` (1 value, read only).
+pub const MRISPH_FIELD_KIND: c_int = 6;
+/// Field: 1 on particles flagged as free surface by the last step (or at creation), else 0 (1
+/// value, read only; all 0 when free-surface detection is off).
+pub const MRISPH_FIELD_FREE_SURFACE: c_int = 7;
 
 /// Log level: a step failed (the message says why).
 pub const MRISPH_LOG_ERROR: c_int = 0;
@@ -119,13 +124,18 @@ unsafe fn solver_mut<'a>(s: *mut MrisphSolver) -> Result<&'a mut MrisphSolver, F
     unsafe { handles::get_mut(Kind::Solver, s) }
 }
 
-/// Creates a solver over a copy of the particle set `p` (positions, spacings, periodic box,
-/// operator settings and thread count are copied; later changes to `p` do not affect it). The
-/// flow starts at rest with zero pressure, time 0, hybrid MR mode and default parameters.
-/// `*out` is set to NULL first. Destroy with `mrisph_solver_destroy`.
+/// Creates a solver over a copy of the particle set `p` (positions, spacings, kinds, periodic
+/// box, operator settings and thread count are copied; later changes to `p` do not affect it).
+/// The flow starts at rest with zero pressure, time 0, hybrid MR mode and default parameters.
+/// A set with wall particles is checked first: it must hold fluid, no fluid particle may lie
+/// closer than half a spacing to a wall particle, every wall must be deep enough for the
+/// widest kernel support (2 h_large), and no wall may close a periodic axis; the message names
+/// the first particle (or pair) at fault. `*out` is set to NULL first. Destroy with
+/// `mrisph_solver_destroy`.
 ///
 /// Errors: MRISPH_ERROR_NULL_POINTER (`p` or `out`), MRISPH_ERROR_INVALID_HANDLE (`p` is not a
-/// live particle set), MRISPH_ERROR_INVALID_ARGUMENT (an empty set).
+/// live particle set), MRISPH_ERROR_INVALID_ARGUMENT (an empty set, a wall-only set, fluid
+/// inside a wall, a wall too thin, a wall across a periodic axis).
 ///
 /// Safety: `p` must be NULL or a live particle handle; `out` NULL or writable.
 #[no_mangle]
@@ -316,7 +326,9 @@ fn field_width(field: c_int) -> Result<usize, Failure> {
         MRISPH_FIELD_PRESSURE
         | MRISPH_FIELD_DENSITY
         | MRISPH_FIELD_SPACING
-        | MRISPH_FIELD_SMOOTHING_LENGTH => Ok(1),
+        | MRISPH_FIELD_SMOOTHING_LENGTH
+        | MRISPH_FIELD_KIND
+        | MRISPH_FIELD_FREE_SURFACE => Ok(1),
         other => Err(Failure::invalid(format!(
             "unknown field {other} (see the MRISPH_FIELD_* constants)"
         ))),
@@ -385,6 +397,16 @@ pub unsafe extern "C" fn mrisph_solver_get_field(
             MRISPH_FIELD_PRESSURE => out.copy_from_slice(solver.pressure()),
             MRISPH_FIELD_DENSITY => out.copy_from_slice(solver.density()),
             MRISPH_FIELD_SPACING => out.copy_from_slice(p.spacing()),
+            MRISPH_FIELD_KIND => {
+                for (o, kind) in out.iter_mut().zip(p.kinds()) {
+                    *o = f64::from(kind.code());
+                }
+            }
+            MRISPH_FIELD_FREE_SURFACE => {
+                for (o, &flag) in out.iter_mut().zip(solver.free_surface()) {
+                    *o = if flag { 1.0 } else { 0.0 };
+                }
+            }
             _ => {
                 let k = solver.settings().operators.smoothing_ratio;
                 for (o, d) in out.iter_mut().zip(p.spacing()) {
@@ -396,8 +418,10 @@ pub unsafe extern "C" fn mrisph_solver_get_field(
     })
 }
 
-/// Sets a field from `values` (`len` must equal `mrisph_solver_field_len`): position, velocity
-/// or pressure (the next PPE warm start). Every value must be finite. Density, spacing and
+/// Sets a field from `values` (`len` must equal `mrisph_solver_field_len`): position (in a set
+/// with walls the walls are checked again as by `mrisph_solver_create`), velocity (on wall
+/// particles: the wall's prescribed velocity, with which it moves) or pressure (the next PPE
+/// warm start). Every value must be finite. Density, spacing and
 /// smoothing length are read only. On error nothing changes.
 ///
 /// Errors: MRISPH_ERROR_NULL_POINTER (`s`, or `values` with `len` > 0),
@@ -419,11 +443,16 @@ pub unsafe extern "C" fn mrisph_solver_set_field(
         let width = field_width(field)?;
         if matches!(
             field,
-            MRISPH_FIELD_DENSITY | MRISPH_FIELD_SPACING | MRISPH_FIELD_SMOOTHING_LENGTH
+            MRISPH_FIELD_DENSITY
+                | MRISPH_FIELD_SPACING
+                | MRISPH_FIELD_SMOOTHING_LENGTH
+                | MRISPH_FIELD_KIND
+                | MRISPH_FIELD_FREE_SURFACE
         ) {
             return Err(Failure::invalid(
-                "density, spacing and smoothing length are read only (the density is the \
-                 kernel sum of the positions; spacings are set when particles are added)",
+                "density, spacing, smoothing length, kind and free-surface flag are read only \
+                 (the density is the kernel sum of the positions; spacings and kinds are set \
+                 when particles are added; the flags by the step)",
             ));
         }
         expect_len("values", len, width * h.solver.len())?;
@@ -448,7 +477,8 @@ pub unsafe extern "C" fn mrisph_solver_set_field(
 /// MRISPH_ERROR_DEFICIENT_STENCILS (more than `MRISPH_PARAM_MAX_FALLBACK_FRACTION` of the
 /// particles on lower-order stencils), MRISPH_ERROR_SOLVER (the PPE did not converge within its
 /// iteration limit), MRISPH_ERROR_PPE_DIVERGED (the PPE solve broke down or diverged),
-/// MRISPH_ERROR_NON_FINITE (a NaN or infinity appeared). Each message names the particle.
+/// MRISPH_ERROR_NON_FINITE (a NaN or infinity appeared), MRISPH_ERROR_LEFT_DOMAIN (a fluid
+/// particle would leave the domain the walls enclose). Each message names the particle.
 ///
 /// Safety: `s` must be NULL or a live solver handle.
 #[no_mangle]
@@ -515,6 +545,35 @@ pub unsafe extern "C" fn mrisph_solver_set_log_callback(
         h.log_user_data = user_data;
         h.log_level = max_level;
         Ok(())
+    })
+}
+
+/// Stores in `*dt` a time step that keeps the next step stable: the smallest of the CFL limit
+/// `cfl` d_i / |u_i| over the particles, the viscous limit 0.125 d_min^2 / nu and the body-force
+/// limit cfl sqrt(d_min / |g|) (a particle starting from rest falls cfl^2 d_min / 2 in it).
+/// `cfl` must lie in (0, 1]; 0.2 to 0.3 suits the defaults. Call it before every step when
+/// speeds change during a run (a dam break). On error `*dt` is unchanged.
+///
+/// Errors: MRISPH_ERROR_NULL_POINTER (`s` or `dt`), MRISPH_ERROR_INVALID_HANDLE,
+/// MRISPH_ERROR_INVALID_ARGUMENT (`cfl` outside (0, 1], or nothing limits the step: fluid at
+/// rest with no body force and no viscosity).
+///
+/// Safety: `s` must be NULL or a live solver handle; `dt` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_solver_suggest_dt(
+    s: *const MrisphSolver,
+    cfl: f64,
+    dt: *mut f64,
+) -> c_int {
+    guard("mrisph_solver_suggest_dt", || {
+        // SAFETY: by contract.
+        let h = unsafe { solver_ref(s)? };
+        if dt.is_null() {
+            return Err(Failure::null("dt"));
+        }
+        let value = h.solver.suggest_dt(cfl)?;
+        // SAFETY: by contract.
+        unsafe { write_out(dt, value, "dt") }
     })
 }
 

@@ -3,25 +3,29 @@
 //! checkpoint intact.
 //!
 //! Layout (little endian): magic `MRISPHCK`, format version (u32), payload length (u64), the
-//! payload, then the CRC-32 (IEEE) of everything after the magic. The payload of version 2
-//! holds the particles (positions, spacings, periodic box), velocity, pressure, time, MR mode,
+//! payload, then the CRC-32 (IEEE) of everything after the magic. The payload of version 3
+//! holds the particles (positions, spacings, kinds, periodic axes and box), velocity, pressure,
+//! time, MR mode,
 //! every parameter of the settings table as (code u32, value f64) pairs, the statistics and
 //! the thread count: a run continued from a checkpoint is bitwise identical to one that never
 //! stopped. The density is not stored: it is the kernel sum of the positions. A parameter
 //! missing from a file (written before the parameter existed) keeps its default; an unknown
-//! code is refused.
+//! code, or a code given twice, is refused. Version 2 files (before wall particles: every
+//! particle fluid, periodic along both axes or none) are still read.
 
 use std::path::Path;
 
 use super::write_atomically;
 use crate::error::{Error, Result};
 use crate::mr::MrMode;
-use crate::particles::{ParticleSet, PeriodicBox};
+use crate::particles::{ParticleKind, ParticleSet, PeriodicBox};
 use crate::step::{parameter, PhaseTimes, Solver, SolverSettings, SolverStats, PARAMETERS};
 
 const MAGIC: &[u8; 8] = b"MRISPHCK";
 /// The format version this build writes and reads.
-pub(crate) const FORMAT_VERSION: u32 = 2;
+pub(crate) const FORMAT_VERSION: u32 = 3;
+/// The oldest format version this build still reads.
+const OLDEST_READABLE: u32 = 2;
 
 /// CRC-32 (IEEE 802.3, reflected, as zlib and PNG use).
 pub fn crc32(data: &[u8]) -> u32 {
@@ -144,9 +148,15 @@ fn save_state(solver: &Solver, path: &Path) -> Result<()> {
     w.slice(p.x());
     w.slice(p.y());
     w.slice(p.spacing());
+    for kind in p.kinds() {
+        w.u8(*kind as u8);
+    }
     match p.periodic() {
         Some(b) => {
-            w.u8(1);
+            // Code 2: per-axis flags, then the box (code 1, both axes, is read from version 2).
+            w.u8(2);
+            w.u8(u8::from(b.axes[0]));
+            w.u8(u8::from(b.axes[1]));
             w.slice(&[b.min[0], b.min[1], b.max[0], b.max[1]]);
         }
         None => w.u8(0),
@@ -196,8 +206,8 @@ fn save_state(solver: &Solver, path: &Path) -> Result<()> {
     })
 }
 
-/// The checked frame of a checkpoint file: its payload.
-fn payload<'a>(path: &Path, data: &'a [u8]) -> Result<&'a [u8]> {
+/// The checked frame of a checkpoint file: its format version and payload.
+fn payload<'a>(path: &Path, data: &'a [u8]) -> Result<(u32, &'a [u8])> {
     if data.len() < 8 || &data[..8] != MAGIC {
         return Err(corrupt(
             path,
@@ -208,8 +218,8 @@ fn payload<'a>(path: &Path, data: &'a [u8]) -> Result<&'a [u8]> {
         return Err(corrupt(path, "truncated: the file ends inside its header"));
     }
     let version = u32::from_le_bytes(data[8..12].try_into().expect("4 bytes"));
-    if version != FORMAT_VERSION {
-        let why = if version < FORMAT_VERSION {
+    if !(OLDEST_READABLE..=FORMAT_VERSION).contains(&version) {
+        let why = if version < OLDEST_READABLE {
             " (an older mrisph wrote it; that version stored the settings in another layout: \
              rerun the case, or read the file with the mrisph release that wrote it)"
         } else {
@@ -217,7 +227,10 @@ fn payload<'a>(path: &Path, data: &'a [u8]) -> Result<&'a [u8]> {
         };
         return Err(corrupt(
             path,
-            format!("format version {version}; this build reads version {FORMAT_VERSION}{why}"),
+            format!(
+                "format version {version}; this build reads versions {OLDEST_READABLE} to \
+                 {FORMAT_VERSION}{why}"
+            ),
         ));
     }
     let length = u64::from_le_bytes(data[12..20].try_into().expect("8 bytes"));
@@ -237,11 +250,11 @@ fn payload<'a>(path: &Path, data: &'a [u8]) -> Result<&'a [u8]> {
     if crc32(body) != stored {
         return Err(corrupt(path, "checksum mismatch: the file is corrupted"));
     }
-    Ok(&body[12..])
+    Ok((version, &body[12..]))
 }
 
 /// Reads the particles of a payload.
-fn read_particles(r: &mut Reader<'_>) -> std::result::Result<ParticleSet, String> {
+fn read_particles(r: &mut Reader<'_>, version: u32) -> std::result::Result<ParticleSet, String> {
     let n = r.u64()? as usize;
     if n == 0 || n > r.data.len() / 8 {
         return Err(format!("implausible particle count {n}"));
@@ -251,19 +264,45 @@ fn read_particles(r: &mut Reader<'_>) -> std::result::Result<ParticleSet, String
     for i in 0..n {
         positions.extend([x[i], y[i]]);
     }
+    let mut kinds = vec![ParticleKind::Fluid; n];
+    if version >= 3 {
+        for (i, kind) in kinds.iter_mut().enumerate() {
+            let code = r.u8()?;
+            *kind = ParticleKind::from_code(i32::from(code))
+                .ok_or_else(|| format!("particle {i}: unknown kind code {code}"))?;
+        }
+    }
     let mut particles = ParticleSet::new();
-    particles
-        .add(&positions, &spacing)
-        .map_err(|e| e.to_string())?;
-    match r.u8()? {
-        0 => {}
-        1 => {
-            let b = r.vec(4)?;
-            particles.set_periodic(Some(
-                PeriodicBox::new([b[0], b[1]], [b[2], b[3]]).map_err(|e| e.to_string())?,
-            ));
+    // Runs of one kind keep the stored order.
+    let mut start = 0;
+    while start < n {
+        let end = (start..n).find(|&j| kinds[j] != kinds[start]).unwrap_or(n);
+        particles
+            .add_kind(
+                kinds[start],
+                &positions[2 * start..2 * end],
+                &spacing[start..end],
+            )
+            .map_err(|e| e.to_string())?;
+        start = end;
+    }
+    let axes = match r.u8()? {
+        0 => None,
+        1 => Some([true, true]),
+        2 if version >= 3 => {
+            let flags = [r.u8()?, r.u8()?];
+            if flags.iter().any(|&f| f > 1) {
+                return Err(format!("invalid periodic axis flags {flags:?}"));
+            }
+            Some([flags[0] == 1, flags[1] == 1])
         }
         c => return Err(format!("unknown periodicity code {c}")),
+    };
+    if let Some(axes) = axes {
+        let b = r.vec(4)?;
+        particles.set_periodic(Some(
+            PeriodicBox::with_axes(axes, [b[0], b[1]], [b[2], b[3]]).map_err(|e| e.to_string())?,
+        ));
     }
     Ok(particles)
 }
@@ -275,9 +314,14 @@ fn read_settings(r: &mut Reader<'_>) -> std::result::Result<SolverSettings, Stri
         return Err(format!("implausible parameter count {count}"));
     }
     let mut settings = SolverSettings::default();
+    let mut seen = Vec::with_capacity(count as usize);
     for _ in 0..count {
         let code = r.u32()?;
         let value = r.f64()?;
+        if seen.contains(&code) {
+            return Err(format!("parameter code {code} appears twice"));
+        }
+        seen.push(code);
         let p = i32::try_from(code)
             .ok()
             .and_then(parameter)
@@ -321,12 +365,10 @@ pub fn load(path: &Path) -> Result<Solver> {
         path: path.display().to_string(),
         reason: format!("cannot read: {e}"),
     })?;
-    let mut r = Reader {
-        data: payload(path, &data)?,
-        pos: 0,
-    };
+    let (version, data) = payload(path, &data)?;
+    let mut r = Reader { data, pos: 0 };
     let mut parse = || -> std::result::Result<Solver, String> {
-        let particles = read_particles(&mut r)?;
+        let particles = read_particles(&mut r, version)?;
         let n = particles.len();
         let (u, v, pressure) = (r.vec(n)?, r.vec(n)?, r.vec(n)?);
         let time = r.f64()?;

@@ -2,7 +2,8 @@
 //!
 //! Arrays are stored as raw little-endian appended data (header type UInt64), which VTK 9 and
 //! ParaView read directly. Point data: velocity (3 components, z = 0), pressure, density,
-//! spacing, smoothing_length and id (the particle's index in insertion order).
+//! spacing, smoothing_length, id (the particle's index in insertion order), kind (0 fluid, 1
+//! wall) and free_surface (1 on flagged particles).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -114,6 +115,18 @@ fn write_fields(path: &Path, solver: &Solver) -> Result<()> {
             name: "id",
             values: (0..n as i64).collect(),
         },
+        Array::Int64 {
+            name: "kind",
+            values: p.kinds().iter().map(|k| i64::from(k.code())).collect(),
+        },
+        Array::Int64 {
+            name: "free_surface",
+            values: solver
+                .free_surface()
+                .iter()
+                .map(|&f| i64::from(f))
+                .collect(),
+        },
     ];
     let geometry = [
         Array::Float64 {
@@ -195,7 +208,10 @@ impl VtkSeries {
             reason: reason.into(),
         };
         if pvd_path.extension().and_then(|e| e.to_str()) != Some("pvd") {
-            return Err(bad("a series index must end in .pvd"));
+            return Err(Error::InvalidArgument(format!(
+                "{}: a series index must end in .pvd",
+                pvd_path.display()
+            )));
         }
         let stem = pvd_path
             .file_stem()

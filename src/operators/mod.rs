@@ -126,7 +126,8 @@ const FUSED_BLOCK: usize = 256;
 /// d2/dy2 each) to the `K` values written per particle into `out`. `rows` (a reused buffer)
 /// receives each particle's level and condition number. Equal to building [`Stencils`] and
 /// applying them, up to round-off, at a fraction of the memory traffic: for operators used once
-/// per set of positions.
+/// per set of positions. Where `active` is not empty, only the particles it flags are fitted
+/// (the others get zeros and count as no fallback).
 #[allow(clippy::too_many_arguments)]
 pub fn fused_derivatives<const F: usize, const K: usize, V, C>(
     particles: &ParticleSet,
@@ -138,6 +139,7 @@ pub fn fused_derivatives<const F: usize, const K: usize, V, C>(
     combine: C,
     out: &mut [f64],
     rows: &mut Vec<(OperatorOrder, f64)>,
+    active: &[bool],
 ) -> FallbackReport
 where
     V: PairVisitor,
@@ -165,6 +167,11 @@ where
             let mut scratch = (Vec::new(), Vec::new());
             for (k, row) in rows.iter_mut().enumerate() {
                 let i = b * FUSED_BLOCK + k;
+                if !active.is_empty() && !active[i] {
+                    out[K * k..K * (k + 1)].fill(0.0);
+                    *row = (OperatorOrder::Second, f64::NAN);
+                    continue;
+                }
                 let (d, level, condition) =
                     taylor::fit_fields(&input, i, fields, pairs, &mut scratch);
                 out[K * k..K * (k + 1)].copy_from_slice(&combine(d));
@@ -237,6 +244,23 @@ impl Stencils {
         order: OperatorOrder,
         settings: &OperatorSettings,
     ) -> Result<()> {
+        self.build_for(particles, smoothing, rule, order, settings, &[], &[])
+    }
+
+    /// As [`Stencils::build`], with rows only for the particles `active` flags (every particle
+    /// when it is empty; the others get empty rows, which count as no fallback), and with only
+    /// the particles `neighbours` flags as neighbours (every particle when it is empty).
+    #[allow(clippy::too_many_arguments)]
+    pub fn build_for(
+        &mut self,
+        particles: &ParticleSet,
+        smoothing: &Smoothing,
+        rule: SmoothingRule,
+        order: OperatorOrder,
+        settings: &OperatorSettings,
+        active: &[bool],
+        neighbours: &[bool],
+    ) -> Result<()> {
         settings.validate()?;
         let n = particles.len();
         if u32::try_from(n).is_err() {
@@ -265,8 +289,21 @@ impl Stencils {
                 block.coefficients.clear();
                 block.rows.clear();
                 for i in first..last {
+                    if !active.is_empty() && !active[i] {
+                        block.rows.push((order, f64::NAN));
+                        block.offsets.push(block.columns.len());
+                        continue;
+                    }
                     block.scratch.clear();
-                    grid.visit(particles, smoothing, rule, i, |nb| block.scratch.push(nb));
+                    if neighbours.is_empty() {
+                        grid.visit(particles, smoothing, rule, i, |nb| block.scratch.push(nb));
+                    } else {
+                        grid.visit(particles, smoothing, rule, i, |nb| {
+                            if neighbours[nb.j] {
+                                block.scratch.push(nb)
+                            }
+                        });
+                    }
                     let start = block.coefficients.len();
                     block
                         .coefficients
@@ -361,6 +398,11 @@ impl Stencils {
     /// How many particles fell back to a lower order.
     pub fn fallbacks(&self) -> FallbackReport {
         self.report
+    }
+
+    /// The cell grid of the last build (for the particles' positions and the stencils' rule).
+    pub fn grid(&self) -> &CellGrid {
+        &self.grid
     }
 
     /// Calls `f(i, columns, coefficients, out_i)` for every particle in parallel, block by

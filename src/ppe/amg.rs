@@ -285,8 +285,8 @@ struct SetupBuffers {
 }
 
 impl Amg {
-    /// Rebuilds the hierarchy for the fine matrix given by `row`, the augmented term's weights
-    /// `w` and scale `shift`, reusing the buffers of an earlier setup (only the coarsest level's
+    /// Rebuilds the hierarchy for the fine matrix given by `row`, the augmented term
+    /// `shift` u w^T (u and w given; a shift of 0 for a regular matrix), reusing the buffers of an earlier setup (only the coarsest level's
     /// small dense matrix and its LU are allocated anew).
     ///
     /// `row(i)` gives row i of the fine matrix: its diagonal entry, and its off-diagonal columns
@@ -297,6 +297,7 @@ impl Amg {
         &mut self,
         n: usize,
         row: R,
+        u: &[f64],
         w: &[f64],
         shift: f64,
         settings: &AmgSettings,
@@ -305,7 +306,7 @@ impl Amg {
     {
         let b = &mut self.buffers;
         b.ones.clear();
-        b.ones.resize(n, 1.0);
+        b.ones.extend_from_slice(u);
         b.weights.clear();
         b.weights.extend_from_slice(w);
         if self.levels.is_empty() {
@@ -769,6 +770,7 @@ mod tests {
         amg.setup(
             n,
             |i| (rows[i].0, &rows[i].1[..], &rows[i].2[..]),
+            &vec![1.0; n],
             &w,
             1e-3,
             &settings,
@@ -792,6 +794,7 @@ mod tests {
         amg.setup(
             small,
             |i| (rows[i].0, &rows[i].1[..], &rows[i].2[..]),
+            &vec![1.0; small],
             &w[..small],
             1e-3,
             &settings,
@@ -824,6 +827,7 @@ mod tests {
         amg.setup(
             n,
             |i| (rows[i].0, &rows[i].1[..], &rows[i].2[..]),
+            &vec![1.0; n],
             &w,
             4.0,
             &AmgSettings::default(),

@@ -1,13 +1,17 @@
 //! The pressure Poisson equation (docs/method.md, "The pressure Poisson equation"): assembly from
 //! the high-order Laplacian stencils and its solution.
 //!
-//! Row i of the matrix is particle i's Laplacian stencil: A_ij = c_ij, A_ii = -sum_j c_ij. The
-//! stencil annihilates constants, so A is singular (with no Dirichlet boundary, periodic or not).
-//! The solver works on the augmented operator A + s 1 w^T (w the normalised particle volumes,
-//! s the mean |A_ii|), which is regular and whose solution satisfies A p = b - gamma 1 with the
-//! one constant gamma that makes the right-hand side consistent: the discrete counterpart of
-//! removing the right-hand side's mean. The pressure level is then fixed to a zero
-//! volume-weighted mean.
+//! Row i of a fluid particle is its Laplacian stencil: A_ij = c_ij, A_ii = -sum_j c_ij. A wall
+//! particle's row is its pressure extrapolation (`crate::walls::WallRows`),
+//! -s (p_w - sum_f alpha_wf p_f) = -s beta_w, and a free-surface particle's row is -s p_i = 0
+//! (its column is left out of the other rows: p_i is known); s, the mean |A_ii| of the fluid
+//! rows, scales those rows like the others, with the Laplacian rows' signs. The stencil annihilates constants, so without a
+//! free-surface row A is singular (periodic or closed domains). The solver then works on the
+//! augmented operator A + s u w^T (w the normalised fluid volumes, u the indicator of the fluid
+//! rows), which is regular and whose solution satisfies A p = b - gamma u with the one constant
+//! gamma that makes the right-hand side consistent: the discrete counterpart of removing the
+//! right-hand side's mean. The pressure level is then fixed to a zero volume-weighted mean over
+//! the fluid. With a free surface A is regular and solved as it is.
 //!
 //! Solvers: BiCGSTAB (the crate's own, deterministic whatever the thread count) preconditioned
 //! by smoothed-aggregation algebraic multigrid (default) or by Jacobi, and sparse LU of the
@@ -24,6 +28,30 @@ use amg::{Amg, AmgSettings};
 use krylov::{bicgstab, BicgstabWork, Operator, Outcome, Preconditioner};
 
 use crate::operators::{Stencils, BLOCK};
+use crate::walls::WallRows;
+
+/// The boundary rows of the PPE: free-surface (Dirichlet) particles and wall particles.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Boundaries<'a> {
+    /// Particles whose pressure is 0 (the free surface); empty for none.
+    pub dirichlet: &'a [bool],
+    /// Whether each particle is a wall particle (empty for none).
+    pub wall: &'a [bool],
+    /// The wall particles' extrapolation rows (needed when `wall` flags any).
+    pub wall_rows: Option<&'a WallRows>,
+}
+
+impl Boundaries<'_> {
+    #[inline]
+    fn is_dirichlet(&self, i: usize) -> bool {
+        !self.dirichlet.is_empty() && self.dirichlet[i]
+    }
+
+    #[inline]
+    fn is_wall(&self, i: usize) -> bool {
+        !self.wall.is_empty() && self.wall[i]
+    }
+}
 
 /// The linear solver of the PPE.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -117,7 +145,12 @@ pub struct PpeMatrix {
     blocks: Vec<RowBlock>,
     diagonal: Vec<f64>,
     weights: Vec<f64>,
+    /// The augmentation's direction u: 1 on fluid rows, 0 on boundary rows.
+    ones: Vec<f64>,
+    /// s of the augmentation (0 when the matrix is regular: a free surface is present).
     shift: f64,
+    /// s of the boundary rows' scaling.
+    row_scale: f64,
     inverse_diagonal: Vec<f64>,
 }
 
@@ -127,13 +160,28 @@ impl PpeMatrix {
         Self::default()
     }
 
-    /// Assembles A from the Laplacian rows of `stencils`, with `volumes` as constraint weights.
+    /// Assembles A from the Laplacian rows of `stencils`, with `volumes` as constraint weights
+    /// (every particle a fluid particle, no free surface).
     pub fn assemble(&mut self, stencils: &Stencils, volumes: &[f64]) {
+        let mut no_rhs = [];
+        self.assemble_with(stencils, volumes, &Boundaries::default(), &mut no_rhs);
+    }
+
+    /// Assembles A with its boundary rows, and sets the right-hand side of those rows in `rhs`
+    /// (0 on the free surface, s beta_w at walls; `rhs` may be empty without boundaries).
+    pub fn assemble_with(
+        &mut self,
+        stencils: &Stencils,
+        volumes: &[f64],
+        boundaries: &Boundaries<'_>,
+        rhs: &mut [f64],
+    ) {
         let n = stencils.len();
         self.diagonal.clear();
         self.diagonal.resize(n, 0.0);
         self.blocks
             .resize_with(stencils.block_count(), RowBlock::default);
+        let bd = boundaries;
         self.blocks
             .par_iter_mut()
             .zip(self.diagonal.par_chunks_mut(BLOCK))
@@ -141,21 +189,66 @@ impl PpeMatrix {
             .for_each(|(b, (block, diagonal))| {
                 let (offsets, columns, coefficients) = stencils.block(b);
                 block.offsets.clear();
-                block.offsets.extend_from_slice(offsets);
                 block.columns.clear();
-                block.columns.extend_from_slice(columns);
                 block.values.clear();
-                block
-                    .values
-                    .extend(coefficients.iter().map(|c| c[2] + c[4]));
+                if bd.dirichlet.is_empty() && bd.wall.is_empty() {
+                    // Every row a Laplacian row: the stencils' blocks as they are.
+                    block.offsets.extend_from_slice(offsets);
+                    block.columns.extend_from_slice(columns);
+                    block
+                        .values
+                        .extend(coefficients.iter().map(|c| c[2] + c[4]));
+                    for (k, d) in diagonal.iter_mut().enumerate() {
+                        *d = -block.values[offsets[k]..offsets[k + 1]].iter().sum::<f64>();
+                    }
+                    return;
+                }
+                block.offsets.push(0);
                 for (k, d) in diagonal.iter_mut().enumerate() {
-                    *d = -block.values[offsets[k]..offsets[k + 1]].iter().sum::<f64>();
+                    let i = b * BLOCK + k;
+                    if bd.is_wall(i) || bd.is_dirichlet(i) {
+                        // Filled below, once the scale is known.
+                        *d = 0.0;
+                    } else {
+                        let (lo, hi) = (offsets[k], offsets[k + 1]);
+                        let mut sum = 0.0;
+                        for (&j, c) in columns[lo..hi].iter().zip(&coefficients[lo..hi]) {
+                            let v = c[2] + c[4];
+                            sum += v;
+                            if !bd.is_dirichlet(j as usize) {
+                                block.columns.push(j);
+                                block.values.push(v);
+                            }
+                        }
+                        *d = -sum;
+                    }
+                    block.offsets.push(block.columns.len());
                 }
             });
-        let total: f64 = volumes.iter().sum();
+        let boundary = |i: usize| bd.is_wall(i) || bd.is_dirichlet(i);
+        let fluid_rows = (0..n).filter(|&i| !boundary(i)).count().max(1);
+        self.row_scale = (0..n)
+            .filter(|&i| !boundary(i))
+            .map(|i| self.diagonal[i].abs())
+            .sum::<f64>()
+            / fluid_rows as f64;
+        if !bd.dirichlet.is_empty() || !bd.wall.is_empty() {
+            self.boundary_rows(bd, rhs);
+        }
+        let fluid_volume: f64 = (0..n).filter(|&i| !boundary(i)).map(|i| volumes[i]).sum();
         self.weights.clear();
-        self.weights.extend(volumes.iter().map(|v| v / total));
-        self.shift = self.diagonal.iter().map(|d| d.abs()).sum::<f64>() / n.max(1) as f64;
+        self.weights.extend((0..n).map(|i| {
+            if boundary(i) {
+                0.0
+            } else {
+                volumes[i] / fluid_volume
+            }
+        }));
+        self.ones.clear();
+        self.ones
+            .extend((0..n).map(|i| if boundary(i) { 0.0 } else { 1.0 }));
+        let regular = bd.dirichlet.iter().any(|&d| d);
+        self.shift = if regular { 0.0 } else { self.row_scale };
         self.inverse_diagonal.clear();
         let (w, s) = (&self.weights, self.shift);
         self.inverse_diagonal
@@ -167,6 +260,52 @@ impl PpeMatrix {
                     1.0
                 }
             }));
+    }
+
+    /// The wall and free-surface rows (scaled by s) and their right-hand sides.
+    fn boundary_rows(&mut self, bd: &Boundaries<'_>, rhs: &mut [f64]) {
+        // The Laplacian rows have a negative diagonal and (mostly) positive off-diagonal
+        // entries; the boundary rows take the same signs (-s on the diagonal), or the
+        // multigrid's aggregates would mix rows of opposite signs into indefinite coarse
+        // levels.
+        let s = -self.row_scale;
+        let n = self.diagonal.len();
+        for (b, block) in self.blocks.iter_mut().enumerate() {
+            let first = b * BLOCK;
+            let last = (first + BLOCK).min(n);
+            if !(first..last).any(|i| bd.is_wall(i) || bd.is_dirichlet(i)) {
+                continue;
+            }
+            let (mut offsets, mut columns, mut values) = (vec![0], Vec::new(), Vec::new());
+            // i indexes the diagonal, the right-hand side and the boundary flags alike.
+            #[allow(clippy::needless_range_loop)]
+            for i in first..last {
+                let k = i - first;
+                if bd.is_dirichlet(i) {
+                    self.diagonal[i] = s;
+                    rhs[i] = 0.0;
+                } else if bd.is_wall(i) {
+                    self.diagonal[i] = s;
+                    let rows = bd.wall_rows.expect("wall rows with wall particles");
+                    let (cols, weights) = rows.row(i);
+                    for (&j, &a) in cols.iter().zip(weights) {
+                        if !bd.is_dirichlet(j as usize) {
+                            columns.push(j);
+                            values.push(-s * a);
+                        }
+                    }
+                    rhs[i] = s * rows.beta[i];
+                } else {
+                    let (lo, hi) = (block.offsets[k], block.offsets[k + 1]);
+                    columns.extend_from_slice(&block.columns[lo..hi]);
+                    values.extend_from_slice(&block.values[lo..hi]);
+                }
+                offsets.push(columns.len());
+            }
+            block.offsets = offsets;
+            block.columns = columns;
+            block.values = values;
+        }
     }
 
     /// Number of rows.
@@ -220,6 +359,7 @@ impl PpeMatrix {
                     &block.values[lo..hi],
                 )
             },
+            &self.ones,
             &self.weights,
             self.shift,
             &AmgSettings::default(),
@@ -231,11 +371,21 @@ impl PpeMatrix {
         self.weights.iter().zip(x).map(|(w, x)| w * x).sum()
     }
 
-    /// y = (A + s 1 w^T) x.
+    /// y = (A + s u w^T) x.
     fn multiply_augmented(&self, x: &[f64], y: &mut [f64]) {
         self.multiply(x, y);
+        if self.shift == 0.0 {
+            return;
+        }
         let c = self.shift * self.weighted_sum(x);
-        y.par_iter_mut().for_each(|v| *v += c);
+        y.par_iter_mut()
+            .zip(&self.ones)
+            .for_each(|(v, u)| *v += c * u);
+    }
+
+    /// Whether the matrix is solved through the augmented operator (no free-surface row).
+    pub fn is_augmented(&self) -> bool {
+        self.shift != 0.0
     }
 
     /// Solves for p given the right-hand side b; `p` holds the warm start on entry.
@@ -257,8 +407,10 @@ impl PpeMatrix {
         };
         // Start from the warm start with its level removed: the augmented operator's solution
         // has w . p = gamma / s, close to zero.
-        let mean = self.weighted_sum(p);
-        p.iter_mut().for_each(|v| *v -= mean);
+        if self.is_augmented() {
+            let mean = self.weighted_sum(p);
+            p.iter_mut().for_each(|v| *v -= mean);
+        }
         // The starting residual of the augmented system, to recognise a diverging solve.
         work.clear();
         work.resize(n, 0.0);
@@ -316,7 +468,7 @@ impl PpeMatrix {
         self.multiply(p, work);
         let (mut r2, mut b2, mut worst) = (0.0, 0.0, (0, 0.0f64));
         for i in 0..n {
-            let r = b[i] - gamma - work[i];
+            let r = b[i] - gamma * self.ones[i] - work[i];
             r2 += r * r;
             b2 += b[i] * b[i];
             // A NaN residual counts as the worst.
@@ -340,17 +492,21 @@ impl PpeMatrix {
                 || breakdown
                 || !r2.is_finite()
                 || r2.sqrt() > 10.0 * initial.max(f64::MIN_POSITIVE));
-        // Fix the pressure level: zero volume-weighted mean.
-        let mean = self.weighted_sum(p);
-        p.iter_mut().for_each(|v| *v -= mean);
+        // Fix the pressure level: zero volume-weighted mean (a free surface fixes it itself).
+        if self.is_augmented() {
+            let mean = self.weighted_sum(p);
+            p.iter_mut().for_each(|v| *v -= mean);
+        }
         report
     }
 
-    /// Direct solve of the bordered system [A s1; s n w^T 0] [p; gamma / s] = [b; 0] (the border
-    /// scaled like the matrix); returns gamma.
+    /// Direct solve of the bordered system [A s u; s n w^T 0] [p; gamma / s] = [b; 0] (the border
+    /// scaled like the matrix), or of A p = b itself when A is regular; returns gamma.
     fn solve_lu(&self, b: &[f64], p: &mut [f64]) -> Result<f64, String> {
         let n = self.len();
         let s = self.shift;
+        let border = usize::from(self.is_augmented());
+        let size = n + border;
         let row_scale = s * n as f64;
         let mut triplets = Vec::with_capacity(self.nonzeros() + 3 * n);
         for i in 0..n {
@@ -360,39 +516,45 @@ impl PpeMatrix {
             for m in block.offsets[k]..block.offsets[k + 1] {
                 triplets.push(Triplet::new(i, block.columns[m] as usize, block.values[m]));
             }
-            triplets.push(Triplet::new(i, n, s));
-            triplets.push(Triplet::new(n, i, row_scale * self.weights[i]));
+            if border == 1 {
+                triplets.push(Triplet::new(i, n, s * self.ones[i]));
+                triplets.push(Triplet::new(n, i, row_scale * self.weights[i]));
+            }
         }
-        let a = SparseColMat::<usize, f64>::try_new_from_triplets(n + 1, n + 1, &triplets)
+        let a = SparseColMat::<usize, f64>::try_new_from_triplets(size, size, &triplets)
             .map_err(|e| format!("{e:?}"))?;
         let lu = a.sp_lu().map_err(|e| format!("{e:?}"))?;
-        let mut x = vec![0.0; n + 1];
+        let mut x = vec![0.0; size];
         x[..n].copy_from_slice(b);
         use faer::linalg::solvers::SolveCore;
         lu.solve_in_place_with_conj(
             Conj::No,
-            MatMut::from_column_major_slice_mut(&mut x, n + 1, 1),
+            MatMut::from_column_major_slice_mut(&mut x, size, 1),
         );
-        // One step of iterative refinement against the bordered system.
-        let mut r = vec![0.0; n + 1];
+        // One step of iterative refinement against the (bordered) system.
+        let gamma_of = |x: &[f64]| if border == 1 { s * x[n] } else { 0.0 };
+        let mut r = vec![0.0; size];
         self.multiply(&x[..n], &mut r[..n]);
+        let g = gamma_of(&x);
         for i in 0..n {
-            r[i] = b[i] - r[i] - s * x[n];
+            r[i] = b[i] - r[i] - g * self.ones[i];
         }
-        r[n] = -row_scale * self.weighted_sum(&x[..n]);
+        if border == 1 {
+            r[n] = -row_scale * self.weighted_sum(&x[..n]);
+        }
         lu.solve_in_place_with_conj(
             Conj::No,
-            MatMut::from_column_major_slice_mut(&mut r, n + 1, 1),
+            MatMut::from_column_major_slice_mut(&mut r, size, 1),
         );
         for (xi, ri) in x.iter_mut().zip(&r) {
             *xi += ri;
         }
         p.copy_from_slice(&x[..n]);
-        Ok(s * x[n])
+        Ok(gamma_of(&x))
     }
 }
 
-/// The augmented operator A + s 1 w^T.
+/// The augmented operator A + s u w^T.
 #[derive(Debug)]
 struct Augmented<'a>(&'a PpeMatrix);
 

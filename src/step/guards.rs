@@ -11,9 +11,20 @@ use crate::ppe::PpeReport;
 /// Refuses a predicted velocity that moves some particle further than `max_cfl` of its spacing
 /// in one step (a NaN velocity counts as infinitely fast).
 pub(crate) fn check_cfl(input: &StepInput<'_>, flight: &InFlight) -> Result<()> {
+    check_speeds(input, [&flight.u_star, &flight.v_star])
+}
+
+/// Refuses a corrected velocity u^{n+1} that would carry some particle further than `max_cfl`
+/// of its spacing in one step: a projection that had to accelerate a particle that much (a
+/// degenerate pressure field) is not taken.
+pub(crate) fn check_corrected(input: &StepInput<'_>, flight: &InFlight) -> Result<()> {
+    check_speeds(input, [&flight.u_new, &flight.v_new])
+}
+
+fn check_speeds(input: &StepInput<'_>, [u, v]: [&[f64]; 2]) -> Result<()> {
     let dt = input.dt;
     let (mut cfl, mut fastest) = (0.0, 0);
-    let velocities = flight.u_star.iter().zip(&flight.v_star);
+    let velocities = u.iter().zip(v);
     for (i, ((us, vs), d)) in velocities.zip(input.particles.spacing()).enumerate() {
         let c = dt * (us * us + vs * vs).sqrt() / d;
         let c = if c.is_nan() { f64::INFINITY } else { c };
@@ -72,6 +83,41 @@ pub(crate) fn check_ppe(input: &StepInput<'_>, report: &PpeReport) -> Result<()>
     Ok(())
 }
 
+/// Refuses a step that takes a fluid particle out of the domain the walls enclose: beyond the
+/// walls' bounding box, along each axis that is not periodic, by more than the domain margin
+/// times the box's size (sets with walls only).
+pub(crate) fn check_domain(input: &StepInput<'_>, flight: &InFlight) -> Result<()> {
+    if input.fluid.is_empty() {
+        return Ok(());
+    }
+    let p = &flight.star;
+    let periodic = [0, 1].map(|d| p.periodic().is_some_and(|b| b.is_periodic(d)));
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for i in (0..p.len()).filter(|&i| !input.fluid[i]) {
+        let q = [p.x()[i], p.y()[i]];
+        for d in 0..2 {
+            lo[d] = lo[d].min(q[d]);
+            hi[d] = hi[d].max(q[d]);
+        }
+    }
+    let m = input.settings.domain_margin;
+    let bounds = [0, 1].map(|d| {
+        let size = (hi[d] - lo[d]).max(p.spacing()[0]);
+        [lo[d] - m * size, hi[d] + m * size]
+    });
+    for i in (0..p.len()).filter(|&i| input.fluid[i]) {
+        let q = [p.x()[i], p.y()[i]];
+        if (0..2).any(|d| !periodic[d] && !(bounds[d][0]..=bounds[d][1]).contains(&q[d])) {
+            return Err(Error::LeftDomain {
+                index: i,
+                position: q,
+                bounds: [[bounds[0][0], bounds[1][0]], [bounds[0][1], bounds[1][1]]],
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Refuses non-finite pressure, velocity or positions in the in-flight state.
 pub(crate) fn check_finite(flight: &InFlight) -> Result<()> {
     let fields: [(&'static str, &[f64]); 5] = [
@@ -95,6 +141,7 @@ mod tests {
     use crate::mr::{Smoothing, SmoothingRule};
     use crate::particles::ParticleSet;
     use crate::step::{Rules, SolverSettings};
+    use crate::walls::WallGeometry;
 
     fn with_input<R>(f: impl FnOnce(&StepInput<'_>) -> R) -> R {
         let mut p = ParticleSet::new();
@@ -113,6 +160,10 @@ mod tests {
                 shifting: SmoothingRule::Large,
             },
             dt: 0.01,
+            walls: &WallGeometry::default(),
+            fluid: &[],
+            wall_acceleration: &[],
+            free_surface: false,
         };
         f(&input)
     }

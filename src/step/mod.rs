@@ -29,15 +29,17 @@ use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
 use crate::error::{Error, Result};
+use crate::free_surface::{flag_surface, position_divergence};
 use crate::kernel_sums::kernel_density;
 use crate::mr::{MrMode, Operation, Smoothing, SmoothingRule};
 use crate::neighbours::{CellGrid, GridPairs};
 use crate::parallel::{resolve_threads, thread_pool};
 use crate::particles::ParticleSet;
+use crate::walls::WallGeometry;
 
 pub use settings::{
-    parameter, Choice, Parameter, ParameterKind, ShiftingSettings, SolverSettings, SourceForm,
-    PARAMETERS,
+    parameter, Choice, FreeSurface, Parameter, ParameterKind, ShiftingSettings, SolverSettings,
+    SourceForm, PARAMETERS,
 };
 pub use shift::{shifting_terms, ShiftingTerms};
 
@@ -55,7 +57,7 @@ pub struct PhaseTimes {
     /// Particle shifting with the Taylor correction of velocity (the density is computed when
     /// read).
     pub shifting: f64,
-    /// Output (files written through the library: VTK, PNG, checkpoints).
+    /// Output (files written from the solver through the library: VTK and checkpoints).
     pub output: f64,
 }
 
@@ -127,6 +129,22 @@ pub(crate) struct StepInput<'a> {
     pub rules: Rules,
     /// The time step.
     pub dt: f64,
+    /// The walls' geometry.
+    pub walls: &'a WallGeometry,
+    /// Which particles are fluid particles: empty when every particle is (no wall).
+    pub fluid: &'a [bool],
+    /// Each wall particle's acceleration (u_w - u_w,previous) / dt: empty without walls.
+    pub wall_acceleration: &'a [[f64; 2]],
+    /// Whether free-surface particles are detected.
+    pub free_surface: bool,
+}
+
+impl StepInput<'_> {
+    /// Whether particle i is a fluid particle.
+    #[inline]
+    pub fn is_fluid(&self, i: usize) -> bool {
+        self.fluid.is_empty() || self.fluid[i]
+    }
 }
 
 /// The state a step builds before it is committed: positions, velocities and pressure.
@@ -144,6 +162,13 @@ pub(crate) struct InFlight {
     pub v_new: Vec<f64>,
     /// New pressure p^{n+1} (holds the warm start p^n before the solve).
     pub pressure: Vec<f64>,
+    /// Free-surface flags at r* (empty when detection is off).
+    pub surface: Vec<bool>,
+    /// The particles that serve as neighbours of the fluid: every fluid particle and the wet
+    /// wall particles (empty when every particle does: no wall).
+    pub usable: Vec<bool>,
+    /// The dry wall particles (p = 0; empty without walls).
+    pub dry: Vec<bool>,
 }
 
 /// The buffers of one step, one slice per phase, reused between steps.
@@ -195,6 +220,15 @@ pub struct Solver {
     /// The kernel-sum density at the current positions, computed when first read (it feeds
     /// nothing in the step).
     density: OnceLock<Density>,
+    /// The free-surface flags at the current positions, computed when first read.
+    surface: OnceLock<Vec<bool>>,
+    /// The walls' geometry (fixed: walls translate rigidly).
+    walls: WallGeometry,
+    /// Which particles are fluid (empty without walls).
+    fluid: Vec<bool>,
+    /// The wall particles' velocity at the last step (for their acceleration).
+    wall_velocity: Vec<[f64; 2]>,
+    wall_acceleration: Vec<[f64; 2]>,
     time: f64,
     mode: MrMode,
     settings: SolverSettings,
@@ -208,7 +242,9 @@ pub struct Solver {
 
 impl Solver {
     /// A solver over a copy of `particles`, at rest, zero pressure, time 0, hybrid mode,
-    /// default settings and one thread.
+    /// default settings and one thread. A set with walls is checked first
+    /// ([`WallGeometry::validate`]: fluid present, no fluid inside a wall, walls deep enough,
+    /// no wall across a periodic axis); on failure the error names the place.
     pub fn new(particles: &ParticleSet) -> Result<Self> {
         if particles.is_empty() {
             return Err(Error::InvalidArgument("the particle set is empty".into()));
@@ -216,6 +252,13 @@ impl Solver {
         let settings = SolverSettings::default();
         let n = particles.len();
         let smoothing = Smoothing::new(particles.spacing(), settings.operators.smoothing_ratio)?;
+        let walls = WallGeometry::new(particles, &smoothing)?;
+        walls.validate(particles, &smoothing)?;
+        let fluid = if particles.wall_count() > 0 {
+            (0..n).map(|i| particles.is_fluid(i)).collect()
+        } else {
+            Vec::new()
+        };
         Ok(Self {
             particles: particles.clone(),
             smoothing,
@@ -223,6 +266,11 @@ impl Solver {
             v: vec![0.0; n],
             pressure: vec![0.0; n],
             density: OnceLock::new(),
+            surface: OnceLock::new(),
+            walls,
+            fluid,
+            wall_velocity: Vec::new(),
+            wall_acceleration: Vec::new(),
             time: 0.0,
             mode: MrMode::Hybrid,
             settings,
@@ -329,6 +377,107 @@ impl Solver {
         })
     }
 
+    /// Whether free-surface particles are detected in the current settings.
+    pub fn detects_free_surface(&self) -> bool {
+        match self.settings.free_surface {
+            FreeSurface::On => true,
+            FreeSurface::Off => false,
+            FreeSurface::Auto => !self
+                .particles
+                .periodic()
+                .is_some_and(|b| b.is_periodic(0) && b.is_periodic(1)),
+        }
+    }
+
+    /// The free-surface flags at the current positions (all false when detection is off; wall
+    /// particles are never flagged). Computed when first read after a change, on the solver's
+    /// threads.
+    pub fn free_surface(&self) -> &[bool] {
+        self.surface.get_or_init(|| {
+            let n = self.len();
+            if !self.detects_free_surface() {
+                return vec![false; n];
+            }
+            let mut grid = CellGrid::new();
+            let mut div = vec![0.0; n];
+            let mut flags = vec![false; n];
+            let threshold = self.settings.free_surface_threshold;
+            self.pool.install(|| {
+                // The grid was built for these positions by the step (or the set is new and
+                // was checked), so this cannot fail; no flag would show it did.
+                if let Ok(pairs) = grid_pairs(
+                    SmoothingRule::Large,
+                    &mut grid,
+                    &self.particles,
+                    &self.smoothing,
+                ) {
+                    position_divergence(&self.particles, &self.smoothing, &pairs, &mut div);
+                    flag_surface(
+                        &self.particles,
+                        &self.smoothing,
+                        &pairs,
+                        &div,
+                        threshold,
+                        &mut flags,
+                    );
+                }
+            });
+            flags
+        })
+    }
+
+    /// The walls' geometry.
+    pub fn walls(&self) -> &WallGeometry {
+        &self.walls
+    }
+
+    /// A time step that keeps the step stable: the smallest of the CFL limit
+    /// `cfl` d_i / |u_i| over the particles (wall particles included where they move), the
+    /// viscous limit 0.125 d_min^2 / nu and the body-force limit cfl sqrt(d_min / |g|) (a
+    /// particle starting from rest falls cfl^2 d_min / 2 in it).
+    /// Fails when nothing limits the step (fluid at rest, no body force, no viscosity) or
+    /// `cfl` is not in (0, 1].
+    pub fn suggest_dt(&self, cfl: f64) -> Result<f64> {
+        if !(cfl > 0.0 && cfl <= 1.0) {
+            return Err(Error::InvalidArgument(format!(
+                "CFL number {cfl} must lie in (0, 1]"
+            )));
+        }
+        let d = self.particles.spacing();
+        let d_min = d.iter().copied().fold(f64::INFINITY, f64::min);
+        let advective = (0..self.len())
+            .map(|i| {
+                let speed = self.u[i].hypot(self.v[i]);
+                if speed > 0.0 {
+                    cfl * d[i] / speed
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .fold(f64::INFINITY, f64::min);
+        let nu = self.settings.viscosity;
+        let viscous = if nu > 0.0 {
+            0.125 * d_min * d_min / nu
+        } else {
+            f64::INFINITY
+        };
+        let g = self.settings.gravity[0].hypot(self.settings.gravity[1]);
+        let body = if g > 0.0 {
+            cfl * (d_min / g).sqrt()
+        } else {
+            f64::INFINITY
+        };
+        let dt = advective.min(viscous).min(body);
+        if !dt.is_finite() {
+            return Err(Error::InvalidArgument(
+                "nothing limits the time step (fluid at rest, no body force, no viscosity): \
+                 choose dt from the flow you expect"
+                    .into(),
+            ));
+        }
+        Ok(dt)
+    }
+
     /// Simulated time.
     pub fn time(&self) -> f64 {
         self.time
@@ -344,6 +493,7 @@ impl Solver {
         if mode != self.mode {
             self.density = OnceLock::new();
         }
+        self.surface = OnceLock::new();
         self.mode = mode;
     }
 
@@ -362,6 +512,7 @@ impl Solver {
         {
             self.density = OnceLock::new();
         }
+        self.surface = OnceLock::new();
         self.settings = settings;
         self.smoothing = smoothing;
         Ok(())
@@ -432,15 +583,24 @@ impl Solver {
         Ok(())
     }
 
-    /// Sets the positions (interleaved); every value must be finite.
+    /// Sets the positions (interleaved); every value must be finite. In a set with walls the
+    /// wall geometry is rebuilt and checked as by [`Solver::new`]; on error nothing changes.
     pub fn set_positions(&mut self, interleaved: &[f64]) -> Result<()> {
         self.check_field("positions", interleaved, 2)?;
-        self.density = OnceLock::new();
-        let (x, y) = self.particles.positions_mut();
+        let mut particles = self.particles.clone();
+        let (x, y) = particles.positions_mut();
         for (k, c) in interleaved.chunks_exact(2).enumerate() {
             x[k] = c[0];
             y[k] = c[1];
         }
+        if particles.wall_count() > 0 {
+            let walls = WallGeometry::new(&particles, &self.smoothing)?;
+            walls.validate(&particles, &self.smoothing)?;
+            self.walls = walls;
+        }
+        self.particles = particles;
+        self.density = OnceLock::new();
+        self.surface = OnceLock::new();
         Ok(())
     }
 
@@ -512,12 +672,28 @@ impl Solver {
 
     /// Runs the phases of a step into the workspace; commits nothing.
     fn try_step(&mut self, dt: f64) -> Result<()> {
+        // The wall particles' acceleration since the last step (their velocity is prescribed).
+        self.wall_acceleration.clear();
+        if !self.fluid.is_empty() {
+            let n = self.len();
+            if self.wall_velocity.len() != n {
+                self.wall_velocity = (0..n).map(|i| [self.u[i], self.v[i]]).collect();
+            }
+            self.wall_acceleration.extend((0..n).map(|i| {
+                let [u0, v0] = self.wall_velocity[i];
+                [(self.u[i] - u0) / dt, (self.v[i] - v0) / dt]
+            }));
+        }
         let input = StepInput {
             particles: &self.particles,
             smoothing: &self.smoothing,
             settings: &self.settings,
             rules: self.rules(),
             dt,
+            walls: &self.walls,
+            fluid: &self.fluid,
+            wall_acceleration: &self.wall_acceleration,
+            free_surface: self.detects_free_surface(),
         };
         let w = &mut self.work;
         let stats = &mut self.stats;
@@ -534,7 +710,13 @@ impl Solver {
         stats.times.prediction += clock.lap();
         guards::check_cfl(&input, &w.flight)?;
 
-        let built = project::build(&input, &mut w.flight, &mut w.project, &mut w.grid);
+        let built = project::build(
+            &input,
+            &self.pressure,
+            &mut w.flight,
+            &mut w.project,
+            &mut w.grid,
+        );
         stats.times.ppe_build += clock.lap();
         let built = built?;
         stats.last_rules[Operation::PpeSource.index()] = built.source_rule;
@@ -542,7 +724,7 @@ impl Solver {
         let reports = [viscous.fallbacks, built.derivative, built.source];
         stats.last_fallbacks = reports.iter().map(|r| r.total()).max().unwrap_or(0);
         guards::check_fallbacks(&input, &reports)?;
-        project::assemble(&w.flight, &mut w.project);
+        project::assemble(&input, &w.flight, &mut w.project);
         stats.times.ppe_build += clock.lap();
 
         w.flight.pressure.clear();
@@ -554,9 +736,16 @@ impl Solver {
         stats.last_ppe_nonzeros = solved.nonzeros;
         guards::check_ppe(&input, &solved)?;
 
-        let gradient_rule = project::correct(&input, &mut w.flight, &mut w.project);
+        let gradient_rule = project::correct(
+            &input,
+            [&self.u, &self.v],
+            &mut w.flight,
+            &mut w.project,
+            &mut w.grid,
+        )?;
         stats.last_rules[Operation::PressureGradient.index()] = gradient_rule;
         stats.times.pressure_gradient += clock.lap();
+        guards::check_corrected(&input, &w.flight)?;
 
         let shifting = shift::shift(
             &input,
@@ -568,7 +757,13 @@ impl Solver {
         stats.times.shifting += clock.lap();
         stats.last_rules[Operation::Shifting.index()] = shifting?;
 
-        guards::check_finite(&w.flight)
+        // The walls' extended velocities served the operators; they keep their own.
+        for i in (0..self.fluid.len()).filter(|&i| !self.fluid[i]) {
+            w.flight.u_new[i] = self.u[i];
+            w.flight.v_new[i] = self.v[i];
+        }
+        guards::check_finite(&w.flight)?;
+        guards::check_domain(&input, &w.flight)
     }
 
     /// Makes the in-flight state the new state.
@@ -579,6 +774,12 @@ impl Solver {
         std::mem::swap(&mut self.pressure, &mut f.pressure);
         std::mem::swap(&mut self.particles, &mut f.star);
         self.density = OnceLock::new();
+        self.surface = OnceLock::new();
+        if !self.fluid.is_empty() {
+            self.wall_velocity.clear();
+            self.wall_velocity
+                .extend(self.u.iter().zip(&self.v).map(|(&u, &v)| [u, v]));
+        }
         self.time += dt;
         let st = &mut self.stats;
         st.steps += 1;

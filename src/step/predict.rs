@@ -3,7 +3,12 @@
 //!
 //! Reads the particles at r^n and the velocity u^n; writes u*, v* and the positions r* of the
 //! in-flight state. The viscous Laplacians are used once per step, so they are fitted list-free
-//! on a cell grid at r^n (no stencil is stored), on the viscous rule of the MR mode.
+//! on a cell grid at r^n (no stencil is stored), on the viscous rule of the MR mode; next to a
+//! wall the fit takes the wall's surface points with the wall's velocity (no-slip,
+//! `crate::walls::ViscousPairs`). Wall particles move with their prescribed velocity u_w; their
+//! u* is u_w + dt (g - a_w), the velocity the fluid's u* continues into the wall when the fluid
+//! does not penetrate it, so that the PPE source sees no jump the wall pressure's Neumann
+//! condition already accounts for (docs/method.md, "Walls and free surfaces").
 
 use rayon::prelude::*;
 
@@ -12,6 +17,7 @@ use crate::error::Result;
 use crate::mr::SmoothingRule;
 use crate::neighbours::CellGrid;
 use crate::operators::{fused_derivatives, FallbackReport, OperatorOrder};
+use crate::walls::ViscousPairs;
 
 /// The prediction's buffers.
 #[derive(Debug, Default)]
@@ -48,17 +54,40 @@ pub(crate) fn predict(
         let rule = input.rules.viscous;
         let pairs = grid_pairs(rule, grid, particles, input.smoothing)?;
         report.rule = pairs.grid.rule();
-        report.fallbacks = fused_derivatives(
-            particles,
-            input.smoothing,
-            rule,
-            &s.operators,
-            &pairs,
-            [u, v],
-            |d| [d[0][2] + d[0][4], d[1][2] + d[1][4]],
-            &mut work.lap_uv,
-            &mut work.fused_rows,
-        );
+        let laplacians =
+            |d: [crate::operators::Coefficients; 2]| [d[0][2] + d[0][4], d[1][2] + d[1][4]];
+        report.fallbacks = if input.fluid.is_empty() {
+            fused_derivatives(
+                particles,
+                input.smoothing,
+                rule,
+                &s.operators,
+                &pairs,
+                [u, v],
+                laplacians,
+                &mut work.lap_uv,
+                &mut work.fused_rows,
+                &[],
+            )
+        } else {
+            let viscous = ViscousPairs {
+                pairs: &pairs,
+                particles,
+                walls: input.walls,
+            };
+            fused_derivatives(
+                particles,
+                input.smoothing,
+                rule,
+                &s.operators,
+                &viscous,
+                [u, v],
+                laplacians,
+                &mut work.lap_uv,
+                &mut work.fused_rows,
+                input.fluid,
+            )
+        };
     } else {
         work.lap_uv.fill(0.0);
     }
@@ -72,17 +101,36 @@ pub(crate) fn predict(
         .zip(flight.v_star.par_iter_mut())
         .enumerate()
         .for_each(|(i, (us, vs))| {
-            *us = u[i] + dt * (nu * lap[2 * i] + gx);
-            *vs = v[i] + dt * (nu * lap[2 * i + 1] + gy);
+            if input.is_fluid(i) {
+                *us = u[i] + dt * (nu * lap[2 * i] + gx);
+                *vs = v[i] + dt * (nu * lap[2 * i + 1] + gy);
+            } else {
+                let a = input.wall_acceleration[i];
+                *us = u[i] + dt * (gx - a[0]);
+                *vs = v[i] + dt * (gy - a[1]);
+            }
         });
     if flight.star.len() != n {
         flight.star = particles.clone();
     }
     let (x, y) = flight.star.positions_mut();
     let (x0, y0) = (particles.x(), particles.y());
-    for i in 0..n {
-        x[i] = x0[i] + dt * flight.u_star[i];
-        y[i] = y0[i] + dt * flight.v_star[i];
+    if input.fluid.is_empty() {
+        for i in 0..n {
+            x[i] = x0[i] + dt * flight.u_star[i];
+            y[i] = y0[i] + dt * flight.v_star[i];
+        }
+    } else {
+        // Wall particles move with their prescribed velocity.
+        for i in 0..n {
+            let (du, dv) = if input.fluid[i] {
+                (flight.u_star[i], flight.v_star[i])
+            } else {
+                (u[i], v[i])
+            };
+            x[i] = x0[i] + dt * du;
+            y[i] = y0[i] + dt * dv;
+        }
     }
     Ok(report)
 }
@@ -93,6 +141,7 @@ mod tests {
     use crate::mr::Smoothing;
     use crate::particles::ParticleSet;
     use crate::step::{Rules, SolverSettings};
+    use crate::walls::WallGeometry;
 
     /// The Taylor fit is exact for quadratics, on a lattice's edges too: with u = x^2 + y^2
     /// (lap u = 4) and v = 2xy (lap v = 0), u* = u + dt (4 nu + g_x) and v* = v + dt g_y at
@@ -131,6 +180,10 @@ mod tests {
                 shifting: SmoothingRule::Large,
             },
             dt,
+            walls: &WallGeometry::default(),
+            fluid: &[],
+            wall_acceleration: &[],
+            free_surface: false,
         };
         let mut work = PredictWork::default();
         let mut flight = InFlight::default();

@@ -2,18 +2,23 @@
 //! the PPE source, the matrix, the solve, the pressure gradient, the velocity correction, the
 //! scale-selective velocity filter and the position update.
 //!
-//! Reads r* and u* of the in-flight state (and p^n as the warm start); writes p^{n+1},
-//! u^{n+1} and the positions r^{n+1} = r* + dt (u^{n+1} - u*). The derivative stencils it
-//! builds at r* stay available to the shifting phase ([`ProjectWork::derivative`]).
+//! Reads r* and u* of the in-flight state (and p^n as the warm start); writes the free-surface
+//! flags at r*, p^{n+1}, u^{n+1} and the positions r^{n+1} = r* + dt (u^{n+1} - u*) of the fluid
+//! particles (wall particles keep their prescribed velocity). The derivative stencils it builds
+//! at r* (rows for the fluid particles, every particle a neighbour) stay available to the
+//! shifting phase ([`ProjectWork::derivative`]). With walls the PPE has a row per wall particle
+//! (the pressure extrapolation) and, with a free surface, p = 0 rows (`crate::ppe::Boundaries`).
 
 use rayon::prelude::*;
 
 use super::{grid_pairs, InFlight, SourceForm, StepInput};
 use crate::error::Result;
+use crate::free_surface::{flag_surface, position_divergence};
 use crate::mr::SmoothingRule;
-use crate::neighbours::CellGrid;
+use crate::neighbours::{CellGrid, OnlyPairs};
 use crate::operators::{fused_derivatives, FallbackReport, OperatorOrder, Stencils};
-use crate::ppe::{PpeMatrix, PpeReport, PpeWork};
+use crate::ppe::{Boundaries, PpeMatrix, PpeReport, PpeWork};
+use crate::walls::{extend_slip, stop_approach, WallRows};
 
 /// The projection's buffers.
 #[derive(Debug, Default)]
@@ -31,6 +36,10 @@ pub(crate) struct ProjectWork {
     grad_p: Vec<f64>,
     lap: Vec<f64>,
     lap_lap: Vec<f64>,
+    position_divergence: Vec<f64>,
+    wall_rows: WallRows,
+    wall_mask: Vec<bool>,
+    dirichlet: Vec<bool>,
 }
 
 impl ProjectWork {
@@ -53,24 +62,106 @@ pub(crate) struct Built {
     pub source_rule: Option<SmoothingRule>,
 }
 
+/// The walls' pressure extrapolation at r* and which wall particles are wet: when the fluid
+/// has a free surface (flagged particles at r*), a wall particle whose extrapolated pressure
+/// (from p^n) is below `dry_wall_depth` rho0 |g| d_w lies at or above it, in the air; it is dry
+/// (p = 0), and the fluid's operators leave it out (docs/method.md, "Walls and free surfaces"). Then, with slip walls, the walls' entries
+/// of u* take the fluid's tangential velocity.
+fn wet_walls(
+    input: &StepInput<'_>,
+    pressure: &[f64],
+    flight: &mut InFlight,
+    work: &mut ProjectWork,
+    grid: &mut CellGrid,
+) -> Result<()> {
+    let s = input.settings;
+    let star = &flight.star;
+    let rule = input.rules.derivative;
+    let pairs = grid_pairs(rule, grid, star, input.smoothing)?;
+    work.wall_rows.build(
+        star,
+        input.smoothing,
+        rule,
+        &pairs,
+        s.density,
+        s.gravity,
+        input.wall_acceleration,
+    );
+    let g = s.gravity[0].hypot(s.gravity[1]);
+    // Walls can be dry only where the fluid has a free surface (a closed channel is all wet).
+    let dryness = g > 0.0 && flight.surface.iter().any(|&f| f);
+    let rows = &work.wall_rows;
+    flight.usable.clear();
+    flight.usable.extend((0..star.len()).map(|i| {
+        if input.fluid[i] || !dryness {
+            return true;
+        }
+        let (cols, weights) = rows.row(i);
+        let extrapolated: f64 = cols
+            .iter()
+            .zip(weights)
+            .map(|(&f, a)| a * pressure[f as usize])
+            .sum::<f64>()
+            + rows.beta[i];
+        extrapolated >= s.dry_wall_depth * s.density * g * star.spacing()[i]
+    }));
+    flight.dry.clear();
+    flight.dry.extend(flight.usable.iter().map(|u| !u));
+    if s.slip_walls {
+        extend_slip(
+            &work.wall_rows,
+            input.walls,
+            [&mut flight.u_star, &mut flight.v_star],
+        );
+    }
+    Ok(())
+}
+
 /// Builds the derivative stencils at r* and the PPE right-hand side
-/// lap p = (rho0 / dt) div u* (Drho/Dt = -rho0 div u*).
+/// lap p = (rho0 / dt) div u* (Drho/Dt = -rho0 div u*), after the walls' extrapolation and the
+/// free-surface flags.
 pub(crate) fn build(
     input: &StepInput<'_>,
+    pressure: &[f64],
     flight: &mut InFlight,
     work: &mut ProjectWork,
     grid: &mut CellGrid,
 ) -> Result<Built> {
     let s = input.settings;
     let rules = input.rules;
+    let n = flight.star.len();
+    flight.usable.clear();
+    flight.dry.clear();
+    flight.surface.clear();
+    if input.free_surface {
+        let star = &flight.star;
+        let pairs = grid_pairs(SmoothingRule::Large, grid, star, input.smoothing)?;
+        // Every wall particle, dry or wet, closes the fluid's support for the detection: a
+        // wall is never open space.
+        work.position_divergence.resize(n, 0.0);
+        position_divergence(star, input.smoothing, &pairs, &mut work.position_divergence);
+        flag_surface(
+            star,
+            input.smoothing,
+            &pairs,
+            &work.position_divergence,
+            s.free_surface_threshold,
+            &mut flight.surface,
+        );
+    }
+    if !input.fluid.is_empty() {
+        wet_walls(input, pressure, flight, work, grid)?;
+    }
     let star = &flight.star;
-    let n = star.len();
-    work.derivative.build(
+    let usable = &flight.usable;
+    work.derivative.build_for(
         star,
         input.smoothing,
         rules.derivative,
         OperatorOrder::Second,
         &s.operators,
+        input.fluid,
+        usable,
     )?;
     let mut built = Built {
         derivative: work.derivative.fallbacks(),
@@ -86,6 +177,10 @@ pub(crate) fn build(
         // The source's divergence is used once: fitted list-free on a grid at r*.
         let pairs = grid_pairs(rules.source, grid, star, input.smoothing)?;
         built.source_rule = pairs.grid.rule();
+        let pairs = OnlyPairs {
+            pairs: &pairs,
+            keep: usable,
+        };
         built.source = fused_derivatives(
             star,
             input.smoothing,
@@ -96,14 +191,17 @@ pub(crate) fn build(
             |d| [d[0][0] + d[1][1]],
             &mut work.divergence,
             &mut work.fused_rows,
+            input.fluid,
         );
     } else {
-        work.source.build(
+        work.source.build_for(
             star,
             input.smoothing,
             rules.source,
             OperatorOrder::Zeroth,
             &s.operators,
+            input.fluid,
+            usable,
         )?;
         work.source
             .divergence(&flight.u_star, &flight.v_star, &mut work.divergence);
@@ -115,12 +213,33 @@ pub(crate) fn build(
     Ok(built)
 }
 
-/// Assembles the PPE matrix from the derivative stencils' Laplacian rows.
-pub(crate) fn assemble(flight: &InFlight, work: &mut ProjectWork) {
+/// Assembles the PPE matrix from the derivative stencils' Laplacian rows, with the wall and
+/// free-surface rows where there are any.
+pub(crate) fn assemble(input: &StepInput<'_>, flight: &InFlight, work: &mut ProjectWork) {
     work.volumes.clear();
     work.volumes
         .extend(flight.star.spacing().iter().map(|d| d * d));
-    work.ppe.assemble(&work.derivative, &work.volumes);
+    if input.fluid.is_empty() && flight.surface.is_empty() {
+        work.ppe.assemble(&work.derivative, &work.volumes);
+        return;
+    }
+    // Wet walls are extrapolation rows; dry walls (in the air) have p = 0 like the free surface.
+    work.wall_mask.clear();
+    work.dirichlet.clear();
+    for i in 0..flight.star.len() {
+        let wall = !input.is_fluid(i);
+        let dry = flight.dry.get(i).copied().unwrap_or(false);
+        let surface = flight.surface.get(i).copied().unwrap_or(false);
+        work.wall_mask.push(wall && !dry);
+        work.dirichlet.push(surface || dry);
+    }
+    let boundaries = Boundaries {
+        dirichlet: &work.dirichlet,
+        wall: &work.wall_mask,
+        wall_rows: (!input.fluid.is_empty()).then_some(&work.wall_rows),
+    };
+    work.ppe
+        .assemble_with(&work.derivative, &work.volumes, &boundaries, &mut work.rhs);
 }
 
 /// Solves the PPE for `flight.pressure`, which holds the warm start on entry.
@@ -141,23 +260,63 @@ pub(crate) fn solve(
 }
 
 /// The correction u^{n+1} = u* - dt/rho0 grad p^{n+1} (with the velocity filter in the
-/// pair-mean modes) and r^{n+1} = r* + dt (u^{n+1} - u*). Returns the rule of the gradient.
+/// pair-mean modes) and r^{n+1} = r* + dt (u^{n+1} - u*) of the fluid particles; wall particles
+/// keep their prescribed velocity `[u, v]` and their position. Returns the rule of the gradient.
 pub(crate) fn correct(
     input: &StepInput<'_>,
+    [u, v]: [&[f64]; 2],
     flight: &mut InFlight,
     work: &mut ProjectWork,
-) -> Option<SmoothingRule> {
+    grid: &mut CellGrid,
+) -> Result<Option<SmoothingRule>> {
     let s = input.settings;
     let n = flight.star.len();
     let dt = input.dt;
     work.grad_p.resize(2 * n, 0.0);
     work.derivative.gradient(&flight.pressure, &mut work.grad_p);
     let c = dt / s.density;
+    if s.clamp_negative_pressure && flight.surface.iter().any(|&f| f) {
+        // The pressure level is set by p = 0 on the surface: the fluid sustains no tension
+        // below the ambient pressure (docs/method.md, deviations).
+        for (i, p) in flight.pressure.iter_mut().enumerate() {
+            if input.is_fluid(i) {
+                *p = p.max(0.0);
+            }
+        }
+        work.derivative.gradient(&flight.pressure, &mut work.grad_p);
+    }
     flight.u_new.resize(n, 0.0);
     flight.v_new.resize(n, 0.0);
     for i in 0..n {
-        flight.u_new[i] = flight.u_star[i] - c * work.grad_p[2 * i];
-        flight.v_new[i] = flight.v_star[i] - c * work.grad_p[2 * i + 1];
+        if input.is_fluid(i) {
+            flight.u_new[i] = flight.u_star[i] - c * work.grad_p[2 * i];
+            flight.v_new[i] = flight.v_star[i] - c * work.grad_p[2 * i + 1];
+        } else {
+            flight.u_new[i] = u[i];
+            flight.v_new[i] = v[i];
+        }
+    }
+    if !input.fluid.is_empty() {
+        if s.wall_gap > 0.0 {
+            let pairs = grid_pairs(input.rules.derivative, grid, &flight.star, input.smoothing)?;
+            stop_approach(
+                &flight.star,
+                input.walls,
+                &pairs,
+                s.wall_gap,
+                [u, v],
+                [&mut flight.u_new, &mut flight.v_new],
+            );
+        }
+        // The walls' entries serve the filter and the shifting correction; the step restores
+        // the prescribed velocities before it commits.
+        if s.slip_walls {
+            extend_slip(
+                &work.wall_rows,
+                input.walls,
+                [&mut flight.u_new, &mut flight.v_new],
+            );
+        }
     }
     if s.hyperviscosity > 0.0 && input.rules.derivative == SmoothingRule::PairMean {
         for velocity in [&mut flight.u_new, &mut flight.v_new] {
@@ -167,28 +326,30 @@ pub(crate) fn correct(
                 s.hyperviscosity,
                 velocity,
                 [&mut work.lap, &mut work.lap_lap],
+                input.fluid,
             );
         }
     }
     let (x, y) = flight.star.positions_mut();
-    for i in 0..n {
+    for i in (0..n).filter(|&i| input.is_fluid(i)) {
         x[i] += dt * (flight.u_new[i] - flight.u_star[i]);
         y[i] += dt * (flight.v_new[i] - flight.v_star[i]);
     }
-    work.derivative.rule()
+    Ok(work.derivative.rule())
 }
 
 /// The scale-selective velocity filter u <- u - eps L(L u) / A_ii^2 (docs/method.md,
 /// deviations), with L the stencils' Laplacian and A_ii its diagonal (the PPE matrix's). A
 /// mode with L u = lambda u loses the fraction eps (lambda / A_ii)^2: about eps for
 /// particle-scale modes, eps (k h)^4 times less for smooth ones. `scratch` holds L u and
-/// L(L u).
+/// L(L u). Only the particles `active` flags are filtered (every particle when it is empty).
 pub(crate) fn velocity_filter(
     stencils: &Stencils,
     diagonal: &[f64],
     eps: f64,
     velocity: &mut [f64],
     [lap, lap_lap]: [&mut Vec<f64>; 2],
+    active: &[bool],
 ) {
     let n = velocity.len();
     lap.resize(n, 0.0);
@@ -198,8 +359,9 @@ pub(crate) fn velocity_filter(
     velocity
         .par_iter_mut()
         .zip(lap_lap.par_iter().zip(diagonal))
-        .for_each(|(v, (l2, d))| {
-            if *d != 0.0 {
+        .enumerate()
+        .for_each(|(i, (v, (l2, d)))| {
+            if *d != 0.0 && (active.is_empty() || active[i]) {
                 *v -= eps * l2 / (d * d);
             }
         });
@@ -251,7 +413,7 @@ mod tests {
         let u0: Vec<f64> = (0..p.len()).map(|i| (i as f64 * 0.37).sin()).collect();
         let mut u = u0.clone();
         let (mut a, mut b) = (Vec::new(), Vec::new());
-        velocity_filter(&st, &diag, 0.0, &mut u, [&mut a, &mut b]);
+        velocity_filter(&st, &diag, 0.0, &mut u, [&mut a, &mut b], &[]);
         assert_eq!(
             u.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
             u0.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
@@ -281,7 +443,7 @@ mod tests {
         let checker: Vec<f64> = (0..n).map(sign).collect();
         let mut u = checker.clone();
         let (mut a, mut b) = (Vec::new(), Vec::new());
-        velocity_filter(&st, &diag, eps, &mut u, [&mut a, &mut b]);
+        velocity_filter(&st, &diag, eps, &mut u, [&mut a, &mut b], &[]);
         // Independent eigenvalue of a coarse particle in the middle of its region (y = 0.1)
         // and of a fine one (y = 0.5): lambda = sum_j c_ij (s_j - s_i) / s_i.
         for target_y in [0.1, 0.5] {
@@ -318,7 +480,7 @@ mod tests {
             .map(|i| (2.0 * PI * p.x()[i]).cos() * (2.0 * PI * p.y()[i]).sin())
             .collect();
         let mut u = tg.clone();
-        velocity_filter(&st, &diag, eps, &mut u, [&mut a, &mut b]);
+        velocity_filter(&st, &diag, eps, &mut u, [&mut a, &mut b], &[]);
         let change: Vec<f64> = u.iter().zip(&tg).map(|(a, b)| a - b).collect();
         let min_diag = diag.iter().map(|d| d.abs()).fold(f64::INFINITY, f64::min);
         let bound = eps * (8.0 * PI * PI / min_diag).powi(2);

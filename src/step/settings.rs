@@ -22,6 +22,19 @@ pub enum SourceForm {
     KernelGradient,
 }
 
+/// Whether free-surface particles are detected (and given p = 0 in the PPE).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum FreeSurface {
+    /// Detected when the domain has an axis that is not periodic (default): a set periodic in
+    /// both directions has no free surface.
+    #[default]
+    Auto,
+    /// Always detected.
+    On,
+    /// Never: every fluid row is a Laplacian row (a closed or periodic domain).
+    Off,
+}
+
 /// Settings of particle shifting (docs/method.md, "Particle shifting").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ShiftingSettings {
@@ -87,6 +100,26 @@ pub struct SolverSettings {
     /// Largest fraction of particles whose stencils may fall back to a lower order before a
     /// step is refused as too disordered.
     pub max_fallback_fraction: f64,
+    /// Free-surface detection.
+    pub free_surface: FreeSurface,
+    /// The divergence of position below which a fluid particle is a free-surface candidate.
+    pub free_surface_threshold: f64,
+    /// How far beyond the walls' bounding box, as a fraction of its size, a fluid particle may
+    /// go before a step is refused with `Error::LeftDomain` (sets with walls only).
+    pub domain_margin: f64,
+    /// A wall particle is wet when the pressure extrapolated to it from p^n is at least
+    /// `dry_wall_depth` rho0 |g| d_w (it lies that many spacings below the free surface);
+    /// otherwise it is dry: p = 0, outside the fluid's operators (sets with walls and a free
+    /// surface under gravity).
+    pub dry_wall_depth: f64,
+    /// A fluid particle nearer a wall surface than `wall_gap` d_i loses the part of its
+    /// velocity that approaches the wall (0: off).
+    pub wall_gap: f64,
+    /// With a free surface, negative pressures from the PPE are set to 0 before the correction.
+    pub clamp_negative_pressure: bool,
+    /// Wall particles enter the derivatives of the velocity (PPE source, filter, shifting
+    /// correction) with the fluid's tangential velocity (slip) rather than their own.
+    pub slip_walls: bool,
 }
 
 /// One value of an enumerated parameter.
@@ -284,6 +317,43 @@ fn smoothing_of(code: f64) -> Option<SmoothingRule> {
     }
 }
 
+/// Choices of free-surface detection.
+pub static FREE_SURFACE_CHOICES: [Choice; 3] = [
+    Choice {
+        code: 0,
+        name: "FREE_SURFACE_AUTO",
+        doc: "Free surface: detected when the domain has an axis that is not periodic (default).",
+    },
+    Choice {
+        code: 1,
+        name: "FREE_SURFACE_ON",
+        doc: "Free surface: always detected.",
+    },
+    Choice {
+        code: 2,
+        name: "FREE_SURFACE_OFF",
+        doc: "Free surface: never detected (a closed or periodic domain).",
+    },
+];
+
+impl FreeSurface {
+    fn code(self) -> f64 {
+        match self {
+            FreeSurface::Auto => 0.0,
+            FreeSurface::On => 1.0,
+            FreeSurface::Off => 2.0,
+        }
+    }
+
+    fn of(code: f64) -> Self {
+        match code as i32 {
+            1 => FreeSurface::On,
+            2 => FreeSurface::Off,
+            _ => FreeSurface::Auto,
+        }
+    }
+}
+
 /// Choices of the PPE source form.
 pub static SOURCE_CHOICES: [Choice; 2] = [
     Choice {
@@ -401,7 +471,7 @@ fn flag(on: bool) -> f64 {
 }
 
 /// Every setting of a solver, in code order. Codes are stable: new settings get new codes.
-pub static PARAMETERS: [Parameter; 25] = [
+pub static PARAMETERS: [Parameter; 32] = [
     Parameter {
         name: "DENSITY",
         code: 0,
@@ -658,6 +728,91 @@ pub static PARAMETERS: [Parameter; 25] = [
         get: |s| flag(s.shifting.correct_velocity),
         set: |s, v| s.shifting.correct_velocity = v == 1.0,
     },
+    Parameter {
+        name: "FREE_SURFACE",
+        code: 25,
+        kind: ParameterKind::Choice(&FREE_SURFACE_CHOICES),
+        default: 0.0,
+        doc: "free-surface detection (free-surface particles get p = 0 in the PPE), an \
+              MRISPH_FREE_SURFACE_* code",
+        get: |s| s.free_surface.code(),
+        set: |s, v| s.free_surface = FreeSurface::of(v),
+    },
+    Parameter {
+        name: "FREE_SURFACE_THRESHOLD",
+        code: 26,
+        kind: ParameterKind::Real {
+            min: 0.0,
+            min_open: true,
+            max: 2.0,
+            max_open: true,
+        },
+        default: 1.75,
+        doc: "the divergence of position below which a fluid particle is a free-surface \
+              candidate (2 in the fluid's interior, about 1 on a flat surface; a candidate is \
+              on the surface when nothing lies one smoothing length out along its normal)",
+        get: |s| s.free_surface_threshold,
+        set: |s, v| s.free_surface_threshold = v,
+    },
+    Parameter {
+        name: "DOMAIN_MARGIN",
+        code: 27,
+        kind: NON_NEGATIVE,
+        default: 0.5,
+        doc: "how far beyond the walls' bounding box, as a fraction of its size, a fluid particle \
+              may go before a step is refused with MRISPH_ERROR_LEFT_DOMAIN (sets with walls)",
+        get: |s| s.domain_margin,
+        set: |s, v| s.domain_margin = v,
+    },
+    Parameter {
+        name: "DRY_WALL_DEPTH",
+        code: 28,
+        kind: ParameterKind::Real {
+            min: -1.0,
+            min_open: false,
+            max: 10.0,
+            max_open: false,
+        },
+        default: 0.3,
+        doc: "a wall particle is wet when the pressure extrapolated to it is at least this times               rho0 |g| d (its depth below the free surface in spacings); a dry one gets p = 0               and is left out of the fluid's operators",
+        get: |s| s.dry_wall_depth,
+        set: |s, v| s.dry_wall_depth = v,
+    },
+    Parameter {
+        name: "WALL_GAP",
+        code: 29,
+        kind: ParameterKind::Real {
+            min: 0.0,
+            min_open: false,
+            max: 1.0,
+            max_open: true,
+        },
+        default: 0.25,
+        doc: "a fluid particle nearer a wall surface than this times its spacing loses the part               of its velocity that approaches the wall (0: off)",
+        get: |s| s.wall_gap,
+        set: |s, v| s.wall_gap = v,
+    },
+    Parameter {
+        name: "CLAMP_NEGATIVE_PRESSURE",
+        code: 30,
+        kind: ParameterKind::Flag,
+        default: 1.0,
+        doc: "1: with a free surface, negative pressures from the PPE are set to 0 (the ambient \
+              pressure) before the velocity correction; 0: kept",
+        get: |s| flag(s.clamp_negative_pressure),
+        set: |s, v| s.clamp_negative_pressure = v == 1.0,
+    },
+    Parameter {
+        name: "SLIP_WALLS",
+        code: 31,
+        kind: ParameterKind::Flag,
+        default: 1.0,
+        doc: "1: wall particles enter the velocity's derivatives (PPE source, velocity filter, \
+              shifting correction) with the fluid's tangential velocity; 0: with their own \
+              (the viscous term always sees no-slip)",
+        get: |s| flag(s.slip_walls),
+        set: |s, v| s.slip_walls = v == 1.0,
+    },
 ];
 
 impl Default for SolverSettings {
@@ -688,6 +843,13 @@ impl Default for SolverSettings {
             operators: OperatorSettings::default(),
             max_cfl: 0.0,
             max_fallback_fraction: 0.0,
+            free_surface: FreeSurface::Auto,
+            free_surface_threshold: 0.0,
+            domain_margin: 0.0,
+            dry_wall_depth: 0.0,
+            wall_gap: 0.0,
+            clamp_negative_pressure: false,
+            slip_walls: false,
         };
         for p in &PARAMETERS {
             (p.set)(&mut s, p.default);

@@ -7,9 +7,15 @@
 //! derivatives use the pair mean, two terms on the particles' own scale can be added: a light
 //! Fickian term on (h_i + h_j)/2 and the close-pair separation (the default).
 //!
-//! Reads r^{n+1} and u^{n+1} of the in-flight state and the derivative stencils built at r*
-//! (for the velocity gradients of the Taylor correction); writes the shifted positions and the
-//! corrected velocity.
+//! Near a free surface (a flagged particle or one within 2 h_i of a flagged particle) only the
+//! shift's component along the surface is kept, dr <- (I - n n) dr with n = -grad C / |grad C|
+//! (Lind et al. 2012), so that the surface does not diffuse. Wall particles are neighbours of
+//! every term (they fill the support and push fluid away when closer than beta times the mean
+//! spacing) but are not shifted.
+//!
+//! Reads r^{n+1} and u^{n+1} of the in-flight state, its free-surface flags and the derivative
+//! stencils built at r* (for the velocity gradients of the Taylor correction); writes the shifted
+//! positions and the corrected velocity.
 
 use rayon::prelude::*;
 
@@ -17,7 +23,7 @@ use super::{grid_pairs, InFlight, ShiftingSettings, StepInput};
 use crate::error::Result;
 use crate::kernel::{dw_dr_over_r, w};
 use crate::mr::{Smoothing, SmoothingRule};
-use crate::neighbours::{CellGrid, PairVisitor};
+use crate::neighbours::{CellGrid, OnlyPairs, PairVisitor};
 use crate::operators::Stencils;
 use crate::particles::ParticleSet;
 
@@ -27,6 +33,8 @@ pub(crate) struct ShiftWork {
     terms: Vec<[f64; 6]>,
     grad_u: Vec<f64>,
     grad_v: Vec<f64>,
+    /// Particles whose shift is kept tangential to the free surface (empty without one).
+    near_surface: Vec<bool>,
 }
 
 /// Which terms of the shift [`shifting_terms`] computes besides the concentration gradient.
@@ -65,6 +73,10 @@ pub(crate) fn shift(
     work.terms.resize(n, [0.0; 6]);
     let pairs = grid_pairs(rule, grid, &flight.star, input.smoothing)?;
     let used = pairs.grid.rule();
+    let pairs = OnlyPairs {
+        pairs: &pairs,
+        keep: &flight.usable,
+    };
     shifting_terms(
         &flight.star,
         input.smoothing,
@@ -74,6 +86,19 @@ pub(crate) fn shift(
         terms,
         &mut work.terms,
     );
+    work.near_surface.clear();
+    if flight.surface.iter().any(|&f| f) {
+        let (surface, h) = (&flight.surface, input.smoothing.h());
+        work.near_surface.resize(n, false);
+        work.near_surface
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, near)| {
+                let mut found = surface[i];
+                pairs.visit(i, |nb| found |= surface[nb.j] && nb.r < 2.0 * h[i]);
+                *near = found;
+            });
+    }
     work.grad_u.resize(2 * n, 0.0);
     work.grad_v.resize(2 * n, 0.0);
     derivative.gradient(&flight.u_new, &mut work.grad_u);
@@ -105,7 +130,7 @@ fn apply(input: &StepInput<'_>, terms: ShiftingTerms, work: &ShiftWork, flight: 
         0.0
     };
     let (x, y) = flight.star.positions_mut();
-    for i in 0..n {
+    for i in (0..n).filter(|&i| input.is_fluid(i)) {
         let s = if sh.global_speed {
             max_speed
         } else {
@@ -115,6 +140,16 @@ fn apply(input: &StepInput<'_>, terms: ShiftingTerms, work: &ShiftWork, flight: 
         let t = &work.terms[i];
         let mut dx = -d * (a * t[0] + a_own * t[2]) + t[4];
         let mut dy = -d * (a * t[1] + a_own * t[3]) + t[5];
+        if !work.near_surface.is_empty() && work.near_surface[i] {
+            // Only the part along the surface: n = -grad C / |grad C|.
+            let g = t[0].hypot(t[1]);
+            if g > 0.0 {
+                let (nx, ny) = (-t[0] / g, -t[1] / g);
+                let along = dx * nx + dy * ny;
+                dx -= along * nx;
+                dy -= along * ny;
+            }
+        }
         let len = (dx * dx + dy * dy).sqrt();
         let limit = sh.max_fraction * h[i];
         if len > limit {

@@ -1,0 +1,585 @@
+/*
+ * Benchmarks 3 to 6 of mrisph (docs/method.md; results in docs/walls.md): wall-bounded flows,
+ * each on a uniform layout at the fine spacing (hybrid mode) and on a multi-resolution layout
+ * (twice the spacing where the flow is smooth) in the fixed, variable and hybrid MR modes.
+ *
+ *   poiseuille  channel periodic in x, walls at y = 0 and H = 1 m, body force g_x = 8 nu U / H^2
+ *               (nu = 0.1 m^2/s, U = 1 m/s, Re = 10) from rest; MR: fine within H/4 of each
+ *               wall. Velocity rel L2 against the series solution (Morris, Fox and Zhu 1997) at
+ *               t = 0.05, 0.2 and 0.8 H^2/nu, against the steady profile at the end, and the RMS
+ *               wall-normal velocity over U.
+ *   tank        still water of depth H = 1 m in a tank 2H wide, to t = 20 sqrt(H/g); MR: fine
+ *               bottom half. Pressure rel L2 against rho g (h_s - y) (h_s: the mean height of
+ *               the flagged particles) and against rho g (H - y), max |u| / sqrt(gH), surface
+ *               height drift, misplaced flags, particles in a wall.
+ *   wave        standing wave, tank L = 1 m wide, depth L/2, eta = 0.02 L cos(pi x / L) from
+ *               rest, 4 linear periods; MR: fine band within L/8 of the surface. Periods from
+ *               the elevation at the left wall against linear theory, amplitude of the third
+ *               period over the first.
+ *   dam         dam break, column a = 1 m wide and 2a high at the left wall of a tank 4a wide,
+ *               to T = t sqrt(2g/a) = 8 (or the first refused step); MR: the column's lower
+ *               quarter fine. Surge front Z/a against Koshizuka and Oka (1996) and Martin and
+ *               Moyce (1952), pressure history at (4a, 0.2a).
+ *
+ * Usage: wall_cases [options]
+ *   --case C      poiseuille, tank, wave, dam or all (default all)
+ *   --runs R      comma-separated: all (default: uniform hybrid + MR fixed, variable, hybrid),
+ *                 uniform, mr (the three MR runs), or run names (mr_fixed, mr_variable, ...)
+ *   --n N         fine spacings per unit length (defaults: 32, 40, 80, 40)
+ *   --t-end T     end time in the case's unit (H^2/nu, sqrt(H/g), linear periods, T)
+ *   --threads N   worker threads (default 2)
+ *   --out DIR     output directory (default output/wall_cases)
+ *
+ * Per run it writes DIR/<case>_<run>.csv (the measured curve against its reference),
+ * DIR/<case>_<run>_pressure.png and DIR/<case>_<run>_flags.png (pressure map with the walls;
+ * fluid 0, wall 0.5, free surface 1), the VTK series DIR/<case>_<run>.pvd, and the figures to
+ * stdout and DIR/summary.json. Exit status: 0 when every run finished, 1 when a run stopped on a
+ * refused step (reported with the library's message), 2 on a usage or set-up error.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+
+#include "mrisph.h"
+
+static const double PI = 3.14159265358979323846;
+static const double RHO = 1000.0, G = 9.81;
+
+typedef struct {
+    const char *name;
+    int uniform, mode;
+} Run;
+
+static const Run RUNS[4] = {{"uniform", 1, MRISPH_MR_HYBRID},
+                            {"mr_fixed", 0, MRISPH_MR_FIXED},
+                            {"mr_variable", 0, MRISPH_MR_VARIABLE},
+                            {"mr_hybrid", 0, MRISPH_MR_HYBRID}};
+
+typedef struct {
+    const char *out;
+    size_t threads;
+    double t_end;
+    int n;
+    FILE *summary;
+    int first_entry, failures;
+} Options;
+
+static double now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int check(int status, const char *what) {
+    if (status != MRISPH_OK)
+        fprintf(stderr, "wall_cases: %s: %s: %s\n", what, mrisph_status_name(status),
+                mrisph_last_error_message());
+    return status;
+}
+
+/* The state of a solver, read back through the field API. */
+typedef struct {
+    size_t n;
+    double *pos, *vel, *p, *d, *kind, *surf;
+} State;
+
+static int read_state(const MrisphSolver *s, State *st) {
+    size_t n = 0;
+    if (check(mrisph_solver_field_len(s, MRISPH_FIELD_PRESSURE, &n), "field_len")) return 1;
+    if (st->n != n) {
+        st->n = n;
+        st->pos = realloc(st->pos, 2 * n * sizeof(double));
+        st->vel = realloc(st->vel, 2 * n * sizeof(double));
+        st->p = realloc(st->p, n * sizeof(double));
+        st->d = realloc(st->d, n * sizeof(double));
+        st->kind = realloc(st->kind, n * sizeof(double));
+        st->surf = realloc(st->surf, n * sizeof(double));
+        if (!st->pos || !st->vel || !st->p || !st->d || !st->kind || !st->surf) return 1;
+    }
+    int e = mrisph_solver_get_field(s, MRISPH_FIELD_POSITION, st->pos, 2 * n) ||
+            mrisph_solver_get_field(s, MRISPH_FIELD_VELOCITY, st->vel, 2 * n) ||
+            mrisph_solver_get_field(s, MRISPH_FIELD_PRESSURE, st->p, n) ||
+            mrisph_solver_get_field(s, MRISPH_FIELD_SPACING, st->d, n) ||
+            mrisph_solver_get_field(s, MRISPH_FIELD_KIND, st->kind, n) ||
+            mrisph_solver_get_field(s, MRISPH_FIELD_FREE_SURFACE, st->surf, n);
+    return check(e, "get_field");
+}
+
+static void free_state(State *st) {
+    free(st->pos), free(st->vel), free(st->p), free(st->d), free(st->kind), free(st->surf);
+}
+
+static int fluid(const State *st, size_t i) { return st->kind[i] == MRISPH_KIND_FLUID; }
+
+/* Fluid bands [y0, y1) of spacing d over [0, lx). */
+static int add_fluid(MrisphParticles *p, double lx, double y0, double y1, double d) {
+    return check(mrisph_particles_add_block(p, MRISPH_KIND_FLUID, 0.0, y0, lx, y1, d), "add_block");
+}
+
+/* Wall layers of spacing d_wall giving a full support 2 k d_coarse (k = 1.3). */
+static size_t wall_layers(double d_coarse, double d_wall) {
+    return (size_t)ceil((2.0 * 1.3 * d_coarse - 0.5 * d_wall) / d_wall - 1e-9);
+}
+
+static MrisphSolver *make_solver(MrisphParticles *p, const Options *o, int mode, double nu,
+                                 double gx, double gy) {
+    MrisphSolver *s = NULL;
+    if (check(mrisph_solver_create(p, &s), "solver_create")) return NULL;
+    int e = mrisph_solver_set_mr_mode(s, mode) || mrisph_solver_set_threads(s, o->threads) ||
+            mrisph_solver_set_parameter(s, MRISPH_PARAM_DENSITY, RHO) ||
+            mrisph_solver_set_parameter(s, MRISPH_PARAM_VISCOSITY, nu) ||
+            mrisph_solver_set_parameter(s, MRISPH_PARAM_GRAVITY_X, gx) ||
+            mrisph_solver_set_parameter(s, MRISPH_PARAM_GRAVITY_Y, gy);
+    if (check(e, "solver settings")) {
+        mrisph_solver_destroy(s);
+        return NULL;
+    }
+    return s;
+}
+
+/* Hydrostatic start under the surface height h(x) = h0 + a cos(pi x / l). */
+static int hydrostatic(MrisphSolver *s, State *st, double h0, double a, double l) {
+    if (read_state(s, st)) return 1;
+    for (size_t i = 0; i < st->n; ++i) {
+        double eta = h0 + a * cos(PI * st->pos[2 * i] / l) - st->pos[2 * i + 1];
+        st->p[i] = fluid(st, i) && eta > 0 ? RHO * G * eta : 0.0;
+    }
+    return check(mrisph_solver_set_field(s, MRISPH_FIELD_PRESSURE, st->p, st->n), "set pressure");
+}
+
+static void pictures(const Options *o, const char *stem, const State *st, double p_max) {
+    char path[512];
+    MrisphPanel panel = {stem, st->n, st->pos, st->d, st->p};
+    snprintf(path, sizeof path, "%s/%s_pressure.png", o->out, stem);
+    check(mrisph_write_png(path, 1, &panel, MRISPH_COLOUR_MAP_SEQUENTIAL, 0.0, p_max,
+                           "pressure (Pa)", 512),
+          path);
+    double *flags = malloc(st->n * sizeof(double));
+    if (!flags) return;
+    for (size_t i = 0; i < st->n; ++i) flags[i] = fluid(st, i) ? st->surf[i] : 0.5;
+    panel.values = flags;
+    snprintf(path, sizeof path, "%s/%s_flags.png", o->out, stem);
+    check(mrisph_write_png(path, 1, &panel, MRISPH_COLOUR_MAP_SEQUENTIAL, 0.0, 1.0,
+                           "fluid 0, wall 0.5, free surface 1", 512),
+          path);
+    free(flags);
+}
+
+static MrisphVtkSeries *series_for(const Options *o, const char *stem) {
+    char path[512];
+    MrisphVtkSeries *v = NULL;
+    snprintf(path, sizeof path, "%s/%s.pvd", o->out, stem);
+    check(mrisph_vtk_series_create(path, &v), path);
+    return v;
+}
+
+static FILE *curve_file(const Options *o, const char *stem, const char *header) {
+    char path[512];
+    snprintf(path, sizeof path, "%s/%s.csv", o->out, stem);
+    FILE *f = fopen(path, "w");
+    if (f) fprintf(f, "%s\n", header);
+    return f;
+}
+
+/* Steps of dt up to t (the last one shortened); 1 on a refused step. */
+static int run_to(MrisphSolver *s, double t, double dt, const char *stem) {
+    double time = 0;
+    mrisph_solver_time(s, &time);
+    while (time < t - 1e-12) {
+        double step = dt < t - time ? dt : t - time;
+        int e = mrisph_solver_step(s, step);
+        if (e) {
+            printf("  %s stopped at t = %.4g: %s\n", stem, time, mrisph_last_error_message());
+            return 1;
+        }
+        mrisph_solver_time(s, &time);
+    }
+    return 0;
+}
+
+static void entry(Options *o, const char *case_name, const Run *r, const char *json,
+                  double wall, int failed) {
+    fprintf(o->summary, "%s\n    {\"case\": \"%s\", \"run\": \"%s\", \"finished\": %s, "
+                        "\"wall_seconds\": %.3f, %s}",
+            o->first_entry ? "" : ",", case_name, r->name, failed ? "false" : "true", wall, json);
+    o->first_entry = 0;
+    if (failed) o->failures++;
+}
+
+/* ---- channel flow ---------------------------------------------------------------------- */
+
+static double poiseuille_u(double y, double t, double g, double nu) {
+    double u = g / (2 * nu) * y * (1 - y);
+    for (int k = 0; k < 200; ++k) {
+        double m = 2 * k + 1;
+        u -= 4 * g / (nu * PI * PI * PI * m * m * m) * sin(PI * y * m) * exp(-m * m * PI * PI * nu * t);
+    }
+    return u;
+}
+
+static void poiseuille_errors(const State *st, double t, double g, double nu, double *e_t,
+                              double *e_steady, double *v_rms) {
+    double e2 = 0, r2 = 0, s2 = 0, q2 = 0, v2 = 0, vol = 0;
+    for (size_t i = 0; i < st->n; ++i) {
+        if (!fluid(st, i)) continue;
+        double w = st->d[i] * st->d[i], y = st->pos[2 * i + 1], u = st->vel[2 * i];
+        double ref = poiseuille_u(y, t, g, nu), steady = g / (2 * nu) * y * (1 - y);
+        e2 += w * (u - ref) * (u - ref), r2 += w * ref * ref;
+        s2 += w * (u - steady) * (u - steady), q2 += w * steady * steady;
+        v2 += w * st->vel[2 * i + 1] * st->vel[2 * i + 1], vol += w;
+    }
+    *e_t = sqrt(e2 / r2), *e_steady = sqrt(s2 / q2), *v_rms = sqrt(v2 / vol);
+}
+
+static void poiseuille(Options *o, const Run *r) {
+    const double nu = 0.1, g = 0.8, d = 1.0 / (o->n ? o->n : 32);
+    double t_end = o->t_end > 0 ? o->t_end : 0.8;
+    char stem[64], json[1024];
+    snprintf(stem, sizeof stem, "poiseuille_%s", r->name);
+    MrisphParticles *p = NULL;
+    double dc = r->uniform ? d : 2 * d, start = now();
+    if (check(mrisph_particles_create(&p), "particles_create")) return;
+    if (r->uniform)
+        add_fluid(p, 1.0, 0.0, 1.0, d);
+    else
+        add_fluid(p, 1.0, 0.0, 0.25, d), add_fluid(p, 1.0, 0.25, 0.75, dc), add_fluid(p, 1.0, 0.75, 1.0, d);
+    double t = (double)wall_layers(dc, d) * d;
+    mrisph_particles_add_block(p, MRISPH_KIND_WALL, 0.0, -t, 1.0, 0.0, d);
+    mrisph_particles_add_block(p, MRISPH_KIND_WALL, 0.0, 1.0, 1.0, 1.0 + t, d);
+    mrisph_particles_set_periodic_axes(p, 1, 0, 0.0, 0.0, 1.0, 0.0);
+    MrisphSolver *s = make_solver(p, o, r->mode, nu, g, 0.0);
+    mrisph_particles_destroy(p);
+    if (!s) return;
+    State st = {0};
+    FILE *csv = curve_file(o, stem, "t,y,u,u_series");
+    MrisphVtkSeries *vtk = series_for(o, stem);
+    double times[3] = {0.05, 0.2, t_end}, e[3] = {0}, v_rms = 0, e_steady = 0;
+    int failed = 0;
+    size_t k = 0;
+    for (; k < 3 && !failed; ++k) {
+        failed = run_to(s, times[k] * 10.0, 0.125 * d * d / nu, stem);
+        if (failed || read_state(s, &st)) break;
+        double vr;
+        poiseuille_errors(&st, times[k] * 10.0, g, nu, &e[k], &e_steady, &vr);
+        v_rms = vr > v_rms ? vr : v_rms;
+        for (size_t i = 0; csv && i < st.n; ++i)
+            if (fluid(&st, i) && st.pos[2 * i] < d)
+                fprintf(csv, "%g,%g,%g,%g\n", times[k], st.pos[2 * i + 1], st.vel[2 * i],
+                        poiseuille_u(st.pos[2 * i + 1], times[k] * 10.0, g, nu));
+        if (vtk) mrisph_vtk_series_write(vtk, s);
+    }
+    if (st.n) pictures(o, stem, &st, 1.0);
+    for (size_t j = k; j < 3; ++j) e[j] = NAN;
+    printf("  %-24s rel L2 %.2e %.2e %.2e (t = 0.05, 0.2, %.2g H^2/nu), steady %.2e, v_rms/U %.2e\n",
+           stem, e[0], e[1], e[2], t_end, e_steady, v_rms);
+    snprintf(json, sizeof json,
+             "\"times\": [0.05, 0.2, %g], \"velocity_rel_l2\": [%.4e, %.4e, %.4e], "
+             "\"steady_rel_l2\": %.4e, \"wall_normal_rms_over_u\": %.4e",
+             t_end, e[0], e[1], e[2], e_steady, v_rms);
+    if (failed) snprintf(json, sizeof json, "\"message\": \"stopped on a refused step\"");
+    entry(o, "poiseuille", r, json, now() - start, failed);
+    if (csv) fclose(csv);
+    mrisph_vtk_series_destroy(vtk);
+    mrisph_solver_destroy(s);
+    free_state(&st);
+}
+
+/* ---- still tank ------------------------------------------------------------------------ */
+
+static void tank(Options *o, const Run *r) {
+    const double h = 1.0, dc = 1.0 / (o->n ? o->n / 2 : 20);
+    double df = 0.5 * dc, d_top = r->uniform ? df : dc;
+    double t_end = (o->t_end > 0 ? o->t_end : 20.0) * sqrt(h / G), start = now();
+    char stem[64], json[1024];
+    snprintf(stem, sizeof stem, "tank_%s", r->name);
+    MrisphParticles *p = NULL;
+    if (check(mrisph_particles_create(&p), "particles_create")) return;
+    add_fluid(p, 2 * h, 0.0, 0.5 * h, df), add_fluid(p, 2 * h, 0.5 * h, h, d_top);
+    mrisph_particles_add_tank_walls(p, 0.0, 0.0, 2 * h, 1.5 * h, df, wall_layers(d_top, df));
+    MrisphSolver *s = make_solver(p, o, r->mode, 1e-6, 0.0, -G);
+    mrisph_particles_destroy(p);
+    if (!s) return;
+    State st = {0};
+    MrisphVtkSeries *vtk = series_for(o, stem);
+    int failed = hydrostatic(s, &st, h, 0.0, 1.0);
+    double hs0 = 0;
+    for (int pass = 0; pass < 2 && !failed; ++pass) {
+        if (pass == 1) failed = run_to(s, t_end, 0.1 * sqrt(df / G), stem);
+        if (failed || read_state(s, &st)) break;
+        if (vtk) mrisph_vtk_series_write(vtk, s);
+        double hs = 0, e2 = 0, e2n = 0, r2 = 0, umax = 0;
+        size_t ns = 0, outside = 0;
+        for (size_t i = 0; i < st.n; ++i)
+            if (fluid(&st, i) && st.surf[i]) hs += st.pos[2 * i + 1], ns++;
+        hs /= ns ? (double)ns : 1.0;
+        for (size_t i = 0; i < st.n; ++i) {
+            if (!fluid(&st, i)) continue;
+            double w = st.d[i] * st.d[i], y = st.pos[2 * i + 1], x = st.pos[2 * i];
+            double ref = RHO * G * (hs - y), nominal = RHO * G * (h - y);
+            e2 += w * (st.p[i] - ref) * (st.p[i] - ref), e2n += w * (st.p[i] - nominal) * (st.p[i] - nominal);
+            r2 += w * nominal * nominal;
+            double sp = hypot(st.vel[2 * i], st.vel[2 * i + 1]);
+            umax = sp > umax ? sp : umax;
+            if (x < 0 || x > 2 * h || y < 0) outside++;
+        }
+        if (pass == 0) {
+            hs0 = hs;
+            continue;
+        }
+        pictures(o, stem, &st, RHO * G * h);
+        printf("  %-24s p rel L2 %.2e (surface), %.2e (nominal H); |u|max/sqrt(gH) %.2e; surface "
+               "%.5f m (drift %.2e); %zu flagged, %zu outside\n",
+               stem, sqrt(e2 / r2), sqrt(e2n / r2), umax / sqrt(G * h), hs, (hs - hs0) / hs0, ns, outside);
+        snprintf(json, sizeof json,
+                 "\"pressure_rel_l2\": %.4e, \"pressure_rel_l2_nominal\": %.4e, "
+                 "\"max_speed_over_sqrt_gh\": %.4e, \"surface_height\": %.6f, \"surface_drift\": %.4e, "
+                 "\"flagged\": %zu, \"outside\": %zu",
+                 sqrt(e2 / r2), sqrt(e2n / r2), umax / sqrt(G * h), hs, (hs - hs0) / hs0, ns, outside);
+    }
+    if (failed) snprintf(json, sizeof json, "\"message\": \"stopped\"");
+    entry(o, "tank", r, json, now() - start, failed);
+    mrisph_vtk_series_destroy(vtk);
+    mrisph_solver_destroy(s);
+    free_state(&st);
+}
+
+/* ---- standing wave --------------------------------------------------------------------- */
+
+static void wave(Options *o, const Run *r) {
+    const double l = 1.0, h = 0.5, a = 0.02, df = 1.0 / (o->n ? o->n : 80);
+    double dc = r->uniform ? df : 2 * df, start = now();
+    double omega = sqrt(G * (PI / l) * tanh(PI * h / l)), period = 2 * PI / omega;
+    double t_end = (o->t_end > 0 ? o->t_end : 4.0) * period, dt = 0.05 * sqrt(df / G);
+    char stem[64], json[1024];
+    snprintf(stem, sizeof stem, "wave_%s", r->name);
+    MrisphParticles *p = NULL;
+    if (check(mrisph_particles_create(&p), "particles_create")) return;
+    /* The columns are stretched to the initial surface through the solver's positions. */
+    add_fluid(p, l, 0.0, h - l / 8, dc), add_fluid(p, l, h - l / 8, h, df);
+    mrisph_particles_add_tank_walls(p, 0.0, 0.0, l, h + 0.3 * l, df, wall_layers(dc, df));
+    MrisphSolver *s = make_solver(p, o, r->mode, 1e-6, 0.0, -G);
+    mrisph_particles_destroy(p);
+    if (!s) return;
+    State st = {0};
+    int failed = read_state(s, &st);
+    for (size_t i = 0; !failed && i < st.n; ++i)
+        if (fluid(&st, i)) st.pos[2 * i + 1] *= (h + a * cos(PI * st.pos[2 * i] / l)) / h;
+    failed = failed || check(mrisph_solver_set_field(s, MRISPH_FIELD_POSITION, st.pos, 2 * st.n), "positions") ||
+             hydrostatic(s, &st, h, a, l);
+    FILE *csv = curve_file(o, stem, "t,eta,eta_linear");
+    MrisphVtkSeries *vtk = series_for(o, stem);
+    size_t cap = (size_t)(t_end / dt) + 8, m = 0, next_vtk = 0;
+    double *ts = malloc(cap * sizeof(double)), *eta = malloc(cap * sizeof(double)), t = 0;
+    while (!failed && ts && eta && m < cap) {
+        if (read_state(s, &st)) break;
+        double sum = 0;
+        size_t k = 0;
+        for (size_t i = 0; i < st.n; ++i)
+            if (fluid(&st, i) && st.surf[i] && st.pos[2 * i] < 1.5 * df) sum += st.pos[2 * i + 1], k++;
+        ts[m] = t, eta[m] = k ? sum / (double)k - h : NAN;
+        if (csv) fprintf(csv, "%g,%g,%g\n", t, eta[m], a * cos(omega * t));
+        m++;
+        if (vtk && t >= next_vtk * 0.05 * period) mrisph_vtk_series_write(vtk, s), next_vtk++;
+        if (t >= t_end - 1e-12) break;
+        if (mrisph_solver_step(s, dt)) {
+            printf("  %s stopped at t = %.4g: %s\n", stem, t, mrisph_last_error_message());
+            failed = 1;
+        }
+        mrisph_solver_time(s, &t);
+    }
+    /* Down-crossings of the mean give the periods; half the range within each, the amplitude. */
+    double mean = 0, cross[16], amp[16];
+    size_t nc = 0, valid = 0;
+    for (size_t i = 0; i < m; ++i)
+        if (isfinite(eta[i])) mean += eta[i], valid++;
+    mean /= valid ? (double)valid : 1.0;
+    for (size_t i = 1; i < m && nc < 16; ++i) {
+        double x0 = eta[i - 1] - mean, x1 = eta[i] - mean;
+        if (x0 > 0 && x1 <= 0) cross[nc++] = ts[i - 1] + (ts[i] - ts[i - 1]) * x0 / (x0 - x1);
+    }
+    char periods[256] = "", amps[256] = "";
+    for (size_t c = 0; c + 1 < nc; ++c) {
+        double lo = 1e30, hi = -1e30;
+        for (size_t i = 0; i < m; ++i)
+            if (ts[i] >= cross[c] && ts[i] < cross[c + 1] && isfinite(eta[i]))
+                lo = eta[i] < lo ? eta[i] : lo, hi = eta[i] > hi ? eta[i] : hi;
+        amp[c] = 0.5 * (hi - lo);
+        snprintf(periods + strlen(periods), sizeof periods - strlen(periods), "%s%.5f", c ? ", " : "",
+                 (cross[c + 1] - cross[c]) / period);
+        snprintf(amps + strlen(amps), sizeof amps - strlen(amps), "%s%.5f", c ? ", " : "", amp[c] / a);
+    }
+    double ratio = nc >= 4 ? amp[2] / amp[0] : NAN;
+    if (st.n) pictures(o, stem, &st, RHO * G * (h + a));
+    printf("  %-24s periods / linear [%s], amplitudes / A [%s], third / first %.3f\n", stem,
+           periods, amps, ratio);
+    snprintf(json, sizeof json,
+             "\"linear_period\": %.6f, \"period_ratios\": [%s], \"amplitude_over_a\": [%s], "
+             "\"third_over_first\": %.4f",
+             period, periods, amps, isfinite(ratio) ? ratio : -1.0);
+    entry(o, "wave", r, json, now() - start, failed);
+    if (csv) fclose(csv);
+    free(ts), free(eta);
+    mrisph_vtk_series_destroy(vtk);
+    mrisph_solver_destroy(s);
+    free_state(&st);
+}
+
+/* ---- dam break ------------------------------------------------------------------------- */
+
+static const double KO[9][2] = {{0, 1.0},       {0.381, 1.111}, {0.769, 1.252},
+                                {1.153, 1.505}, {1.537, 1.892}, {1.935, 2.241},
+                                {2.323, 2.615}, {2.719, 3.003}, {3.096, 3.624}};
+static const double MM[5][2] = {{0.832, 1.217}, {1.219, 1.474}, {1.997, 2.292},
+                                {2.547, 2.995}, {3.345, 4.134}};
+
+/* The front of the fluid connected to the column along the floor (gaps > 2 d end it). */
+static double front(const State *st) {
+    double x = 0;
+    for (int grown = 1; grown;) {
+        grown = 0;
+        for (size_t i = 0; i < st->n; ++i) {
+            double xi = st->pos[2 * i], d = st->d[i];
+            if (fluid(st, i) && st->pos[2 * i + 1] < 2 * d && xi - 0.5 * d <= x + 1.5 * d && xi + 0.5 * d > x)
+                x = xi + 0.5 * d, grown = 1;
+        }
+    }
+    return x;
+}
+
+static void dam(Options *o, const Run *r) {
+    const double a = 1.0, dc = 1.0 / (o->n ? o->n / 2 : 20);
+    double df = 0.5 * dc, d_top = r->uniform ? df : dc, unit = sqrt(a / (2 * G));
+    double t_end = (o->t_end > 0 ? o->t_end : 8.0), start = now();
+    char stem[64], json[2048];
+    snprintf(stem, sizeof stem, "dam_%s", r->name);
+    MrisphParticles *p = NULL;
+    if (check(mrisph_particles_create(&p), "particles_create")) return;
+    add_fluid(p, a, 0.0, 0.5 * a, df), add_fluid(p, a, 0.5 * a, 2 * a, d_top);
+    mrisph_particles_add_tank_walls(p, 0.0, 0.0, 4 * a, 3 * a, df, wall_layers(d_top, df));
+    MrisphSolver *s = make_solver(p, o, r->mode, 1e-6, 0.0, -G);
+    mrisph_particles_destroy(p);
+    if (!s) return;
+    State st = {0};
+    int failed = hydrostatic(s, &st, 2 * a, 0.0, 1.0);
+    FILE *csv = curve_file(o, stem, "T,Z_over_a,p_probe_over_rho_g_a");
+    MrisphVtkSeries *vtk = series_for(o, stem);
+    double t = 0, next = 0, worst_ko = 0, worst_mm = 0, last_z = 1, last_t = 0, p_peak = 0;
+    size_t ko = 1, mm = 0, steps = 0;
+    while (!failed && t / unit < t_end) {
+        double dt = 0;
+        if (check(mrisph_solver_suggest_dt(s, 0.2, &dt), "suggest_dt")) break;
+        if (mrisph_solver_step(s, dt)) {
+            printf("  %s stopped at T = %.3f: %s\n", stem, t / unit, mrisph_last_error_message());
+            failed = 1;
+            break;
+        }
+        steps++;
+        mrisph_solver_time(s, &t);
+        if (read_state(s, &st)) break;
+        double z = front(&st) / a, T = t / unit, probe = 0;
+        size_t k = 0;
+        for (size_t i = 0; i < st.n; ++i)
+            if (fluid(&st, i) && hypot(st.pos[2 * i] - 4 * a, st.pos[2 * i + 1] - 0.2 * a) < 1.5 * st.d[i] + 0.5 * df)
+                probe += st.p[i], k++;
+        probe = k ? probe / (double)k / (RHO * G * a) : 0;
+        p_peak = probe > p_peak ? probe : p_peak;
+        /* Signed relative differences at the experiments' times within 0.5 <= T <= 3. */
+        for (; ko < 9 && KO[ko][0] <= T; ++ko) {
+            double zi = last_z + (z - last_z) * (KO[ko][0] - last_t) / (T - last_t), rel = zi / KO[ko][1] - 1;
+            if (KO[ko][0] >= 0.5 && KO[ko][0] <= 3 && fabs(rel) > fabs(worst_ko)) worst_ko = rel;
+        }
+        for (; mm < 5 && MM[mm][0] <= T; ++mm) {
+            double zi = last_z + (z - last_z) * (MM[mm][0] - last_t) / (T - last_t), rel = zi / MM[mm][1] - 1;
+            if (MM[mm][0] >= 0.5 && MM[mm][0] <= 3 && fabs(rel) > fabs(worst_mm)) worst_mm = rel;
+        }
+        last_z = z, last_t = T;
+        if (csv) fprintf(csv, "%.5f,%.5f,%.5f\n", T, z, probe);
+        if (T >= next) {
+            if (vtk) mrisph_vtk_series_write(vtk, s);
+            next += 0.25;
+        }
+    }
+    if (st.n) pictures(o, stem, &st, 2 * RHO * G * a);
+    printf("  %-24s reached T = %.3f in %zu steps; worst front difference (0.5 <= T <= 3): %+.1f %% "
+           "against Koshizuka-Oka, %+.1f %% against Martin-Moyce; probe peak %.2f rho g a\n",
+           stem, t / unit, steps, 100 * worst_ko, 100 * worst_mm, p_peak);
+    snprintf(json, sizeof json,
+             "\"reached_T\": %.4f, \"steps\": %zu, \"worst_front_vs_koshizuka_oka\": %.4f, "
+             "\"worst_front_vs_martin_moyce\": %.4f, \"probe_peak_over_rho_g_a\": %.4f",
+             t / unit, steps, worst_ko, worst_mm, p_peak);
+    entry(o, "dam", r, json, now() - start, failed);
+    if (csv) fclose(csv);
+    mrisph_vtk_series_destroy(vtk);
+    mrisph_solver_destroy(s);
+    free_state(&st);
+}
+
+/* Whether a run is in the comma-separated list: all, uniform, mr (every MR run) or names. */
+static int selected(const char *list, const Run *r) {
+    char buf[256];
+    snprintf(buf, sizeof buf, "%s", list);
+    for (char *tok = strtok(buf, ","); tok; tok = strtok(NULL, ",")) {
+        if (!strcmp(tok, "all") || !strcmp(tok, r->name)) return 1;
+        if (!strcmp(tok, "mr") && !r->uniform) return 1;
+    }
+    return 0;
+}
+
+int main(int argc, char **argv) {
+    Options o = {"output/wall_cases", 2, 0.0, 0, NULL, 1, 0};
+    const char *which = "all", *runs = "all";
+    for (int i = 1; i < argc; ++i) {
+        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!strcmp(argv[i], "--case") && v) which = v, ++i;
+        else if (!strcmp(argv[i], "--runs") && v) runs = v, ++i;
+        else if (!strcmp(argv[i], "--n") && v) o.n = atoi(v), ++i;
+        else if (!strcmp(argv[i], "--t-end") && v) o.t_end = atof(v), ++i;
+        else if (!strcmp(argv[i], "--threads") && v) o.threads = (size_t)atoi(v), ++i;
+        else if (!strcmp(argv[i], "--out") && v) o.out = v, ++i;
+        else {
+            fprintf(stderr, "wall_cases: unknown or incomplete option %s (see the file's header)\n", argv[i]);
+            return 2;
+        }
+    }
+    if (o.n < 0 || (o.n && o.n % 8) || o.threads < 1) {
+        fprintf(stderr, "wall_cases: --n must be a positive multiple of 8 and --threads >= 1\n");
+        return 2;
+    }
+    char path[512];
+    if (mkdir(o.out, 0777) && errno != EEXIST) {
+        fprintf(stderr, "wall_cases: cannot create %s: %s\n", o.out, strerror(errno));
+        return 2;
+    }
+    snprintf(path, sizeof path, "%s/summary.json", o.out);
+    o.summary = fopen(path, "w");
+    if (!o.summary) {
+        fprintf(stderr, "wall_cases: cannot write %s\n", path);
+        return 2;
+    }
+    fprintf(o.summary, "{\"runs\": [");
+    void (*cases[4])(Options *, const Run *) = {poiseuille, tank, wave, dam};
+    const char *names[4] = {"poiseuille", "tank", "wave", "dam"};
+    int any = 0;
+    for (int c = 0; c < 4; ++c) {
+        if (strcmp(which, "all") && strcmp(which, names[c])) continue;
+        any = 1;
+        printf("%s\n", names[c]);
+        for (int k = 0; k < 4; ++k) {
+            if (!selected(runs, &RUNS[k])) continue;
+            cases[c](&o, &RUNS[k]);
+            fflush(stdout);
+        }
+    }
+    fprintf(o.summary, "\n]}\n");
+    fclose(o.summary);
+    if (!any) {
+        fprintf(stderr, "wall_cases: unknown case %s\n", which);
+        return 2;
+    }
+    return o.failures ? 1 : 0;
+}

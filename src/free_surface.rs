@@ -1,0 +1,166 @@
+//! Free surfaces (docs/method.md, "Walls and free surfaces"): which fluid particles lie on a
+//! free surface.
+//!
+//! Two tests, as in Marrone et al. (2010) and DualSPHysics:
+//! - the divergence of position, div r_i = -sum_j V_j (r_i - r_j) . grad_i W(r_ij, h_i)
+//!   = sum_j V_j |dW/dr (r_ij, h_i)| r_ij over every neighbour (fluid and wall), is 2 where the
+//!   kernel support is full and about 1 on a flat free surface; a fluid particle below a
+//!   threshold (default 1.75) is a candidate;
+//! - a candidate is on the surface when the place T one smoothing length out along its normal
+//!   n_i = -grad C_i / |grad C_i| (C the kernel sum of every neighbour) has no neighbour within
+//!   0.6 h_i of it ("the umbrella is empty": an interior candidate's neighbours further in the
+//!   fluid lie about 0.3 h from T, a surface particle's neighbours along the surface about
+//!   1.3 h). The second test catches the particles where a free
+//!   surface meets a wall: the wall above the waterline fills part of their support, so their
+//!   div r is about 1.5, yet the space along their normal is empty.
+//!
+//! Each particle's own smoothing length h_i is used, so that the test does not depend on the MR
+//! mode and stays near 2 at resolution interfaces inside the fluid; walls fill the support, so a
+//! fluid particle next to a wall is not taken for a surface particle.
+
+use rayon::prelude::*;
+
+use crate::kernel::{dw_dr, dw_dr_over_r};
+use crate::mr::Smoothing;
+use crate::neighbours::PairVisitor;
+use crate::particles::ParticleSet;
+
+/// div r of every particle over the pairs `pairs` visits (a rule whose cut-off covers 2 h_i,
+/// such as h_large), into `out`.
+pub fn position_divergence(
+    particles: &ParticleSet,
+    smoothing: &Smoothing,
+    pairs: &impl PairVisitor,
+    out: &mut [f64],
+) {
+    let (d, h) = (particles.spacing(), smoothing.h());
+    out.par_iter_mut().enumerate().for_each(|(i, div)| {
+        let mut sum = 0.0;
+        pairs.visit(i, |nb| {
+            sum -= d[nb.j] * d[nb.j] * dw_dr(nb.r, h[i]) * nb.r;
+        });
+        *div = sum;
+    });
+}
+
+/// The umbrella's radius in units of h (module documentation).
+const UMBRELLA: f64 = 0.6;
+
+/// Below this div r (half its value in a full support) a particle is on a surface without the
+/// umbrella test: a sparse neighbourhood (a splash, a thin sheet) can place one neighbour near
+/// T while the rest of the support is empty.
+pub(crate) const SPARSE_DIVERGENCE: f64 = 1.0;
+
+/// Flags the fluid particles whose div r (in `divergence`) is below `threshold` and whose
+/// umbrella is empty (module documentation); wall particles are never flagged.
+pub fn flag_surface(
+    particles: &ParticleSet,
+    smoothing: &Smoothing,
+    pairs: &impl PairVisitor,
+    divergence: &[f64],
+    threshold: f64,
+    flags: &mut Vec<bool>,
+) {
+    let (d, h) = (particles.spacing(), smoothing.h());
+    flags.clear();
+    flags.resize(particles.len(), false);
+    flags.par_iter_mut().enumerate().for_each(|(i, flag)| {
+        if !(particles.is_fluid(i) && divergence[i] < threshold) {
+            return;
+        }
+        if divergence[i] < SPARSE_DIVERGENCE {
+            *flag = true;
+            return;
+        }
+        // -grad C_i = sum_j V_j (dW/dr / r) x_ij points out of the fluid.
+        let mut n = [0.0; 2];
+        pairs.visit(i, |nb| {
+            let f = d[nb.j] * d[nb.j] * dw_dr_over_r(nb.r, h[i]);
+            n[0] += f * nb.dx;
+            n[1] += f * nb.dy;
+        });
+        let len = n[0].hypot(n[1]);
+        if len.is_nan() || len <= 0.0 {
+            // Nothing around at all: an isolated particle is on a surface.
+            *flag = true;
+            return;
+        }
+        let t = [h[i] * n[0] / len, h[i] * n[1] / len];
+        let mut covered = false;
+        pairs.visit(i, |nb| {
+            covered |= (nb.dx - t[0]).hypot(nb.dy - t[1]) < UMBRELLA * h[i];
+        });
+        *flag = !covered;
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::layout::{block, tank_walls};
+    use crate::mr::SmoothingRule;
+    use crate::neighbours::{CellGrid, GridPairs};
+    use crate::particles::ParticleKind;
+
+    fn flags_of(p: &ParticleSet) -> (Vec<bool>, Vec<f64>) {
+        let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+        let mut grid = CellGrid::new();
+        grid.rebuild(p, &s, SmoothingRule::Large).unwrap();
+        let pairs = GridPairs {
+            grid: &grid,
+            particles: p,
+            smoothing: &s,
+            rule: SmoothingRule::Large,
+        };
+        let mut div = vec![0.0; p.len()];
+        position_divergence(p, &s, &pairs, &mut div);
+        let mut flags = Vec::new();
+        flag_surface(p, &s, &pairs, &div, 1.75, &mut flags);
+        (flags, div)
+    }
+
+    /// Still water in a tank, two resolutions (fine bottom half): exactly the top row of fluid
+    /// is on the free surface; nothing next to the walls or at the resolution interface is.
+    #[test]
+    fn the_top_row_of_a_tank_is_the_free_surface() {
+        let mut p = ParticleSet::new();
+        let (fine, coarse) = (0.025, 0.05);
+        let (pos, sp) = block([0.0, 0.0], [2.0, 0.5], fine).unwrap();
+        p.add(&pos, &sp).unwrap();
+        let (pos, sp) = block([0.0, 0.5], [2.0, 1.0], coarse).unwrap();
+        p.add(&pos, &sp).unwrap();
+        let (pos, sp) = tank_walls([0.0, 0.0], [2.0, 1.2], fine, 6).unwrap();
+        p.add_kind(ParticleKind::Wall, &pos, &sp).unwrap();
+        let (flags, div) = flags_of(&p);
+        for i in (0..p.len()).filter(|&i| p.is_fluid(i)) {
+            let top = p.y()[i] > 1.0 - coarse;
+            assert_eq!(
+                flags[i],
+                top,
+                "particle {i} at y = {} div r {}",
+                p.y()[i],
+                div[i]
+            );
+        }
+        let interior_min = (0..p.len())
+            .filter(|&i| p.is_fluid(i) && p.y()[i] < 1.0 - coarse)
+            .map(|i| div[i])
+            .fold(f64::INFINITY, f64::min);
+        println!("smallest div r below the top row: {interior_min:.3}");
+    }
+
+    /// A square blob of fluid with no wall: its outer ring is flagged, its inside is not.
+    #[test]
+    fn the_outer_ring_of_a_blob_is_the_free_surface() {
+        let mut p = ParticleSet::new();
+        let d = 0.1;
+        let (pos, sp) = block([0.0, 0.0], [1.0, 1.0], d).unwrap();
+        p.add(&pos, &sp).unwrap();
+        let (flags, _) = flags_of(&p);
+        for (i, &flag) in flags.iter().enumerate() {
+            let (x, y) = (p.x()[i], p.y()[i]);
+            let ring = x < d || y < d || x > 1.0 - d || y > 1.0 - d;
+            assert_eq!(flag, ring, "({x}, {y})");
+        }
+    }
+}

@@ -1,0 +1,598 @@
+//! Solid walls (docs/method.md, "Walls and free surfaces"): the geometry of the wall particles
+//! (which of them lie on a wall surface, and the surface's outward normal there), the checks a
+//! set with walls must pass before a solver accepts it, the pressure extrapolation that imposes
+//! the Neumann condition on the pressure, and the no-slip points of the viscous term.
+//!
+//! Wall particles fill the kernel support beyond the wall surface, several layers deep, so that
+//! the fluid's high-order moment matrices stay full and well conditioned. Their pressure is
+//! extrapolated from the fluid with the body force (Adami, Hu and Adams 2012),
+//! p_w = sum_f W_wf [p_f + rho0 (g - a_w) . (r_w - r_f)] / sum_f W_wf, which is exact for a
+//! hydrostatic pressure; the PPE carries it as one row per wall particle. The viscous term sees
+//! the wall through the points where the wall surface lies (half a spacing out from the surface
+//! layer's particles) with the wall's velocity there: a one-sided fit, exact for quadratic
+//! velocities that satisfy no-slip.
+
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::kernel::{dw_dr_over_r, w};
+use crate::mr::{Smoothing, SmoothingRule};
+use crate::neighbours::{CellGrid, GridPairs, Neighbour, PairVisitor};
+use crate::particles::{ParticleKind, ParticleSet};
+
+/// The geometry of a set's wall particles, computed once (walls translate rigidly, so it does
+/// not change).
+#[derive(Debug, Clone, Default)]
+pub struct WallGeometry {
+    /// Unit normal of the wall surface, pointing out of the wall, at each surface-layer wall
+    /// particle (zero elsewhere).
+    normal: Vec<[f64; 2]>,
+    /// Whether each particle is a wall particle on a wall surface (its neighbour one spacing out
+    /// along the normal is not a wall particle).
+    surface: Vec<bool>,
+    /// The normal of the nearest surface-layer particle, at every wall particle.
+    facing: Vec<[f64; 2]>,
+}
+
+/// The cell grid of the largest smoothing length over `particles`.
+fn large_grid(particles: &ParticleSet, smoothing: &Smoothing) -> Result<CellGrid> {
+    let mut grid = CellGrid::new();
+    grid.rebuild(particles, smoothing, SmoothingRule::Large)?;
+    Ok(grid)
+}
+
+/// The pairs within 2 h_large on `grid`.
+fn large_pairs<'a>(
+    grid: &'a CellGrid,
+    particles: &'a ParticleSet,
+    smoothing: &'a Smoothing,
+) -> GridPairs<'a> {
+    GridPairs {
+        grid,
+        particles,
+        smoothing,
+        rule: SmoothingRule::Large,
+    }
+}
+
+impl WallGeometry {
+    /// The geometry of `particles`' walls (empty when there is none).
+    pub fn new(particles: &ParticleSet, smoothing: &Smoothing) -> Result<Self> {
+        let n = particles.len();
+        if particles.wall_count() == 0 {
+            return Ok(Self {
+                normal: vec![[0.0; 2]; n],
+                surface: vec![false; n],
+                facing: vec![[0.0; 2]; n],
+            });
+        }
+        let grid = large_grid(particles, smoothing)?;
+        let pairs = large_pairs(&grid, particles, smoothing);
+        let spacing = particles.spacing();
+        let h = smoothing.h();
+        let mut normal = vec![[0.0; 2]; n];
+        let mut surface = vec![false; n];
+        normal
+            .par_iter_mut()
+            .zip(surface.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (normal, surface))| {
+                if particles.is_fluid(i) {
+                    return;
+                }
+                // Minus the wall's own concentration gradient: it points out of the wall.
+                let mut g = [0.0; 2];
+                pairs.visit(i, |nb| {
+                    if !particles.is_fluid(nb.j) {
+                        let f = spacing[nb.j] * spacing[nb.j] * dw_dr_over_r(nb.r, h[i]);
+                        g[0] += f * nb.dx;
+                        g[1] += f * nb.dy;
+                    }
+                });
+                let len = g[0].hypot(g[1]);
+                if len.is_nan() || len <= 1e-9 / h[i] {
+                    return;
+                }
+                let nrm = [g[0] / len, g[1] / len];
+                // On the surface when the place one spacing out along the normal is free of wall.
+                let q = [nrm[0] * spacing[i], nrm[1] * spacing[i]];
+                let mut covered = false;
+                pairs.visit(i, |nb| {
+                    if !particles.is_fluid(nb.j)
+                        && (nb.dx - q[0]).hypot(nb.dy - q[1]) < 0.5 * spacing[i]
+                    {
+                        covered = true;
+                    }
+                });
+                if !covered {
+                    *normal = nrm;
+                    *surface = true;
+                }
+            });
+        // Deeper layers take the normal of the nearest surface-layer particle (the direction in
+        // which the wall faces the fluid there).
+        let facing: Vec<[f64; 2]> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                if particles.is_fluid(i) || surface[i] {
+                    return normal[i];
+                }
+                let mut best = (f64::INFINITY, [0.0; 2]);
+                pairs.visit(i, |nb| {
+                    if surface[nb.j] && nb.r < best.0 {
+                        best = (nb.r, normal[nb.j]);
+                    }
+                });
+                best.1
+            })
+            .collect();
+        Ok(Self {
+            normal,
+            surface,
+            facing,
+        })
+    }
+
+    /// The unit normal of the wall surface nearest to wall particle i, pointing out of the wall
+    /// (zero for fluid particles and for wall particles with no surface in reach).
+    #[inline]
+    pub fn facing(&self, i: usize) -> [f64; 2] {
+        self.facing[i]
+    }
+
+    /// Whether particle i is a wall particle on a wall surface.
+    #[inline]
+    pub fn on_surface(&self, i: usize) -> bool {
+        self.surface[i]
+    }
+
+    /// The outward unit normal at a surface-layer wall particle (zero elsewhere).
+    #[inline]
+    pub fn normal(&self, i: usize) -> [f64; 2] {
+        self.normal[i]
+    }
+
+    /// Checks a set with walls before a solver accepts it: at least one fluid particle; no
+    /// fluid particle closer than half the mean spacing to a wall particle; every wall deep
+    /// enough for the widest kernel support in use (2 h_large); no wall facing along a periodic
+    /// axis. Each failure names the particles or the place.
+    pub fn validate(&self, particles: &ParticleSet, smoothing: &Smoothing) -> Result<()> {
+        if particles.fluid_count() == 0 {
+            return Err(Error::InvalidArgument(format!(
+                "the set has {} wall particles and no fluid particle: a solver needs fluid",
+                particles.wall_count()
+            )));
+        }
+        if particles.wall_count() == 0 {
+            return Ok(());
+        }
+        let grid = large_grid(particles, smoothing)?;
+        let pairs = large_pairs(&grid, particles, smoothing);
+        self.check_overlap(particles, &pairs)?;
+        self.check_periodic_axes(particles)?;
+        self.check_thickness(particles, smoothing, &pairs)
+    }
+
+    fn check_overlap(&self, particles: &ParticleSet, pairs: &GridPairs<'_>) -> Result<()> {
+        let d = particles.spacing();
+        for i in (0..particles.len()).filter(|&i| particles.is_fluid(i)) {
+            let mut hit = None;
+            pairs.visit(i, |nb| {
+                let limit = 0.25 * (d[i] + d[nb.j]);
+                if hit.is_none() && !particles.is_fluid(nb.j) && nb.r < limit {
+                    hit = Some((nb.j, nb.r, limit));
+                }
+            });
+            if let Some((j, r, limit)) = hit {
+                let ([xi, yi], [xj, yj]) = (particles.wrapped(i), particles.wrapped(j));
+                return Err(Error::InvalidArgument(format!(
+                    "fluid particle {i} at ({xi}, {yi}) and wall particle {j} at ({xj}, {yj}) \
+                     are {r:.3e} apart, closer than half their mean spacing ({limit:.3e}): \
+                     remove the fluid particles inside the wall"
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    fn check_periodic_axes(&self, particles: &ParticleSet) -> Result<()> {
+        let Some(b) = particles.periodic() else {
+            return Ok(());
+        };
+        for d in (0..2).filter(|&d| b.is_periodic(d)) {
+            if let Some(i) =
+                (0..particles.len()).find(|&i| self.surface[i] && self.normal[i][d].abs() > 0.5)
+            {
+                let [x, y] = particles.wrapped(i);
+                return Err(Error::InvalidArgument(format!(
+                    "the set is periodic along {}, but a wall closes that axis: wall particle \
+                     {i} at ({x}, {y}) faces along it (make the axis non-periodic or remove \
+                     the wall)",
+                    ["x", "y"][d]
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Every surface-layer wall particle must have wall behind it, along its normal, to a depth
+    /// of at least 2 h_large - d/2: the support of the first fluid particle out from it.
+    fn check_thickness(
+        &self,
+        particles: &ParticleSet,
+        smoothing: &Smoothing,
+        pairs: &GridPairs<'_>,
+    ) -> Result<()> {
+        let d = particles.spacing();
+        let needed_for = |i: usize| 2.0 * smoothing.h_large() - 0.5 * d[i];
+        let depths: Vec<(usize, f64)> = (0..particles.len())
+            .into_par_iter()
+            .filter(|&i| self.surface[i])
+            .map(|i| {
+                let nrm = self.normal[i];
+                // Depth of the wall below the surface point r_i + d_i/2 n, along -n, through
+                // the wall particles within half a spacing of that line.
+                let mut depth = d[i];
+                pairs.visit(i, |nb| {
+                    if particles.is_fluid(nb.j) {
+                        return;
+                    }
+                    let along = -(nb.dx * nrm[0] + nb.dy * nrm[1]);
+                    let across = (nb.dx * nrm[1] - nb.dy * nrm[0]).abs();
+                    if along > 0.0 && across < 0.5 * d[i].max(d[nb.j]) {
+                        depth = depth.max(0.5 * d[i] + along + 0.5 * d[nb.j]);
+                    }
+                });
+                (i, depth)
+            })
+            .collect();
+        if let Some(&(i, depth)) = depths
+            .iter()
+            .find(|&&(i, depth)| depth < needed_for(i) * (1.0 - 1e-9))
+        {
+            let [x, y] = particles.wrapped(i);
+            let layers = (needed_for(i) / d[i]).ceil();
+            return Err(Error::InvalidArgument(format!(
+                "the wall at ({x}, {y}) (wall particle {i}) is {depth:.4} deep where the widest \
+                 kernel support needs {:.4} (2 h_large - d/2 with h_large = {:.4}): use at least \
+                 {layers} layers of spacing {}",
+                needed_for(i),
+                smoothing.h_large(),
+                d[i]
+            )));
+        }
+        Ok(())
+    }
+
+    /// The place where the wall surface lies next to a surface-layer wall particle: half its
+    /// spacing out along its normal.
+    #[inline]
+    pub fn surface_point(&self, particles: &ParticleSet, i: usize) -> [f64; 2] {
+        let (n, h) = (self.normal[i], 0.5 * particles.spacing()[i]);
+        [particles.x()[i] + h * n[0], particles.y()[i] + h * n[1]]
+    }
+}
+
+/// The pairs of the viscous fit: fluid neighbours as they are, surface-layer wall neighbours
+/// moved to their surface points (where the wall's velocity is the no-slip value), other wall
+/// particles left out.
+pub struct ViscousPairs<'a, V> {
+    /// The pairs of the viscous rule at the current positions.
+    pub pairs: &'a V,
+    /// The particles.
+    pub particles: &'a ParticleSet,
+    /// The wall geometry.
+    pub walls: &'a WallGeometry,
+}
+
+impl<V: PairVisitor> PairVisitor for ViscousPairs<'_, V> {
+    #[inline]
+    fn visit<G: FnMut(Neighbour)>(&self, i: usize, mut f: G) {
+        let p = self.particles;
+        self.pairs.visit(i, |nb| {
+            if p.is_fluid(nb.j) {
+                f(nb);
+            } else if self.walls.on_surface(nb.j) {
+                let n = self.walls.normal(nb.j);
+                let half = 0.5 * p.spacing()[nb.j];
+                let (dx, dy) = (nb.dx + half * n[0], nb.dy + half * n[1]);
+                f(Neighbour {
+                    j: nb.j,
+                    dx,
+                    dy,
+                    r: dx.hypot(dy),
+                });
+            }
+        });
+    }
+}
+
+/// Extends the fluid's velocity into the walls for the operators that differentiate it (the PPE
+/// source, the velocity filter, the shifting correction): each wall particle keeps the normal
+/// component of its own entry (the wall's motion, which the fluid must not cross) and takes the
+/// tangential component of the fluid's velocity, averaged with the extrapolation weights of
+/// `rows`. A no-slip value there would put the tangential jump of a thin boundary layer into
+/// every derivative near the wall; the viscous term sees no-slip through [`ViscousPairs`].
+/// Wall particles with no fluid in reach keep their entries.
+pub fn extend_slip(rows: &WallRows, walls: &WallGeometry, [u, v]: [&mut [f64]; 2]) {
+    for i in 0..u.len() {
+        let (cols, weights) = rows.row(i);
+        if cols.is_empty() {
+            continue;
+        }
+        let n = walls.facing(i);
+        let (mut fu, mut fv) = (0.0, 0.0);
+        for (&j, a) in cols.iter().zip(weights) {
+            fu += a * u[j as usize];
+            fv += a * v[j as usize];
+        }
+        let own = u[i] * n[0] + v[i] * n[1];
+        let fluid = fu * n[0] + fv * n[1];
+        u[i] = fu + (own - fluid) * n[0];
+        v[i] = fv + (own - fluid) * n[1];
+    }
+}
+
+/// No penetration, kinematically: a fluid particle closer to a wall surface than `gap` times
+/// its spacing (half a spacing on a lattice) loses the part of its velocity with which it
+/// approaches the wall, (u - u_w) . n_w < 0, for each surface-layer wall particle w among its
+/// stencil neighbours whose half-spacing strip along the wall holds it (two in a corner), n_w
+/// out of the wall. The projection keeps fluid particles off the walls where the pressure is
+/// well resolved; this catches the thin layers near a free surface where it is not
+/// (docs/method.md, deviations). `[uw, vw]` holds the walls' velocities.
+pub fn stop_approach(
+    particles: &ParticleSet,
+    walls: &WallGeometry,
+    pairs: &impl PairVisitor,
+    gap: f64,
+    [uw, vw]: [&[f64]; 2],
+    [u, v]: [&mut Vec<f64>; 2],
+) {
+    let d = particles.spacing();
+    u.par_iter_mut()
+        .zip(v.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, (u, v))| {
+            if !particles.is_fluid(i) {
+                return;
+            }
+            // Every wall surface within reach (two of them in a corner), dry or wet.
+            pairs.visit(i, |nb| {
+                let w = nb.j;
+                if !walls.on_surface(w) {
+                    return;
+                }
+                let n = walls.normal(w);
+                // Only the wall particle facing i: i lies within its half-spacing strip.
+                let (dx, dy) = (-nb.dx, -nb.dy); // r_i - r_w
+                let along = (dx * n[1] - dy * n[0]).abs();
+                if along > 0.5 * d[w] {
+                    return;
+                }
+                let distance = dx * n[0] + dy * n[1] - 0.5 * d[w];
+                if distance >= gap * d[i] {
+                    return;
+                }
+                let un = (*u - uw[w]) * n[0] + (*v - vw[w]) * n[1];
+                if un < 0.0 {
+                    *u -= un * n[0];
+                    *v -= un * n[1];
+                }
+            });
+        });
+}
+
+/// The wall rows of the PPE: each wall particle's pressure as a linear function of the fluid
+/// pressures, p_w = sum_f alpha_wf p_f + beta_w, in blocks of consecutive particles.
+#[derive(Debug, Clone, Default)]
+pub struct WallRows {
+    /// Row offsets (one more than particles; fluid particles have empty rows).
+    pub offsets: Vec<usize>,
+    /// The fluid particle of each weight.
+    pub columns: Vec<u32>,
+    /// alpha_wf.
+    pub weights: Vec<f64>,
+    /// beta_w (zero for fluid particles).
+    pub beta: Vec<f64>,
+}
+
+impl WallRows {
+    /// The Adami extrapolation of every wall particle over the fluid pairs `pairs` visits (the
+    /// derivative rule at the current positions), with kernel W(r, h_wf) under `rule`:
+    /// alpha_wf = W_wf / sum_f W_wf and beta_w = sum_f alpha_wf rho0 (g - a_w) . (r_w - r_f).
+    /// A wall particle with no fluid in reach gets an empty row and beta 0.
+    #[allow(clippy::too_many_arguments)]
+    pub fn build(
+        &mut self,
+        particles: &ParticleSet,
+        smoothing: &Smoothing,
+        rule: SmoothingRule,
+        pairs: &impl PairVisitor,
+        rho0: f64,
+        gravity: [f64; 2],
+        wall_acceleration: &[[f64; 2]],
+    ) {
+        let n = particles.len();
+        self.offsets.clear();
+        self.offsets.push(0);
+        self.columns.clear();
+        self.weights.clear();
+        self.beta.clear();
+        self.beta.resize(n, 0.0);
+        for i in 0..n {
+            if particles.kind(i) == ParticleKind::Wall {
+                let start = self.weights.len();
+                let a = wall_acceleration.get(i).copied().unwrap_or([0.0; 2]);
+                let (gx, gy) = (gravity[0] - a[0], gravity[1] - a[1]);
+                let (mut sum, mut lift) = (0.0, 0.0);
+                pairs.visit(i, |nb| {
+                    if particles.is_fluid(nb.j) {
+                        let wij = w(nb.r, smoothing.pair(rule, i, nb.j));
+                        if wij > 0.0 {
+                            self.columns.push(nb.j as u32);
+                            self.weights.push(wij);
+                            // r_w - r_f = -x_wf.
+                            lift -= wij * (gx * nb.dx + gy * nb.dy);
+                            sum += wij;
+                        }
+                    }
+                });
+                if sum > 0.0 {
+                    self.weights[start..].iter_mut().for_each(|v| *v /= sum);
+                    self.beta[i] = rho0 * lift / sum;
+                }
+            }
+            self.offsets.push(self.weights.len());
+        }
+    }
+
+    /// Particle i's row: fluid columns and weights.
+    #[inline]
+    pub fn row(&self, i: usize) -> (&[u32], &[f64]) {
+        let (lo, hi) = (self.offsets[i], self.offsets[i + 1]);
+        (&self.columns[lo..hi], &self.weights[lo..hi])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::layout::{block, tank_walls};
+    use crate::particles::PeriodicBox;
+
+    /// The message with which `p`'s walls are refused.
+    fn validation_error(p: &ParticleSet) -> String {
+        let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+        WallGeometry::new(p, &s)
+            .unwrap()
+            .validate(p, &s)
+            .unwrap_err()
+            .to_string()
+    }
+
+    /// The walls of an open tank around a 1 x 0.5 block of fluid (spacing 0.05, 3 layers).
+    fn tank(layers: usize) -> ParticleSet {
+        let d = 0.05;
+        let mut p = ParticleSet::new();
+        let (pos, sp) = block([0.0, 0.0], [1.0, 0.5], d).unwrap();
+        p.add(&pos, &sp).unwrap();
+        let (pos, sp) = tank_walls([0.0, 0.0], [1.0, 0.6], d, layers).unwrap();
+        p.add_kind(ParticleKind::Wall, &pos, &sp).unwrap();
+        p
+    }
+
+    #[test]
+    fn surface_layer_and_normals_of_a_tank() {
+        let p = tank(3);
+        let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+        let g = WallGeometry::new(&p, &s).unwrap();
+        g.validate(&p, &s).unwrap();
+        let d = 0.05;
+        for i in 0..p.len() {
+            let (x, y) = (p.x()[i], p.y()[i]);
+            if p.is_fluid(i) {
+                assert!(!g.on_surface(i));
+                continue;
+            }
+            let inner_bottom = y > -d && x > 0.0 && x < 1.0;
+            let inner_left = x > -d && x < 0.0 && y > 0.0 && y < 0.6 - d;
+            let inner_right = x < 1.0 + d && x > 1.0 && y > 0.0 && y < 0.6 - d;
+            let corner = (x > -d && x < 0.0 || x > 1.0 && x < 1.0 + d) && y > -d && y < 0.0;
+            let n = g.normal(i);
+            // Away from the inner corners and the walls' top ends the normals are exact; within
+            // two spacings of a corner or an end the wall's shape tilts them (by up to 16
+            // degrees here).
+            let near_corner =
+                (x < 2.0 * d || x > 1.0 - 2.0 * d) && y < 2.0 * d || y > 0.6 - 2.0 * d;
+            let tolerance = if near_corner { 0.05 } else { 1e-6 };
+            if inner_bottom {
+                assert!(g.on_surface(i), "bottom ({x}, {y})");
+                assert!(n[1] > 1.0 - tolerance, "bottom normal {n:?} at ({x}, {y})");
+            } else if inner_left {
+                assert!(g.on_surface(i), "left ({x}, {y})");
+                assert!(n[0] > 1.0 - tolerance, "left normal {n:?} at ({x}, {y})");
+            } else if inner_right {
+                assert!(g.on_surface(i), "right ({x}, {y})");
+                assert!(n[0] < -1.0 + tolerance, "right normal {n:?} at ({x}, {y})");
+            } else if !corner && x > -2.0 * d && x < 1.0 + 2.0 * d && y > -2.0 * d && y < 0.6 - d {
+                // The second layer is not on a surface (the outer faces and the walls' top ends
+                // are, but no fluid reaches the outer faces).
+                assert!(!g.on_surface(i), "inner layer ({x}, {y}) flagged");
+            }
+        }
+    }
+
+    #[test]
+    fn bad_wall_sets_are_refused_with_the_place() {
+        let d = 0.05;
+        // Walls only.
+        let mut walls = ParticleSet::new();
+        let (pos, sp) = tank_walls([0.0, 0.0], [1.0, 0.6], d, 3).unwrap();
+        walls.add_kind(ParticleKind::Wall, &pos, &sp).unwrap();
+        let s = Smoothing::new(walls.spacing(), 1.3).unwrap();
+        let err = WallGeometry::new(&walls, &s)
+            .unwrap()
+            .validate(&walls, &s)
+            .unwrap_err();
+        assert!(err.to_string().contains("no fluid"), "{err}");
+        // Two layers are too thin for 2 h - d/2 = 2.1 d.
+        let p = tank(2);
+        let err = validation_error(&p);
+        assert!(
+            err.contains("deep") && err.contains("at least 3 layers"),
+            "{err}"
+        );
+        // A fluid particle inside the bottom wall.
+        let mut p = tank(3);
+        p.add(&[0.525, -0.03], &[d]).unwrap();
+        let err = validation_error(&p);
+        assert!(err.contains("closer than half"), "{err}");
+        // Periodic along x, which the side walls close.
+        let mut p = tank(3);
+        p.set_periodic(Some(
+            PeriodicBox::with_axes([true, false], [-0.15, 0.0], [1.15, 1.0]).unwrap(),
+        ));
+        let err = validation_error(&p);
+        assert!(err.contains("periodic along x"), "{err}");
+    }
+
+    /// The Adami extrapolation is exact for a hydrostatic pressure: p = rho g (H - y) at the
+    /// fluid gives the same law at every wall particle that has fluid in reach.
+    #[test]
+    fn wall_pressure_extrapolation_is_exact_for_hydrostatic_pressure() {
+        let p = tank(3);
+        let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+        let mut grid = CellGrid::new();
+        grid.rebuild(&p, &s, SmoothingRule::PairMean).unwrap();
+        let pairs = GridPairs {
+            grid: &grid,
+            particles: &p,
+            smoothing: &s,
+            rule: SmoothingRule::PairMean,
+        };
+        let (rho, g, h) = (1000.0, 9.81, 0.5);
+        let mut rows = WallRows::default();
+        rows.build(&p, &s, SmoothingRule::PairMean, &pairs, rho, [0.0, -g], &[]);
+        let exact = |y: f64| rho * g * (h - y);
+        let mut checked = 0;
+        for i in 0..p.len() {
+            let (cols, weights) = rows.row(i);
+            if p.is_fluid(i) || cols.is_empty() {
+                continue;
+            }
+            let pw: f64 = cols
+                .iter()
+                .zip(weights)
+                .map(|(&f, a)| a * exact(p.y()[f as usize]))
+                .sum::<f64>()
+                + rows.beta[i];
+            assert!(
+                (pw - exact(p.y()[i])).abs() < 1e-9 * rho * g,
+                "wall {i}: {pw} vs {}",
+                exact(p.y()[i])
+            );
+            checked += 1;
+        }
+        assert!(checked > 80, "{checked} wall rows checked");
+    }
+}

@@ -1,0 +1,275 @@
+//! Wall-bounded cases at a small size (docs/method.md, "Benchmarks 3 to 6"): channel flow
+//! against the series solution, the still tank, the standing wave's period, and the checks of
+//! wall layouts.
+
+use mrisph::cases::{dam_break, poiseuille, tank, wave, Layout, G};
+use mrisph::{MrMode, ParticleKind, ParticleSet, PeriodicBox, Solver};
+
+/// Runs `solver` with steps of `dt` up to time `t` (the last step shortened to land on it).
+fn run_to(solver: &mut Solver, t: f64, dt: f64) {
+    while solver.time() < t - 1e-12 {
+        let step = dt.min(t - solver.time());
+        solver
+            .step(step)
+            .unwrap_or_else(|e| panic!("t = {}: {e}", solver.time()));
+    }
+}
+
+/// Channel flow from rest (Re = 10, 16 fine spacings across): velocity rel L2 against the
+/// series solution at t = 0.1, 0.3 and 0.8 H^2/nu and against the steady profile at the end,
+/// in the fixed and hybrid modes on the multi-resolution layout and on the uniform one. The
+/// bounds are the benchmark's (2e-2 transient, 1e-2 steady, 1e-3 U_max wall-normal RMS). The
+/// variable mode does not hold on the multi-resolution channel (docs/walls.md).
+#[test]
+fn channel_flow_matches_the_series_solution() {
+    let n = 16;
+    for (layout, mode) in [
+        (Layout::MultiResolution, MrMode::Fixed),
+        (Layout::MultiResolution, MrMode::Hybrid),
+        (Layout::Uniform, MrMode::Hybrid),
+        (Layout::Uniform, MrMode::Variable),
+    ] {
+        let case = poiseuille::case(n, layout).unwrap();
+        let mut s = case.solver(mode, 2).unwrap();
+        let dt = 0.125 * case.d_fine * case.d_fine / poiseuille::VISCOSITY;
+        let scale = poiseuille::HEIGHT.powi(2) / poiseuille::VISCOSITY;
+        for t in [0.1, 0.3, 0.8] {
+            run_to(&mut s, t * scale, dt);
+            let time = s.time();
+            let (e, v) = poiseuille::errors(&s, |y| poiseuille::velocity(y, time));
+            assert!(
+                e <= 2e-2,
+                "{layout:?} {mode:?} t = {t} H^2/nu: rel L2 {e:.3e}"
+            );
+            assert!(
+                v <= 1e-3,
+                "{layout:?} {mode:?}: wall-normal RMS {v:.3e} U_max"
+            );
+        }
+        let (e, _) = poiseuille::errors(&s, poiseuille::steady);
+        assert!(e <= 1e-2, "{layout:?} {mode:?} steady: rel L2 {e:.3e}");
+    }
+}
+
+/// Still water (10 spacings over the depth, the fine bottom half in the MR layout) stays at
+/// rest to t = 20 sqrt(H/g): hydrostatic pressure below the flagged surface within 1e-2, speeds
+/// below 1e-3 sqrt(gH), the surface height within 0.5 % of the start, the flags on the top
+/// layer only, no particle in a wall.
+#[test]
+fn still_tank_stays_hydrostatic() {
+    for (layout, mode) in [
+        (Layout::Uniform, MrMode::Hybrid),
+        (Layout::MultiResolution, MrMode::Hybrid),
+        (Layout::MultiResolution, MrMode::Fixed),
+    ] {
+        let case = tank::case(10, layout).unwrap();
+        let mut s = case.solver(mode, 2).unwrap();
+        let start = tank::figures(&s, &case.particles);
+        assert_eq!(start.top_missed + start.interior_flagged, 0, "{start:?}");
+        let dt = 0.1 * (case.d_fine / G).sqrt();
+        run_to(&mut s, 20.0 * (tank::DEPTH / G).sqrt(), dt);
+        let f = tank::figures(&s, &case.particles);
+        let what = format!("{layout:?} {mode:?}: {f:?}");
+        assert!(f.pressure_error <= 1e-2, "{what}");
+        assert!(f.max_speed <= 1e-3, "{what}");
+        let drift = (f.surface_height - start.surface_height).abs() / start.surface_height;
+        assert!(drift <= 5e-3, "{what}: drift {drift:.2e}");
+        assert_eq!(f.interior_flagged + f.top_missed + f.outside, 0, "{what}");
+    }
+}
+
+/// A standing wave (A = 0.02 L, 40 spacings over L, uniform, hybrid) oscillates with the
+/// linear period within 2 % over its first period (measured 1.1 % at this size, 0.2 % at 80
+/// spacings: the rest is the finite amplitude and the resolution).
+#[test]
+fn standing_wave_keeps_the_linear_period() {
+    let case = wave::case(40, Layout::Uniform, 0.02).unwrap();
+    let mut s = case.solver(MrMode::Hybrid, 2).unwrap();
+    let dt = 0.1 * (case.d_fine / G).sqrt();
+    let period = wave::linear_period();
+    let mut series = vec![(0.0, wave::elevation_at_wall(&s, case.d_fine))];
+    while s.time() < 1.8 * period {
+        s.step(dt).unwrap();
+        series.push((s.time(), wave::elevation_at_wall(&s, case.d_fine)));
+    }
+    let (periods, amplitudes) = wave::periods_and_amplitudes(&series);
+    assert!(!periods.is_empty(), "no full period in {series:?}");
+    let ratio = periods[0] / period;
+    assert!((ratio - 1.0).abs() <= 2e-2, "period ratio {ratio}");
+    // Half peak-to-peak over the period against the initial 0.02 m: the first-order time
+    // integration damps about exp(-pi omega dt) a period (0.92 at this dt).
+    assert!(amplitudes[0] > 0.8 * 0.02, "amplitude {amplitudes:?}");
+}
+
+/// The first steps of the dam break: the front leaves the column and advances along the floor
+/// without a refused step, at the speed of the experiments' early stage (T <= 0.8).
+#[test]
+fn dam_break_front_starts_to_advance() {
+    let case = dam_break::case(10, Layout::Uniform).unwrap();
+    let mut s = case.solver(MrMode::Hybrid, 2).unwrap();
+    let unit = dam_break::time_unit();
+    while s.time() < 0.8 * unit {
+        let dt = s.suggest_dt(0.2).unwrap();
+        s.step(dt).unwrap();
+    }
+    let z = dam_break::front(&s) / dam_break::WIDTH;
+    let reference = dam_break::interpolate(&dam_break::KOSHIZUKA_OKA, s.time() / unit).unwrap();
+    // 15 % at 10 particles over the column width (the first front is a single particle layer).
+    assert!(
+        (z - reference).abs() <= 0.15 * reference,
+        "Z/a {z} against {reference}"
+    );
+}
+
+fn fluid_block(p: &mut ParticleSet, min: [f64; 2], max: [f64; 2], d: f64) {
+    let (q, s) = mrisph::layout::block(min, max, d).unwrap();
+    p.add(&q, &s).unwrap();
+}
+
+fn walls(p: &mut ParticleSet, d: f64, layers: usize) {
+    let (q, s) = mrisph::layout::tank_walls([0.0, 0.0], [1.0, 1.0], d, layers).unwrap();
+    p.add_kind(ParticleKind::Wall, &q, &s).unwrap();
+}
+
+/// Bad wall layouts are refused with a message that names the place.
+#[test]
+fn bad_wall_layouts_are_named() {
+    let d = 0.1;
+    let message = |p: &ParticleSet| Solver::new(p).expect_err("refused").to_string();
+    // Walls only.
+    let mut p = ParticleSet::new();
+    walls(&mut p, d, 3);
+    assert!(message(&p).contains("fluid"), "{}", message(&p));
+    // A wall of 2 layers where 3 are needed (2 k d - d/2 = 2.1 d).
+    let mut p = ParticleSet::new();
+    fluid_block(&mut p, [0.0, 0.0], [1.0, 0.5], d);
+    walls(&mut p, d, 2);
+    let m = message(&p);
+    assert!(m.contains("wall") && m.contains("particle"), "{m}");
+    // A fluid particle inside the wall (closer than half a spacing to a wall particle).
+    let mut p = ParticleSet::new();
+    fluid_block(&mut p, [0.0, 0.0], [1.0, 0.5], d);
+    p.add(&[-0.06, 0.25], &[d]).unwrap();
+    walls(&mut p, d, 3);
+    let m = message(&p);
+    assert!(
+        m.contains("fluid particle 50") && m.contains("closer than half"),
+        "{m}"
+    );
+    // Periodic along x, which the side walls close.
+    let mut p = ParticleSet::new();
+    fluid_block(&mut p, [0.0, 0.0], [1.0, 0.5], d);
+    walls(&mut p, d, 3);
+    p.set_periodic(Some(
+        PeriodicBox::with_axes([true, false], [-0.3, 0.0], [1.3, 1.0]).unwrap(),
+    ));
+    assert!(message(&p).contains("periodic along x"), "{}", message(&p));
+}
+
+/// The suggested time step is the smallest of its three limits.
+#[test]
+fn suggested_time_step_takes_the_smallest_limit() {
+    let case = tank::case(10, Layout::Uniform).unwrap();
+    let mut s = case.solver(MrMode::Hybrid, 1).unwrap();
+    let d = case.d_fine;
+    let body = 0.25 * (d / G).sqrt();
+    assert_eq!(s.suggest_dt(0.25).unwrap(), body);
+    let n = s.len();
+    let mut vel = vec![0.0; 2 * n];
+    vel[0] = 2.0;
+    s.set_velocity(&vel).unwrap();
+    assert_eq!(s.suggest_dt(0.25).unwrap(), (0.25 * d / 2.0).min(body));
+    let mut settings = *s.settings();
+    settings.viscosity = 1.0;
+    s.set_settings(settings).unwrap();
+    assert_eq!(s.suggest_dt(0.25).unwrap(), 0.125 * d * d);
+    assert!(s.suggest_dt(0.0).is_err() && s.suggest_dt(1.5).is_err());
+}
+
+fn state_bits(s: &Solver) -> Vec<u64> {
+    let (u, v) = s.velocity();
+    let p = s.particles();
+    [p.x(), p.y(), u, v, s.pressure(), &[s.time()]]
+        .iter()
+        .flat_map(|f| f.iter().map(|x| x.to_bits()))
+        .collect()
+}
+
+/// A checkpoint of a wall-bounded run keeps the kinds, the periodic axes and every setting
+/// (non-default ones included), and the run continues bitwise.
+#[test]
+fn checkpoints_keep_kinds_axes_and_settings() {
+    use mrisph::io::checkpoint::{load, save};
+    let dir = std::env::temp_dir().join(format!("mrisph-walls-ckpt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("channel.ckpt");
+    let case = poiseuille::case(8, Layout::Uniform).unwrap();
+    let mut s = case.solver(MrMode::Fixed, 2).unwrap();
+    for (name, value) in [
+        ("FREE_SURFACE_THRESHOLD", 1.6),
+        ("SLIP_WALLS", 0.0),
+        ("MAX_CFL", 0.4),
+    ] {
+        let code = mrisph::step::PARAMETERS
+            .iter()
+            .find(|p| p.name == name)
+            .unwrap()
+            .code;
+        s.set_parameter(code, value).unwrap();
+    }
+    let dt = 0.125 * case.d_fine * case.d_fine / poiseuille::VISCOSITY;
+    for _ in 0..3 {
+        s.step(dt).unwrap();
+    }
+    save(&s, &path).unwrap();
+    let mut resumed = load(&path).unwrap();
+    assert_eq!(resumed.settings(), s.settings());
+    assert_eq!(resumed.particles().kinds(), s.particles().kinds());
+    assert_eq!(resumed.particles().periodic(), s.particles().periodic());
+    assert_eq!(resumed.mode(), MrMode::Fixed);
+    for _ in 0..2 {
+        s.step(dt).unwrap();
+        resumed.step(dt).unwrap();
+    }
+    assert_eq!(state_bits(&resumed), state_bits(&s));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A version-2 checkpoint (before wall particles: no kinds, periodic on both axes) is still
+/// read, every particle fluid. The file is made from a version-3 one by removing the kinds and
+/// the axis flags.
+#[test]
+fn version_2_checkpoints_are_still_read() {
+    use mrisph::io::checkpoint::{crc32, load, save};
+    let dir = std::env::temp_dir().join(format!("mrisph-walls-v2-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (pos, spacing) = mrisph::layout::uniform_layout(0.1);
+    let mut p = ParticleSet::new();
+    p.add(&pos, &spacing).unwrap();
+    let s = mrisph::taylor_green::TaylorGreen::RE_1E6
+        .solver(&p)
+        .unwrap();
+    let v3 = dir.join("v3.ckpt");
+    save(&s, &v3).unwrap();
+    let data = std::fs::read(&v3).unwrap();
+    let n = p.len();
+    let payload = &data[20..data.len() - 4];
+    let kinds_at = 8 + 24 * n;
+    assert_eq!(payload[kinds_at + n], 2, "per-axis periodicity code");
+    let mut v2_payload = payload[..kinds_at].to_vec();
+    v2_payload.push(1);
+    v2_payload.extend_from_slice(&payload[kinds_at + n + 3..]);
+    let mut body = 2u32.to_le_bytes().to_vec();
+    body.extend_from_slice(&(v2_payload.len() as u64).to_le_bytes());
+    body.extend_from_slice(&v2_payload);
+    let mut file = b"MRISPHCK".to_vec();
+    file.extend_from_slice(&body);
+    file.extend_from_slice(&crc32(&body).to_le_bytes());
+    let v2 = dir.join("v2.ckpt");
+    std::fs::write(&v2, file).unwrap();
+    let loaded = load(&v2).unwrap();
+    assert_eq!(loaded.particles().fluid_count(), n);
+    assert_eq!(loaded.particles().periodic(), s.particles().periodic());
+    assert_eq!(state_bits(&loaded), state_bits(&s));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
