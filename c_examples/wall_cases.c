@@ -29,6 +29,7 @@
  *   --t-end T     end time in the case's unit (H^2/nu, sqrt(H/g), linear periods, T)
  *   --threads N   worker threads (default 2)
  *   --out DIR     output directory (default output/wall_cases)
+ *   --set C=V     set parameter code C (an MRISPH_PARAM_* value) to V in every run; repeatable
  *
  * Per run it writes DIR/<case>_<run>.csv (the measured curve against its reference),
  * DIR/<case>_<run>_pressure.png and DIR/<case>_<run>_flags.png (pressure map with the walls;
@@ -67,6 +68,9 @@ typedef struct {
     int n;
     FILE *summary;
     int first_entry, failures;
+    size_t n_sets;
+    int set_codes[16];
+    double set_values[16];
 } Options;
 
 static double now(void) {
@@ -135,6 +139,8 @@ static MrisphSolver *make_solver(MrisphParticles *p, const Options *o, int mode,
             mrisph_solver_set_parameter(s, MRISPH_PARAM_VISCOSITY, nu) ||
             mrisph_solver_set_parameter(s, MRISPH_PARAM_GRAVITY_X, gx) ||
             mrisph_solver_set_parameter(s, MRISPH_PARAM_GRAVITY_Y, gy);
+    for (size_t k = 0; k < o->n_sets && !e; ++k)
+        e = mrisph_solver_set_parameter(s, o->set_codes[k], o->set_values[k]);
     if (check(e, "solver settings")) {
         mrisph_solver_destroy(s);
         return NULL;
@@ -465,15 +471,25 @@ static void dam(Options *o, const Run *r) {
     mrisph_particles_destroy(p);
     if (!s) return;
     State st = {0};
-    int failed = hydrostatic(s, &st, 2 * a, 0.0, 1.0);
+    /* The run-up jet rises above the open tank's 3a walls. */
+    int failed = check(mrisph_solver_set_parameter(s, MRISPH_PARAM_DOMAIN_MARGIN, 2.0), "margin") ||
+                 hydrostatic(s, &st, 2 * a, 0.0, 1.0);
     FILE *csv = curve_file(o, stem, "T,Z_over_a,p_probe_over_rho_g_a");
     MrisphVtkSeries *vtk = series_for(o, stem);
     double t = 0, next = 0, worst_ko = 0, worst_mm = 0, last_z = 1, last_t = 0, p_peak = 0;
-    size_t ko = 1, mm = 0, steps = 0;
+    size_t ko = 1, mm = 0, steps = 0, retries = 0;
     while (!failed && t / unit < t_end) {
         double dt = 0;
         if (check(mrisph_solver_suggest_dt(s, 0.2, &dt), "suggest_dt")) break;
-        if (mrisph_solver_step(s, dt)) {
+        /* A refused step changes nothing: retry it with half the step, up to three times, when
+         * the CFL guard refused it (speeds change fast at the impact). */
+        int e = mrisph_solver_step(s, dt);
+        for (int retry = 0; e == MRISPH_ERROR_TIME_STEP && retry < 3; ++retry) {
+            dt *= 0.5;
+            retries++;
+            e = mrisph_solver_step(s, dt);
+        }
+        if (e) {
             printf("  %s stopped at T = %.3f: %s\n", stem, t / unit, mrisph_last_error_message());
             failed = 1;
             break;
@@ -505,13 +521,14 @@ static void dam(Options *o, const Run *r) {
         }
     }
     if (st.n) pictures(o, stem, &st, 2 * RHO * G * a);
-    printf("  %-24s reached T = %.3f in %zu steps; worst front difference (0.5 <= T <= 3): %+.1f %% "
-           "against Koshizuka-Oka, %+.1f %% against Martin-Moyce; probe peak %.2f rho g a\n",
-           stem, t / unit, steps, 100 * worst_ko, 100 * worst_mm, p_peak);
+    printf("  %-24s reached T = %.3f in %zu steps (%zu halved); worst front difference (0.5 <= T <= 3): "
+           "%+.1f %% against Koshizuka-Oka, %+.1f %% against Martin-Moyce; probe peak %.2f rho g a\n",
+           stem, t / unit, steps, retries, 100 * worst_ko, 100 * worst_mm, p_peak);
     snprintf(json, sizeof json,
-             "\"reached_T\": %.4f, \"steps\": %zu, \"worst_front_vs_koshizuka_oka\": %.4f, "
-             "\"worst_front_vs_martin_moyce\": %.4f, \"probe_peak_over_rho_g_a\": %.4f",
-             t / unit, steps, worst_ko, worst_mm, p_peak);
+             "\"reached_T\": %.4f, \"steps\": %zu, \"halved_steps\": %zu, "
+             "\"worst_front_vs_koshizuka_oka\": %.4f, \"worst_front_vs_martin_moyce\": %.4f, "
+             "\"probe_peak_over_rho_g_a\": %.4f",
+             t / unit, steps, retries, worst_ko, worst_mm, p_peak);
     entry(o, "dam", r, json, now() - start, failed);
     if (csv) fclose(csv);
     mrisph_vtk_series_destroy(vtk);
@@ -531,7 +548,7 @@ static int selected(const char *list, const Run *r) {
 }
 
 int main(int argc, char **argv) {
-    Options o = {"output/wall_cases", 2, 0.0, 0, NULL, 1, 0};
+    Options o = {"output/wall_cases", 2, 0.0, 0, NULL, 1, 0, 0, {0}, {0}};
     const char *which = "all", *runs = "all";
     for (int i = 1; i < argc; ++i) {
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -541,6 +558,9 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--t-end") && v) o.t_end = atof(v), ++i;
         else if (!strcmp(argv[i], "--threads") && v) o.threads = (size_t)atoi(v), ++i;
         else if (!strcmp(argv[i], "--out") && v) o.out = v, ++i;
+        else if (!strcmp(argv[i], "--set") && v && o.n_sets < 16 &&
+                 sscanf(v, "%d=%lf", &o.set_codes[o.n_sets], &o.set_values[o.n_sets]) == 2)
+            o.n_sets++, ++i;
         else {
             fprintf(stderr, "wall_cases: unknown or incomplete option %s (see the file's header)\n", argv[i]);
             return 2;

@@ -63,10 +63,12 @@ module mrisph
   integer(c_int), parameter, public :: MRISPH_PARAM_FREE_SURFACE = 25
   integer(c_int), parameter, public :: MRISPH_PARAM_FREE_SURFACE_THRESHOLD = 26
   integer(c_int), parameter, public :: MRISPH_PARAM_DOMAIN_MARGIN = 27
-  integer(c_int), parameter, public :: MRISPH_PARAM_DRY_WALL_DEPTH = 28
+  integer(c_int), parameter, public :: MRISPH_PARAM_DRY_WALL_HEIGHT = 28
   integer(c_int), parameter, public :: MRISPH_PARAM_WALL_GAP = 29
   integer(c_int), parameter, public :: MRISPH_PARAM_CLAMP_NEGATIVE_PRESSURE = 30
   integer(c_int), parameter, public :: MRISPH_PARAM_SLIP_WALLS = 31
+  integer(c_int), parameter, public :: MRISPH_PARAM_SURFACE_FIRST_ORDER_RADIUS = 32
+  integer(c_int), parameter, public :: MRISPH_PARAM_SURFACE_NEGATIVITY = 33
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_MODE = 0
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_LARGE = 1
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_PAIR_MEAN = 2

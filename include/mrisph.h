@@ -336,11 +336,12 @@
 #define MRISPH_PARAM_DOMAIN_MARGIN 27
 
 /**
- * Parameter: a wall particle is wet when the pressure extrapolated to it is at least this times
- * rho0 |g| d (its depth below the free surface in spacings); a dry one gets p = 0 and is left out
- * of the fluid's operators (default 0.3; accepted [-1, 10]).
+ * Parameter: with a free surface, a wall particle is wet when a fluid particle within its
+ * extrapolation support lies at most this many of its spacings below it (against gravity); a dry
+ * one (above the fluid) gets p = 0 and is left out of the fluid's operators (default 1; accepted
+ * [0, 10]).
  */
-#define MRISPH_PARAM_DRY_WALL_DEPTH 28
+#define MRISPH_PARAM_DRY_WALL_HEIGHT 28
 
 /**
  * Parameter: a fluid particle nearer a wall surface than this times its spacing loses the part of
@@ -360,6 +361,21 @@
  * always sees no-slip) (default 1; 0 or 1).
  */
 #define MRISPH_PARAM_SLIP_WALLS 31
+
+/**
+ * Parameter: fluid particles within this many smoothing lengths h_i of a free-surface particle
+ * (and those particles), where the surface cuts the kernel support, use first-order derivative
+ * stencils when their second-order Laplacian's negativity exceeds MRISPH_PARAM_SURFACE_NEGATIVITY;
+ * 0: second order everywhere (default 2; accepted [0, 4]).
+ */
+#define MRISPH_PARAM_SURFACE_FIRST_ORDER_RADIUS 32
+
+/**
+ * Parameter: near a free surface, a second-order stencil whose Laplacian weights have negative
+ * parts summing to more than this times the net weight drops to first order (0: every row with a
+ * negative weight) (default 0.5; accepted [0, 100]).
+ */
+#define MRISPH_PARAM_SURFACE_NEGATIVITY 33
 
 /**
  * Smoothing-length choice: as the MR mode's table says.

@@ -81,3 +81,14 @@ require() {
   fi
   return 0
 }
+
+# Builds the library (release) and the C driver c_examples/$1.c into target/main/$1, linked
+# with an rpath to the library (its soname libmrisph.so.0 is a link beside it).
+build_c_driver() {
+  cargo build --release --locked --lib
+  local lib="$PWD/target/release"
+  ln -sf libmrisph.so "$lib/libmrisph.so.0"
+  mkdir -p target/main
+  "${CC:-cc}" -O2 -std=c99 -Wall -Wextra -Iinclude "c_examples/$1.c" -L"$lib" -lmrisph -lm \
+    -Wl,-rpath,"$lib" -o "target/main/$1"
+}

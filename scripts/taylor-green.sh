@@ -13,11 +13,5 @@ source scripts/prerequisites.sh
 require main
 out="${1:-output/taylor_green}"
 shift || true
-cargo build --release --locked --lib
-lib="$PWD/target/release"
-# The library's soname is libmrisph.so.0: the driver finds it through this link and the rpath.
-ln -sf libmrisph.so "$lib/libmrisph.so.0"
-mkdir -p target/main
-"${CC:-cc}" -O2 -std=c99 -Wall -Wextra -Iinclude c_examples/taylor_green.c -L"$lib" -lmrisph -lm \
-  -Wl,-rpath,"$lib" -o target/main/taylor_green
+build_c_driver taylor_green
 ./target/main/taylor_green --mode hybrid --scale 1 --t-end 2 --threads 0 --out "$out" "$@"

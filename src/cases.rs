@@ -445,16 +445,20 @@ pub mod dam_break {
     }
 
     /// The column with `n` coarse spacings over a: uniform, or its lower quarter (height a/2) at
-    /// half the spacing. The tank is 4a wide and 3a high.
+    /// half the spacing. The tank is 4a wide and 3a high, open: the run-up jet on the right
+    /// wall rises above it, so fluid may go two box sizes beyond the walls before a step is
+    /// refused (`domain_margin` 2).
     pub fn case(n: usize, layout: Layout) -> Result<Case> {
         let a = WIDTH;
-        water_in_tank(
+        let mut case = water_in_tank(
             [a, 2.0 * a],
             0.5 * a,
             [4.0 * a, 3.0 * a],
             a / n as f64,
             layout,
-        )
+        )?;
+        case.settings.domain_margin = 2.0;
+        Ok(case)
     }
 
     /// The surge front Z: the right edge (x + d/2) of the fluid connected to the column along

@@ -273,3 +273,51 @@ fn version_2_checkpoints_are_still_read() {
     assert_eq!(state_bits(&loaded), state_bits(&s));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Fluid thrown out of an open tank (no gravity, upward velocity, no margin) is refused with
+/// `Error::LeftDomain` naming the particle, not carried on as NaN; the refused step changes
+/// nothing.
+#[test]
+fn fluid_leaving_the_tank_is_refused() {
+    let d = 0.1;
+    let mut p = ParticleSet::new();
+    fluid_block(&mut p, [0.0, 0.5], [1.0, 0.9], d);
+    walls(&mut p, d, 3);
+    let mut s = Solver::new(&p).unwrap();
+    let code = |name: &str| {
+        mrisph::step::PARAMETERS
+            .iter()
+            .find(|q| q.name == name)
+            .unwrap()
+            .code
+    };
+    s.set_parameter(code("DOMAIN_MARGIN"), 0.0).unwrap();
+    let vel: Vec<f64> = (0..p.len())
+        .flat_map(|i| {
+            if p.is_fluid(i) {
+                [0.0, 1.0]
+            } else {
+                [0.0, 0.0]
+            }
+        })
+        .collect();
+    s.set_velocity(&vel).unwrap();
+    for _ in 0..40 {
+        let before = state_bits(&s);
+        match s.step(0.02) {
+            Ok(()) => continue,
+            Err(mrisph::Error::LeftDomain {
+                index, position, ..
+            }) => {
+                assert!(
+                    p.is_fluid(index) && position[1] > 1.0,
+                    "{index} {position:?}"
+                );
+                assert_eq!(state_bits(&s), before, "the refused step changed the state");
+                return;
+            }
+            Err(e) => panic!("unexpected error: {e}"),
+        }
+    }
+    panic!("the fluid never left the tank");
+}

@@ -112,10 +112,11 @@ pub const MRISPH_PARAM_FREE_SURFACE_THRESHOLD: c_int = 26;
 /// accepted [0, inf)).
 pub const MRISPH_PARAM_DOMAIN_MARGIN: c_int = 27;
 
-/// Parameter: a wall particle is wet when the pressure extrapolated to it is at least this times
-/// rho0 |g| d (its depth below the free surface in spacings); a dry one gets p = 0 and is left out
-/// of the fluid's operators (default 0.3; accepted [-1, 10]).
-pub const MRISPH_PARAM_DRY_WALL_DEPTH: c_int = 28;
+/// Parameter: with a free surface, a wall particle is wet when a fluid particle within its
+/// extrapolation support lies at most this many of its spacings below it (against gravity); a dry
+/// one (above the fluid) gets p = 0 and is left out of the fluid's operators (default 1; accepted
+/// [0, 10]).
+pub const MRISPH_PARAM_DRY_WALL_HEIGHT: c_int = 28;
 
 /// Parameter: a fluid particle nearer a wall surface than this times its spacing loses the part of
 /// its velocity that approaches the wall (0: off) (default 0.25; accepted [0, 1)).
@@ -129,6 +130,17 @@ pub const MRISPH_PARAM_CLAMP_NEGATIVE_PRESSURE: c_int = 30;
 /// shifting correction) with the fluid's tangential velocity; 0: with their own (the viscous term
 /// always sees no-slip) (default 1; 0 or 1).
 pub const MRISPH_PARAM_SLIP_WALLS: c_int = 31;
+
+/// Parameter: fluid particles within this many smoothing lengths h_i of a free-surface particle
+/// (and those particles), where the surface cuts the kernel support, use first-order derivative
+/// stencils when their second-order Laplacian's negativity exceeds MRISPH_PARAM_SURFACE_NEGATIVITY;
+/// 0: second order everywhere (default 2; accepted [0, 4]).
+pub const MRISPH_PARAM_SURFACE_FIRST_ORDER_RADIUS: c_int = 32;
+
+/// Parameter: near a free surface, a second-order stencil whose Laplacian weights have negative
+/// parts summing to more than this times the net weight drops to first order (0: every row with a
+/// negative weight) (default 0.5; accepted [0, 100]).
+pub const MRISPH_PARAM_SURFACE_NEGATIVITY: c_int = 33;
 
 /// Smoothing-length choice: as the MR mode's table says.
 pub const MRISPH_SMOOTHING_MODE: c_int = 0;

@@ -117,6 +117,45 @@ impl FallbackReport {
     }
 }
 
+/// A second-order row near a free surface: rebuilt at first order when its Laplacian's
+/// negativity exceeds `negativity` (requested, not a fallback: the report keeps Second).
+#[cold]
+#[inline(never)]
+fn near_surface_row(
+    input: &StencilInput<'_>,
+    i: usize,
+    neighbours: &[Neighbour],
+    row: &mut [Coefficients],
+    negativity: f64,
+    info: (OperatorOrder, f64),
+) -> (OperatorOrder, f64) {
+    if laplacian_negativity(row) <= negativity {
+        return info;
+    }
+    let first = taylor::build_row(input, i, neighbours, row, OperatorOrder::First);
+    (OperatorOrder::Second, first.1)
+}
+
+/// The negativity of a second-order row's Laplacian weights c_ij = d2/dx2 + d2/dy2
+/// coefficients: sum of the negative weights' magnitudes over the net weight sum (infinite when
+/// the negative ones dominate). 0 for a row of an M-matrix.
+fn laplacian_negativity(row: &[Coefficients]) -> f64 {
+    let (mut positive, mut negative) = (0.0, 0.0);
+    for c in row {
+        let l = c[2] + c[4];
+        if l > 0.0 {
+            positive += l;
+        } else {
+            negative -= l;
+        }
+    }
+    if positive > negative {
+        negative / (positive - negative)
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// Particles per parallel task of the list-free operators.
 const FUSED_BLOCK: usize = 256;
 
@@ -244,12 +283,24 @@ impl Stencils {
         order: OperatorOrder,
         settings: &OperatorSettings,
     ) -> Result<()> {
-        self.build_for(particles, smoothing, rule, order, settings, &[], &[])
+        self.build_for(
+            particles,
+            smoothing,
+            rule,
+            order,
+            settings,
+            &[],
+            &[],
+            (&[], 0.0),
+        )
     }
 
     /// As [`Stencils::build`], with rows only for the particles `active` flags (every particle
-    /// when it is empty; the others get empty rows, which count as no fallback), and with only
-    /// the particles `neighbours` flags as neighbours (every particle when it is empty).
+    /// when it is empty; the others get empty rows, which count as no fallback), with only
+    /// the particles `neighbours` flags as neighbours (every particle when it is empty), and,
+    /// for the particles `near_surface` flags, a first-order row where the second-order
+    /// Laplacian's negative weights exceed `negativity` times its net weight (docs/method.md,
+    /// deviations; such a row keeps its level, Second, in the report: it is no fallback).
     #[allow(clippy::too_many_arguments)]
     pub fn build_for(
         &mut self,
@@ -260,6 +311,7 @@ impl Stencils {
         settings: &OperatorSettings,
         active: &[bool],
         neighbours: &[bool],
+        (near_surface, negativity): (&[bool], f64),
     ) -> Result<()> {
         settings.validate()?;
         let n = particles.len();
@@ -309,12 +361,20 @@ impl Stencils {
                         .coefficients
                         .resize(start + block.scratch.len(), [0.0; 5]);
                     let row = &mut block.coefficients[start..];
+                    let near = near_surface.get(i).copied().unwrap_or(false);
                     let info = match order {
                         OperatorOrder::Zeroth => {
                             zeroth::build_row(&input, i, &block.scratch, row);
                             (OperatorOrder::Zeroth, f64::NAN)
                         }
-                        _ => taylor::build_row(&input, i, &block.scratch, row, order),
+                        _ => {
+                            let info = taylor::build_row(&input, i, &block.scratch, row, order);
+                            if near && info.0 == OperatorOrder::Second {
+                                near_surface_row(&input, i, &block.scratch, row, negativity, info)
+                            } else {
+                                info
+                            }
+                        }
                     };
                     block.rows.push(info);
                     block

@@ -339,7 +339,9 @@ impl Amg {
             // Tentative prolongator: one 1 per row, in the row's aggregate.
             b.tentative.reset(n, count);
             for &g in &b.aggregate {
-                b.tentative.push(g, 1.0);
+                if g != NO_AGGREGATE {
+                    b.tentative.push(g, 1.0);
+                }
                 b.tentative.end_row();
             }
             if self.levels.len() == used {
@@ -557,7 +559,8 @@ fn smoothed_prolongator(
     for i in 0..n {
         let (c, v) = ap.row(i);
         let own = aggregate[i];
-        let mut seen_own = false;
+        // A row outside every aggregate (isolated) has an empty prolongator row.
+        let mut seen_own = own == NO_AGGREGATE;
         for (&j, &x) in c.iter().zip(v) {
             let mut value = -smoother[i] * x;
             if j == own {
@@ -599,8 +602,11 @@ fn smoother_into(a: &Csr, out: &mut Vec<f64>) {
 
 /// Greedy aggregation on the strong connections; fills `buffers.aggregate` (one per row) and
 /// returns the number of aggregates.
+/// The aggregate of a row that belongs to none (an isolated row).
+const NO_AGGREGATE: usize = usize::MAX;
+
 fn aggregate(a: &Csr, theta: f64, buffers: &mut SetupBuffers) -> usize {
-    const NONE: usize = usize::MAX;
+    const NONE: usize = NO_AGGREGATE;
     let n = a.rows;
     // Strength relative to the row's largest off-diagonal magnitude: high-order Laplacian rows
     // mix many small entries of both signs, which a diagonal-based measure calls all weak.
@@ -634,7 +640,8 @@ fn aggregate(a: &Csr, theta: f64, buffers: &mut SetupBuffers) -> usize {
             .iter()
             .zip(v)
             .all(|(&j, &x)| !strong(i, j, x) || aggregate[j] == NONE);
-        if !free {
+        // An isolated row (no off-diagonal entry) roots no aggregate (pass 3).
+        if !free || largest[i] == 0.0 {
             continue;
         }
         aggregate[i] = count;
@@ -661,10 +668,18 @@ fn aggregate(a: &Csr, theta: f64, buffers: &mut SetupBuffers) -> usize {
         }
         *g = best.0;
     }
-    // Pass 3: what is left (no strong aggregated neighbour) forms aggregates of its own.
-    for g in aggregate.iter_mut().filter(|g| **g == NONE) {
-        *g = count;
-        count += 1;
+    // Pass 3: what is left (no strong aggregated neighbour) forms aggregates of its own, except
+    // rows without off-diagonal entries (Dirichlet rows: dry walls, free-surface particles out
+    // of every stencil), which the smoother solves exactly: they stay out of the coarse levels
+    // (no aggregate, an empty prolongator row) instead of stalling the coarsening as singletons.
+    for (i, g) in aggregate.iter_mut().enumerate() {
+        if *g != NONE {
+            continue;
+        }
+        if largest[i] > 0.0 {
+            *g = count;
+            count += 1;
+        }
     }
     count
 }

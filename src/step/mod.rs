@@ -710,13 +710,7 @@ impl Solver {
         stats.times.prediction += clock.lap();
         guards::check_cfl(&input, &w.flight)?;
 
-        let built = project::build(
-            &input,
-            &self.pressure,
-            &mut w.flight,
-            &mut w.project,
-            &mut w.grid,
-        );
+        let built = project::build(&input, &mut w.flight, &mut w.project, &mut w.grid);
         stats.times.ppe_build += clock.lap();
         let built = built?;
         stats.last_rules[Operation::PpeSource.index()] = built.source_rule;

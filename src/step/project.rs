@@ -15,7 +15,7 @@ use super::{grid_pairs, InFlight, SourceForm, StepInput};
 use crate::error::Result;
 use crate::free_surface::{flag_surface, position_divergence};
 use crate::mr::SmoothingRule;
-use crate::neighbours::{CellGrid, OnlyPairs};
+use crate::neighbours::{CellGrid, OnlyPairs, PairVisitor};
 use crate::operators::{fused_derivatives, FallbackReport, OperatorOrder, Stencils};
 use crate::ppe::{Boundaries, PpeMatrix, PpeReport, PpeWork};
 use crate::walls::{extend_slip, stop_approach, WallRows};
@@ -38,6 +38,8 @@ pub(crate) struct ProjectWork {
     lap_lap: Vec<f64>,
     position_divergence: Vec<f64>,
     wall_rows: WallRows,
+    /// The fluid particles near a free surface, on first-order derivative stencils.
+    near_surface: Vec<bool>,
     wall_mask: Vec<bool>,
     dirichlet: Vec<bool>,
 }
@@ -63,13 +65,13 @@ pub(crate) struct Built {
 }
 
 /// The walls' pressure extrapolation at r* and which wall particles are wet: when the fluid
-/// has a free surface (flagged particles at r*), a wall particle whose extrapolated pressure
-/// (from p^n) is below `dry_wall_depth` rho0 |g| d_w lies at or above it, in the air; it is dry
-/// (p = 0), and the fluid's operators leave it out (docs/method.md, "Walls and free surfaces"). Then, with slip walls, the walls' entries
-/// of u* take the fluid's tangential velocity.
+/// has a free surface (flagged particles at r*), a wall particle with no fluid particle in its
+/// extrapolation support higher than `dry_wall_height` d_w below it lies above the fluid, in
+/// the air; it is dry (p = 0), and the fluid's operators leave it out (docs/method.md, "Walls
+/// and free surfaces"). Then, with slip walls, the walls' entries of u* take the fluid's
+/// tangential velocity.
 fn wet_walls(
     input: &StepInput<'_>,
-    pressure: &[f64],
     flight: &mut InFlight,
     work: &mut ProjectWork,
     grid: &mut CellGrid,
@@ -90,20 +92,26 @@ fn wet_walls(
     let g = s.gravity[0].hypot(s.gravity[1]);
     // Walls can be dry only where the fluid has a free surface (a closed channel is all wet).
     let dryness = g > 0.0 && flight.surface.iter().any(|&f| f);
+    let up = if g > 0.0 {
+        [-s.gravity[0] / g, -s.gravity[1] / g]
+    } else {
+        [0.0; 2]
+    };
     let rows = &work.wall_rows;
     flight.usable.clear();
     flight.usable.extend((0..star.len()).map(|i| {
         if input.fluid[i] || !dryness {
             return true;
         }
-        let (cols, weights) = rows.row(i);
-        let extrapolated: f64 = cols
-            .iter()
-            .zip(weights)
-            .map(|(&f, a)| a * pressure[f as usize])
-            .sum::<f64>()
-            + rows.beta[i];
-        extrapolated >= s.dry_wall_depth * s.density * g * star.spacing()[i]
+        // Wet: some fluid particle in the wall particle's extrapolation support lies at most
+        // dry_wall_height d_w below it (against gravity).
+        let (cols, _) = rows.row(i);
+        let (x, y) = (star.x(), star.y());
+        let reach = -s.dry_wall_height * star.spacing()[i];
+        cols.iter().any(|&f| {
+            let f = f as usize;
+            (x[f] - x[i]) * up[0] + (y[f] - y[i]) * up[1] >= reach
+        })
     }));
     flight.dry.clear();
     flight.dry.extend(flight.usable.iter().map(|u| !u));
@@ -117,12 +125,41 @@ fn wet_walls(
     Ok(())
 }
 
+/// Flags the fluid particles whose derivative stencils are capped at first order: those within
+/// `surface_first_order_radius` h_i of a flagged free-surface particle (the flagged ones
+/// included), where the kernel support is cut by the surface and a quadratic fit's Laplacian
+/// takes weights of both signs (docs/method.md, deviations). Empty when nothing is capped.
+fn near_surface(
+    input: &StepInput<'_>,
+    flight: &InFlight,
+    work: &mut ProjectWork,
+    grid: &mut CellGrid,
+) -> Result<()> {
+    work.near_surface.clear();
+    let radius = input.settings.surface_first_order_radius;
+    if radius <= 0.0 || !flight.surface.iter().any(|&f| f) {
+        return Ok(());
+    }
+    let star = &flight.star;
+    let pairs = grid_pairs(SmoothingRule::Large, grid, star, input.smoothing)?;
+    let (surface, h) = (&flight.surface, input.smoothing.h());
+    work.near_surface.resize(star.len(), false);
+    work.near_surface
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(i, near)| {
+            let mut found = surface[i];
+            pairs.visit(i, |nb| found |= surface[nb.j] && nb.r < radius * h[i]);
+            *near = found && input.is_fluid(i);
+        });
+    Ok(())
+}
+
 /// Builds the derivative stencils at r* and the PPE right-hand side
 /// lap p = (rho0 / dt) div u* (Drho/Dt = -rho0 div u*), after the walls' extrapolation and the
 /// free-surface flags.
 pub(crate) fn build(
     input: &StepInput<'_>,
-    pressure: &[f64],
     flight: &mut InFlight,
     work: &mut ProjectWork,
     grid: &mut CellGrid,
@@ -150,10 +187,11 @@ pub(crate) fn build(
         );
     }
     if !input.fluid.is_empty() {
-        wet_walls(input, pressure, flight, work, grid)?;
+        wet_walls(input, flight, work, grid)?;
     }
     let star = &flight.star;
     let usable = &flight.usable;
+    near_surface(input, flight, work, grid)?;
     work.derivative.build_for(
         star,
         input.smoothing,
@@ -162,6 +200,7 @@ pub(crate) fn build(
         &s.operators,
         input.fluid,
         usable,
+        (&work.near_surface, s.surface_negativity),
     )?;
     let mut built = Built {
         derivative: work.derivative.fallbacks(),
@@ -202,6 +241,7 @@ pub(crate) fn build(
             &s.operators,
             input.fluid,
             usable,
+            (&[], 0.0),
         )?;
         work.source
             .divergence(&flight.u_star, &flight.v_star, &mut work.divergence);
@@ -281,6 +321,23 @@ pub(crate) fn correct(
         for (i, p) in flight.pressure.iter_mut().enumerate() {
             if input.is_fluid(i) {
                 *p = p.max(0.0);
+            }
+        }
+        if !input.fluid.is_empty() {
+            // The walls' pressures follow the clamped fluid through their extrapolation rows
+            // (dry walls stay at 0), so that no wall sucks the fluid in.
+            let rows = &work.wall_rows;
+            for i in (0..n).filter(|&i| !input.is_fluid(i)) {
+                let (cols, weights) = rows.row(i);
+                flight.pressure[i] = if flight.dry[i] || cols.is_empty() {
+                    0.0
+                } else {
+                    cols.iter()
+                        .zip(weights)
+                        .map(|(&f, a)| a * flight.pressure[f as usize])
+                        .sum::<f64>()
+                        + rows.beta[i]
+                };
             }
         }
         work.derivative.gradient(&flight.pressure, &mut work.grad_p);

@@ -107,11 +107,10 @@ pub struct SolverSettings {
     /// How far beyond the walls' bounding box, as a fraction of its size, a fluid particle may
     /// go before a step is refused with `Error::LeftDomain` (sets with walls only).
     pub domain_margin: f64,
-    /// A wall particle is wet when the pressure extrapolated to it from p^n is at least
-    /// `dry_wall_depth` rho0 |g| d_w (it lies that many spacings below the free surface);
-    /// otherwise it is dry: p = 0, outside the fluid's operators (sets with walls and a free
-    /// surface under gravity).
-    pub dry_wall_depth: f64,
+    /// With a free surface, a wall particle is wet when a fluid particle within its
+    /// extrapolation support lies at most `dry_wall_height` d_w below it (against gravity);
+    /// otherwise it is dry: p = 0, outside the fluid's operators.
+    pub dry_wall_height: f64,
     /// A fluid particle nearer a wall surface than `wall_gap` d_i loses the part of its
     /// velocity that approaches the wall (0: off).
     pub wall_gap: f64,
@@ -120,6 +119,13 @@ pub struct SolverSettings {
     /// Wall particles enter the derivatives of the velocity (PPE source, filter, shifting
     /// correction) with the fluid's tangential velocity (slip) rather than their own.
     pub slip_walls: bool,
+    /// Fluid particles within this many h_i of a flagged free-surface particle use first-order
+    /// derivative stencils where their second-order Laplacian is too far from an M-matrix row
+    /// (0: nowhere).
+    pub surface_first_order_radius: f64,
+    /// The negativity (negative weights over net weight) above which such a row drops to first
+    /// order.
+    pub surface_negativity: f64,
 }
 
 /// One value of an enumerated parameter.
@@ -471,7 +477,7 @@ fn flag(on: bool) -> f64 {
 }
 
 /// Every setting of a solver, in code order. Codes are stable: new settings get new codes.
-pub static PARAMETERS: [Parameter; 32] = [
+pub static PARAMETERS: [Parameter; 34] = [
     Parameter {
         name: "DENSITY",
         code: 0,
@@ -765,18 +771,16 @@ pub static PARAMETERS: [Parameter; 32] = [
         set: |s, v| s.domain_margin = v,
     },
     Parameter {
-        name: "DRY_WALL_DEPTH",
+        name: "DRY_WALL_HEIGHT",
         code: 28,
-        kind: ParameterKind::Real {
-            min: -1.0,
-            min_open: false,
-            max: 10.0,
-            max_open: false,
-        },
-        default: 0.3,
-        doc: "a wall particle is wet when the pressure extrapolated to it is at least this times               rho0 |g| d (its depth below the free surface in spacings); a dry one gets p = 0               and is left out of the fluid's operators",
-        get: |s| s.dry_wall_depth,
-        set: |s, v| s.dry_wall_depth = v,
+        kind: closed(0.0, 10.0),
+        default: 1.0,
+        doc: "with a free surface, a wall particle is wet when a fluid particle within its \
+              extrapolation support lies at most this many of its spacings below it (against \
+              gravity); a dry one (above the fluid) gets p = 0 and is left out of the fluid's \
+              operators",
+        get: |s| s.dry_wall_height,
+        set: |s, v| s.dry_wall_height = v,
     },
     Parameter {
         name: "WALL_GAP",
@@ -788,7 +792,8 @@ pub static PARAMETERS: [Parameter; 32] = [
             max_open: true,
         },
         default: 0.25,
-        doc: "a fluid particle nearer a wall surface than this times its spacing loses the part               of its velocity that approaches the wall (0: off)",
+        doc: "a fluid particle nearer a wall surface than this times its spacing loses the part \
+              of its velocity that approaches the wall (0: off)",
         get: |s| s.wall_gap,
         set: |s, v| s.wall_gap = v,
     },
@@ -812,6 +817,29 @@ pub static PARAMETERS: [Parameter; 32] = [
               (the viscous term always sees no-slip)",
         get: |s| flag(s.slip_walls),
         set: |s, v| s.slip_walls = v == 1.0,
+    },
+    Parameter {
+        name: "SURFACE_FIRST_ORDER_RADIUS",
+        code: 32,
+        kind: closed(0.0, 4.0),
+        default: 2.0,
+        doc: "fluid particles within this many smoothing lengths h_i of a free-surface particle \
+              (and those particles), where the surface cuts the kernel support, use first-order \
+              derivative stencils when their second-order Laplacian's negativity exceeds \
+              MRISPH_PARAM_SURFACE_NEGATIVITY; 0: second order everywhere",
+        get: |s| s.surface_first_order_radius,
+        set: |s, v| s.surface_first_order_radius = v,
+    },
+    Parameter {
+        name: "SURFACE_NEGATIVITY",
+        code: 33,
+        kind: closed(0.0, 100.0),
+        default: 0.5,
+        doc: "near a free surface, a second-order stencil whose Laplacian weights have negative \
+              parts summing to more than this times the net weight drops to first order (0: \
+              every row with a negative weight)",
+        get: |s| s.surface_negativity,
+        set: |s, v| s.surface_negativity = v,
     },
 ];
 
@@ -846,10 +874,12 @@ impl Default for SolverSettings {
             free_surface: FreeSurface::Auto,
             free_surface_threshold: 0.0,
             domain_margin: 0.0,
-            dry_wall_depth: 0.0,
+            dry_wall_height: 0.0,
             wall_gap: 0.0,
             clamp_negative_pressure: false,
             slip_walls: false,
+            surface_first_order_radius: 0.0,
+            surface_negativity: 0.0,
         };
         for p in &PARAMETERS {
             (p.set)(&mut s, p.default);

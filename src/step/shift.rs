@@ -77,15 +77,28 @@ pub(crate) fn shift(
         pairs: &pairs,
         keep: &flight.usable,
     };
-    shifting_terms(
-        &flight.star,
-        input.smoothing,
-        rule,
-        &pairs,
-        &sh,
-        terms,
-        &mut work.terms,
-    );
+    if flight.usable.is_empty() {
+        // No wall: the plain pairs, so that the periodic case's inner loop stays as it was.
+        shifting_terms(
+            &flight.star,
+            input.smoothing,
+            rule,
+            pairs.pairs,
+            &sh,
+            terms,
+            &mut work.terms,
+        );
+    } else {
+        shifting_terms(
+            &flight.star,
+            input.smoothing,
+            rule,
+            &pairs,
+            &sh,
+            terms,
+            &mut work.terms,
+        );
+    }
     work.near_surface.clear();
     if flight.surface.iter().any(|&f| f) {
         let (surface, h) = (&flight.surface, input.smoothing.h());

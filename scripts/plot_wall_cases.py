@@ -1,0 +1,115 @@
+"""Plots the curves of the wall-bounded cases against their references from the CSV files that
+c_examples/wall_cases.c writes (bash scripts/wall-cases.sh), for docs/walls.md.
+
+Usage: python3 scripts/plot_wall_cases.py [OUTDIR [IMGDIR]]   (defaults output/wall_cases, docs/img)
+Needs matplotlib. Writes IMGDIR/poiseuille_profiles.png, wave_elevation.png, dam_front.png and
+dam_probe.png from the runs present.
+"""
+import csv
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+RUNS = ["uniform", "mr_fixed", "mr_variable", "mr_hybrid"]
+STYLE = {"uniform": "k-", "mr_fixed": "b--", "mr_variable": "g:", "mr_hybrid": "r-."}
+KOSHIZUKA_OKA = [(0, 1.0), (0.381, 1.111), (0.769, 1.252), (1.153, 1.505), (1.537, 1.892),
+                 (1.935, 2.241), (2.323, 2.615), (2.719, 3.003), (3.096, 3.624)]
+MARTIN_MOYCE = [(0.832, 1.217), (1.219, 1.474), (1.997, 2.292), (2.547, 2.995), (3.345, 4.134)]
+
+
+def rows(out, name):
+    path = os.path.join(out, name)
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        return [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+
+
+def poiseuille(out, img):
+    fig, axes = plt.subplots(1, 3, figsize=(12, 4), sharey=True)
+    times = None
+    for run in RUNS:
+        data = rows(out, f"poiseuille_{run}.csv")
+        if not data:
+            continue
+        times = sorted({r["t"] for r in data})
+        for ax, t in zip(axes, times):
+            sel = sorted((r for r in data if r["t"] == t), key=lambda r: r["y"])
+            ax.plot([r["u"] for r in sel], [r["y"] for r in sel], STYLE[run], label=run, lw=1)
+            if run == "uniform":
+                ax.plot([r["u_series"] for r in sel], [r["y"] for r in sel], "o", mfc="none",
+                        color="0.5", ms=3, label="series solution")
+            ax.set_title(f"t = {t:g} H^2/nu")
+            ax.set_xlabel("u (m/s)")
+    axes[0].set_ylabel("y / H")
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Channel flow from rest, Re = 10: velocity across the channel")
+    fig.tight_layout()
+    fig.savefig(os.path.join(img, "poiseuille_profiles.png"), dpi=90)
+
+
+def wave(out, img):
+    fig, ax = plt.subplots(figsize=(9, 4))
+    linear = None
+    for run in RUNS:
+        data = rows(out, f"wave_{run}.csv")
+        if not data:
+            continue
+        ax.plot([r["t"] for r in data], [r["eta"] for r in data], STYLE[run], label=run, lw=1)
+        linear = data
+    if linear:
+        ax.plot([r["t"] for r in linear], [r["eta_linear"] for r in linear], color="0.6", lw=3,
+                alpha=0.5, label="linear theory")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("elevation at the left wall (m)")
+    ax.set_ylim(-0.04, 0.04)  # a failing run leaves the frame
+    ax.set_title("Standing wave, A = 0.02 L, depth L/2")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(img, "wave_elevation.png"), dpi=90)
+
+
+def dam(out, img):
+    fig, ax = plt.subplots(figsize=(7, 5))
+    fig2, ax2 = plt.subplots(figsize=(7, 4))
+    for run in RUNS:
+        data = rows(out, f"dam_{run}.csv")
+        if not data:
+            continue
+        ax.plot([r["T"] for r in data], [r["Z_over_a"] for r in data], STYLE[run], label=run, lw=1)
+        ax2.plot([r["T"] for r in data], [r["p_probe_over_rho_g_a"] for r in data], STYLE[run],
+                 label=run, lw=1)
+    ax.plot(*zip(*KOSHIZUKA_OKA), "s", mfc="none", color="m", label="Koshizuka and Oka 1996")
+    ax.plot(*zip(*MARTIN_MOYCE), "^", mfc="none", color="c", label="Martin and Moyce 1952")
+    ax.set_xlabel("T = t sqrt(2 g / a)")
+    ax.set_ylabel("Z / a")
+    ax.set_xlim(0, 3.5)
+    ax.set_ylim(1, 4.2)
+    ax.set_title("Dam break: surge front")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(img, "dam_front.png"), dpi=90)
+    ax2.set_xlabel("T = t sqrt(2 g / a)")
+    ax2.set_ylabel("p / (rho g a) at (4a, 0.2a)")
+    ax2.set_title("Dam break: pressure on the right wall")
+    ax2.legend(fontsize=8)
+    fig2.tight_layout()
+    fig2.savefig(os.path.join(img, "dam_probe.png"), dpi=90)
+
+
+def main():
+    out = sys.argv[1] if len(sys.argv) > 1 else "output/wall_cases"
+    img = sys.argv[2] if len(sys.argv) > 2 else "docs/img"
+    os.makedirs(img, exist_ok=True)
+    poiseuille(out, img)
+    wave(out, img)
+    dam(out, img)
+    print(f"plots written to {img}")
+
+
+if __name__ == "__main__":
+    main()
