@@ -309,8 +309,9 @@ fn fluid_leaving_the_tank_is_refused() {
             Err(mrisph::Error::LeftDomain {
                 index, position, ..
             }) => {
+                // The walls' bounding box ends at the top wall particles' centres, y = 0.95.
                 assert!(
-                    p.is_fluid(index) && position[1] > 1.0,
+                    p.is_fluid(index) && position[1] > 0.95,
                     "{index} {position:?}"
                 );
                 assert_eq!(state_bits(&s), before, "the refused step changed the state");
