@@ -21,14 +21,18 @@
         }                                                                                  \
     } while (0)
 
-static int expect_io_error(int status, const char *needle) {
-    if (status != MRISPH_ERROR_IO || !strstr(mrisph_last_error_message(), needle)) {
-        fprintf(stderr, "expected MRISPH_ERROR_IO mentioning %s, got %s: %s\n", needle,
-                mrisph_status_name(status), mrisph_last_error_message());
+static int expect_error(int status, int expected, const char *needle) {
+    if (status != expected || !strstr(mrisph_last_error_message(), needle)) {
+        fprintf(stderr, "expected %s mentioning %s, got %s: %s\n", mrisph_status_name(expected),
+                needle, mrisph_status_name(status), mrisph_last_error_message());
         return 1;
     }
     printf("expected failure: %s\n", mrisph_last_error_message());
     return 0;
+}
+
+static int expect_io_error(int status, const char *needle) {
+    return expect_error(status, MRISPH_ERROR_IO, needle);
 }
 
 int main(int argc, char **argv) {
@@ -101,7 +105,8 @@ int main(int argc, char **argv) {
     int bad = 0;
     bad |= expect_io_error(mrisph_solver_write_vtk(s, "/nonexistent-mrisph-dir/x.vtp"), "/nonexistent-mrisph-dir/x.vtp");
     bad |= expect_io_error(mrisph_vtk_series_create("/nonexistent-mrisph-dir/run.pvd", &series), "folder does not exist");
-    bad |= expect_io_error(mrisph_vtk_series_create("run.txt", &series), "must end in .pvd");
+    bad |= expect_error(mrisph_vtk_series_create("run.txt", &series), MRISPH_ERROR_INVALID_ARGUMENT,
+                        "must end in .pvd");
     if (series != NULL) bad = 1;
     MrisphStats stats;
     CHECK(mrisph_solver_get_stats(s, &stats));

@@ -96,22 +96,27 @@ static int read_state(const MrisphSolver *s, State *st) {
     size_t n = 0;
     if (check(mrisph_solver_field_len(s, MRISPH_FIELD_PRESSURE, &n), "field_len")) return 1;
     if (st->n != n) {
+        /* Grow every array first; the count changes only when all of them did. */
+        double **arrays[6] = {&st->pos, &st->vel, &st->p, &st->d, &st->kind, &st->surf};
+        size_t widths[6] = {2, 2, 1, 1, 1, 1};
+        for (int k = 0; k < 6; ++k) {
+            double *grown = realloc(*arrays[k], widths[k] * n * sizeof(double));
+            if (!grown) {
+                fprintf(stderr, "wall_cases: out of memory for %zu particles\n", n);
+                return 1;
+            }
+            *arrays[k] = grown;
+        }
         st->n = n;
-        st->pos = realloc(st->pos, 2 * n * sizeof(double));
-        st->vel = realloc(st->vel, 2 * n * sizeof(double));
-        st->p = realloc(st->p, n * sizeof(double));
-        st->d = realloc(st->d, n * sizeof(double));
-        st->kind = realloc(st->kind, n * sizeof(double));
-        st->surf = realloc(st->surf, n * sizeof(double));
-        if (!st->pos || !st->vel || !st->p || !st->d || !st->kind || !st->surf) return 1;
     }
-    int e = mrisph_solver_get_field(s, MRISPH_FIELD_POSITION, st->pos, 2 * n) ||
-            mrisph_solver_get_field(s, MRISPH_FIELD_VELOCITY, st->vel, 2 * n) ||
-            mrisph_solver_get_field(s, MRISPH_FIELD_PRESSURE, st->p, n) ||
-            mrisph_solver_get_field(s, MRISPH_FIELD_SPACING, st->d, n) ||
-            mrisph_solver_get_field(s, MRISPH_FIELD_KIND, st->kind, n) ||
-            mrisph_solver_get_field(s, MRISPH_FIELD_FREE_SURFACE, st->surf, n);
-    return check(e, "get_field");
+    const int fields[6] = {MRISPH_FIELD_POSITION, MRISPH_FIELD_VELOCITY, MRISPH_FIELD_PRESSURE,
+                           MRISPH_FIELD_SPACING,  MRISPH_FIELD_KIND,     MRISPH_FIELD_FREE_SURFACE};
+    double *out[6] = {st->pos, st->vel, st->p, st->d, st->kind, st->surf};
+    for (int k = 0; k < 6; ++k) {
+        size_t len = (k < 2 ? 2 : 1) * n;
+        if (check(mrisph_solver_get_field(s, fields[k], out[k], len), "get_field")) return 1;
+    }
+    return 0;
 }
 
 static void free_state(State *st) {
@@ -134,11 +139,12 @@ static MrisphSolver *make_solver(MrisphParticles *p, const Options *o, int mode,
                                  double gx, double gy) {
     MrisphSolver *s = NULL;
     if (check(mrisph_solver_create(p, &s), "solver_create")) return NULL;
-    int e = mrisph_solver_set_mr_mode(s, mode) || mrisph_solver_set_threads(s, o->threads) ||
-            mrisph_solver_set_parameter(s, MRISPH_PARAM_DENSITY, RHO) ||
-            mrisph_solver_set_parameter(s, MRISPH_PARAM_VISCOSITY, nu) ||
-            mrisph_solver_set_parameter(s, MRISPH_PARAM_GRAVITY_X, gx) ||
-            mrisph_solver_set_parameter(s, MRISPH_PARAM_GRAVITY_Y, gy);
+    int e = mrisph_solver_set_mr_mode(s, mode);
+    if (!e) e = mrisph_solver_set_threads(s, o->threads);
+    if (!e) e = mrisph_solver_set_parameter(s, MRISPH_PARAM_DENSITY, RHO);
+    if (!e) e = mrisph_solver_set_parameter(s, MRISPH_PARAM_VISCOSITY, nu);
+    if (!e) e = mrisph_solver_set_parameter(s, MRISPH_PARAM_GRAVITY_X, gx);
+    if (!e) e = mrisph_solver_set_parameter(s, MRISPH_PARAM_GRAVITY_Y, gy);
     for (size_t k = 0; k < o->n_sets && !e; ++k)
         e = mrisph_solver_set_parameter(s, o->set_codes[k], o->set_values[k]);
     if (check(e, "solver settings")) {
@@ -245,22 +251,27 @@ static void poiseuille_errors(const State *st, double t, double g, double nu, do
 static void poiseuille(Options *o, const Run *r) {
     const double nu = 0.1, g = 0.8, d = 1.0 / (o->n ? o->n : 32);
     double t_end = o->t_end > 0 ? o->t_end : 0.8;
-    char stem[64], json[1024];
+    char stem[64], json[1024] = "\"message\": \"no figures\"";
     snprintf(stem, sizeof stem, "poiseuille_%s", r->name);
     MrisphParticles *p = NULL;
     double dc = r->uniform ? d : 2 * d, start = now();
     if (check(mrisph_particles_create(&p), "particles_create")) return;
+    int bad = 0;
     if (r->uniform)
-        add_fluid(p, 1.0, 0.0, 1.0, d);
+        bad |= add_fluid(p, 1.0, 0.0, 1.0, d);
     else
-        add_fluid(p, 1.0, 0.0, 0.25, d), add_fluid(p, 1.0, 0.25, 0.75, dc), add_fluid(p, 1.0, 0.75, 1.0, d);
+        bad |= add_fluid(p, 1.0, 0.0, 0.25, d) | add_fluid(p, 1.0, 0.25, 0.75, dc) |
+               add_fluid(p, 1.0, 0.75, 1.0, d);
     double t = (double)wall_layers(dc, d) * d;
-    mrisph_particles_add_block(p, MRISPH_KIND_WALL, 0.0, -t, 1.0, 0.0, d);
-    mrisph_particles_add_block(p, MRISPH_KIND_WALL, 0.0, 1.0, 1.0, 1.0 + t, d);
-    mrisph_particles_set_periodic_axes(p, 1, 0, 0.0, 0.0, 1.0, 0.0);
-    MrisphSolver *s = make_solver(p, o, r->mode, nu, g, 0.0);
+    bad |= check(mrisph_particles_add_block(p, MRISPH_KIND_WALL, 0.0, -t, 1.0, 0.0, d), "walls");
+    bad |= check(mrisph_particles_add_block(p, MRISPH_KIND_WALL, 0.0, 1.0, 1.0, 1.0 + t, d), "walls");
+    bad |= check(mrisph_particles_set_periodic_axes(p, 1, 0, 0.0, 0.0, 1.0, 0.0), "periodic axes");
+    MrisphSolver *s = bad ? NULL : make_solver(p, o, r->mode, nu, g, 0.0);
     mrisph_particles_destroy(p);
-    if (!s) return;
+    if (!s) {
+        o->failures++;
+        return;
+    }
     State st = {0};
     FILE *csv = curve_file(o, stem, "t,y,u,u_series");
     MrisphVtkSeries *vtk = series_for(o, stem);
@@ -269,7 +280,8 @@ static void poiseuille(Options *o, const Run *r) {
     size_t k = 0;
     for (; k < 3 && !failed; ++k) {
         failed = run_to(s, times[k] * 10.0, 0.125 * d * d / nu, stem);
-        if (failed || read_state(s, &st)) break;
+        if (!failed) failed = read_state(s, &st);
+        if (failed) break;
         double vr;
         poiseuille_errors(&st, times[k] * 10.0, g, nu, &e[k], &e_steady, &vr);
         v_rms = vr > v_rms ? vr : v_rms;
@@ -301,28 +313,38 @@ static void tank(Options *o, const Run *r) {
     const double h = 1.0, dc = 1.0 / (o->n ? o->n / 2 : 20);
     double df = 0.5 * dc, d_top = r->uniform ? df : dc;
     double t_end = (o->t_end > 0 ? o->t_end : 20.0) * sqrt(h / G), start = now();
-    char stem[64], json[1024];
+    char stem[64], json[1024] = "\"message\": \"no figures\"";
     snprintf(stem, sizeof stem, "tank_%s", r->name);
     MrisphParticles *p = NULL;
     if (check(mrisph_particles_create(&p), "particles_create")) return;
-    add_fluid(p, 2 * h, 0.0, 0.5 * h, df), add_fluid(p, 2 * h, 0.5 * h, h, d_top);
-    mrisph_particles_add_tank_walls(p, 0.0, 0.0, 2 * h, 1.5 * h, df, wall_layers(d_top, df));
-    MrisphSolver *s = make_solver(p, o, r->mode, 1e-6, 0.0, -G);
+    int bad = add_fluid(p, 2 * h, 0.0, 0.5 * h, df) | add_fluid(p, 2 * h, 0.5 * h, h, d_top);
+    bad |= check(mrisph_particles_add_tank_walls(p, 0.0, 0.0, 2 * h, 1.5 * h, df, wall_layers(d_top, df)),
+                 "tank walls");
+    MrisphSolver *s = bad ? NULL : make_solver(p, o, r->mode, 1e-6, 0.0, -G);
     mrisph_particles_destroy(p);
-    if (!s) return;
+    if (!s) {
+        o->failures++;
+        return;
+    }
     State st = {0};
     MrisphVtkSeries *vtk = series_for(o, stem);
     int failed = hydrostatic(s, &st, h, 0.0, 1.0);
     double hs0 = 0;
     for (int pass = 0; pass < 2 && !failed; ++pass) {
         if (pass == 1) failed = run_to(s, t_end, 0.1 * sqrt(df / G), stem);
-        if (failed || read_state(s, &st)) break;
+        if (!failed) failed = read_state(s, &st);
+        if (failed) break;
         if (vtk) mrisph_vtk_series_write(vtk, s);
         double hs = 0, e2 = 0, e2n = 0, r2 = 0, umax = 0;
         size_t ns = 0, outside = 0;
         for (size_t i = 0; i < st.n; ++i)
             if (fluid(&st, i) && st.surf[i]) hs += st.pos[2 * i + 1], ns++;
-        hs /= ns ? (double)ns : 1.0;
+        if (!ns) {
+            printf("  %s: no particle is flagged as free surface\n", stem);
+            failed = 1;
+            break;
+        }
+        hs /= (double)ns;
         for (size_t i = 0; i < st.n; ++i) {
             if (!fluid(&st, i)) continue;
             double w = st.d[i] * st.d[i], y = st.pos[2 * i + 1], x = st.pos[2 * i];
@@ -361,16 +383,20 @@ static void wave(Options *o, const Run *r) {
     double dc = r->uniform ? df : 2 * df, start = now();
     double omega = sqrt(G * (PI / l) * tanh(PI * h / l)), period = 2 * PI / omega;
     double t_end = (o->t_end > 0 ? o->t_end : 4.0) * period, dt = 0.05 * sqrt(df / G);
-    char stem[64], json[1024];
+    char stem[64], json[1024] = "\"message\": \"no figures\"";
     snprintf(stem, sizeof stem, "wave_%s", r->name);
     MrisphParticles *p = NULL;
     if (check(mrisph_particles_create(&p), "particles_create")) return;
     /* The columns are stretched to the initial surface through the solver's positions. */
-    add_fluid(p, l, 0.0, h - l / 8, dc), add_fluid(p, l, h - l / 8, h, df);
-    mrisph_particles_add_tank_walls(p, 0.0, 0.0, l, h + 0.3 * l, df, wall_layers(dc, df));
-    MrisphSolver *s = make_solver(p, o, r->mode, 1e-6, 0.0, -G);
+    int bad = add_fluid(p, l, 0.0, h - l / 8, dc) | add_fluid(p, l, h - l / 8, h, df);
+    bad |= check(mrisph_particles_add_tank_walls(p, 0.0, 0.0, l, h + 0.3 * l, df, wall_layers(dc, df)),
+                 "tank walls");
+    MrisphSolver *s = bad ? NULL : make_solver(p, o, r->mode, 1e-6, 0.0, -G);
     mrisph_particles_destroy(p);
-    if (!s) return;
+    if (!s) {
+        o->failures++;
+        return;
+    }
     State st = {0};
     int failed = read_state(s, &st);
     for (size_t i = 0; !failed && i < st.n; ++i)
@@ -381,8 +407,9 @@ static void wave(Options *o, const Run *r) {
     MrisphVtkSeries *vtk = series_for(o, stem);
     size_t cap = (size_t)(t_end / dt) + 8, m = 0, next_vtk = 0;
     double *ts = malloc(cap * sizeof(double)), *eta = malloc(cap * sizeof(double)), t = 0;
-    while (!failed && ts && eta && m < cap) {
-        if (read_state(s, &st)) break;
+    if (!ts || !eta) failed = 1;
+    while (!failed && m < cap) {
+        if ((failed = read_state(s, &st))) break;
         double sum = 0;
         size_t k = 0;
         for (size_t i = 0; i < st.n; ++i)
@@ -461,15 +488,19 @@ static void dam(Options *o, const Run *r) {
     const double a = 1.0, dc = 1.0 / (o->n ? o->n / 2 : 20);
     double df = 0.5 * dc, d_top = r->uniform ? df : dc, unit = sqrt(a / (2 * G));
     double t_end = (o->t_end > 0 ? o->t_end : 8.0), start = now();
-    char stem[64], json[2048];
+    char stem[64], json[2048] = "\"message\": \"no figures\"";
     snprintf(stem, sizeof stem, "dam_%s", r->name);
     MrisphParticles *p = NULL;
     if (check(mrisph_particles_create(&p), "particles_create")) return;
-    add_fluid(p, a, 0.0, 0.5 * a, df), add_fluid(p, a, 0.5 * a, 2 * a, d_top);
-    mrisph_particles_add_tank_walls(p, 0.0, 0.0, 4 * a, 3 * a, df, wall_layers(d_top, df));
-    MrisphSolver *s = make_solver(p, o, r->mode, 1e-6, 0.0, -G);
+    int bad = add_fluid(p, a, 0.0, 0.5 * a, df) | add_fluid(p, a, 0.5 * a, 2 * a, d_top);
+    bad |= check(mrisph_particles_add_tank_walls(p, 0.0, 0.0, 4 * a, 3 * a, df, wall_layers(d_top, df)),
+                 "tank walls");
+    MrisphSolver *s = bad ? NULL : make_solver(p, o, r->mode, 1e-6, 0.0, -G);
     mrisph_particles_destroy(p);
-    if (!s) return;
+    if (!s) {
+        o->failures++;
+        return;
+    }
     State st = {0};
     /* The run-up jet rises above the open tank's 3a walls. */
     int failed = check(mrisph_solver_set_parameter(s, MRISPH_PARAM_DOMAIN_MARGIN, 2.0), "margin") ||
@@ -496,7 +527,7 @@ static void dam(Options *o, const Run *r) {
         }
         steps++;
         mrisph_solver_time(s, &t);
-        if (read_state(s, &st)) break;
+        if ((failed = read_state(s, &st))) break;
         double z = front(&st) / a, T = t / unit, probe = 0;
         size_t k = 0;
         for (size_t i = 0; i < st.n; ++i)

@@ -188,7 +188,8 @@ module mrisph
       real(c_double), value :: d
     end function mrisph_particles_add_block
 
-    function mrisph_particles_add_tank_walls(p, x_min, y_min, x_max, y_max, d, layers) bind(c, name='mrisph_particles_add_tank_walls')
+    function mrisph_particles_add_tank_walls(p, x_min, y_min, x_max, y_max, d, layers) &
+        bind(c, name='mrisph_particles_add_tank_walls')
       import
       integer(c_int) :: mrisph_particles_add_tank_walls
       type(c_ptr), value :: p
@@ -200,7 +201,8 @@ module mrisph
       integer(c_size_t), value :: layers
     end function mrisph_particles_add_tank_walls
 
-    function mrisph_particles_set_periodic_axes(p, periodic_x, periodic_y, x_min, y_min, x_max, y_max) bind(c, name='mrisph_particles_set_periodic_axes')
+    function mrisph_particles_set_periodic_axes(p, periodic_x, periodic_y, x_min, y_min, x_max, y_max) &
+        bind(c, name='mrisph_particles_set_periodic_axes')
       import
       integer(c_int) :: mrisph_particles_set_periodic_axes
       type(c_ptr), value :: p

@@ -366,7 +366,7 @@
  * Parameter: fluid particles within this many smoothing lengths h_i of a free-surface particle
  * (and those particles), where the surface cuts the kernel support, use first-order derivative
  * stencils when their second-order Laplacian's negativity exceeds MRISPH_PARAM_SURFACE_NEGATIVITY;
- * 0: second order everywhere (default 2; accepted [0, 4]).
+ * 0: second order everywhere (default 2; accepted [0, 2]).
  */
 #define MRISPH_PARAM_SURFACE_FIRST_ORDER_RADIUS 32
 
@@ -481,8 +481,9 @@
 #define MRISPH_FIELD_KIND 6
 
 /**
- * Field: 1 on particles flagged as free surface by the last step (or at creation), else 0 (1
- * value, read only; all 0 when free-surface detection is off).
+ * Field: 1 on the fluid particles that are on a free surface at the current positions, else 0
+ * (1 value, read only; all 0 when free-surface detection is off). The step's PPE used the
+ * flags of its predicted positions r*, which differ by at most one step's motion.
  */
 #define MRISPH_FIELD_FREE_SURFACE 7
 
@@ -725,11 +726,12 @@ int mrisph_particles_add_kind(struct MrisphParticles *p,
 /**
  * Appends a rectangular block [x_min, x_max) x [y_min, y_max) of particles of one kind and
  * spacing `d`, one on the centre of each lattice cell (x_min + (i + 1/2) d, ...), row by row
- * from the bottom. Both sides must be whole multiples of `d` (within 1e-9 d).
+ * from the bottom. Both sides must be whole multiples of `d` (to a relative 1e-9); one call
+ * makes at most 1e8 particles.
  *
  * Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
  * (an unknown kind, non-finite or empty bounds, a side that is not a whole multiple of `d`, a
- * bad spacing).
+ * bad spacing, more than 1e8 particles).
  *
  * Safety: `p` must be NULL or a live handle.
  */
@@ -751,7 +753,8 @@ int mrisph_particles_add_block(struct MrisphParticles *p,
  * first thin place.
  *
  * Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
- * (`layers` = 0, non-finite or empty bounds, a side that is not a whole multiple of `d`).
+ * (`layers` = 0, non-finite or empty bounds, a side that is not a whole multiple of `d`, more
+ * than 1e8 particles in one of the three blocks).
  *
  * Safety: `p` must be NULL or a live handle.
  */
@@ -958,13 +961,15 @@ int mrisph_stencil_fallbacks(const struct MrisphParticles *p,
  * The flow starts at rest with zero pressure, time 0, hybrid MR mode and default parameters.
  * A set with wall particles is checked first: it must hold fluid, no fluid particle may lie
  * closer than half a spacing to a wall particle, every wall must be deep enough for the
- * widest kernel support (2 h_large), and no wall may close a periodic axis; the message names
+ * widest kernel support (2 h_large - d/2 behind its surface, with the set's smoothing ratio),
+ * and no wall may close a periodic axis; the message names
  * the first particle (or pair) at fault. `*out` is set to NULL first. Destroy with
  * `mrisph_solver_destroy`.
  *
  * Errors: MRISPH_ERROR_NULL_POINTER (`p` or `out`), MRISPH_ERROR_INVALID_HANDLE (`p` is not a
  * live particle set), MRISPH_ERROR_INVALID_ARGUMENT (an empty set, a wall-only set, fluid
- * inside a wall, a wall too thin, a wall across a periodic axis).
+ * inside a wall, a wall too thin, a wall across a periodic axis, a periodic box shorter than
+ * twice the interaction radius).
  *
  * Safety: `p` must be NULL or a live particle handle; `out` NULL or writable.
  */

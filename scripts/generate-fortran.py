@@ -86,7 +86,13 @@ for d in decls:
         mm=re.match(r'(.*?)(\w+)$',a)
         t,n=mm.groups(); pn.append(n); pt.append(ftype(t,n))
     kind='subroutine' if ret=='void' else 'function'
-    W(f"    {kind} {fname}({', '.join(pn)}) bind(c, name='{fname}')")
+    header = f"    {kind} {fname}({', '.join(pn)}) bind(c, name='{fname}')"
+    if len(header) > 132:
+        # Free-form Fortran lines end at column 132: continue the binding on the next line.
+        W(f"    {kind} {fname}({', '.join(pn)}) &")
+        W(f"        bind(c, name='{fname}')")
+    else:
+        W(header)
     W("      import")
     if ret=='int': W(f"      integer(c_int) :: {fname}")
     if ret=='const char *': W(f"      type(c_ptr) :: {fname}")

@@ -43,7 +43,7 @@ pub fn uniform_layout(d: f64) -> (Vec<f64>, Vec<f64>) {
 }
 
 /// The number of whole cells of side `d` in a length, or an error when the length is not a
-/// whole multiple of `d` (within 1e-9 of a cell).
+/// whole multiple of `d` (to a relative 1e-9).
 fn whole_cells(length: f64, d: f64, what: &str) -> Result<usize> {
     if !(d.is_finite() && d > 0.0 && length.is_finite() && length > 0.0) {
         return Err(Error::InvalidArgument(format!(
@@ -60,12 +60,20 @@ fn whole_cells(length: f64, d: f64, what: &str) -> Result<usize> {
     Ok(cells as usize)
 }
 
+/// The most particles one block may hold (1.6 GB of positions).
+const MAX_BLOCK: usize = 100_000_000;
+
 /// A rectangular block [min, max) filled with particles of spacing `d` on the centres of its
 /// lattice cells (min + (i + 1/2) d). Both sides must be whole multiples of `d`. Returns
 /// interleaved positions and spacings, row by row from the bottom.
 pub fn block(min: [f64; 2], max: [f64; 2], d: f64) -> Result<(Vec<f64>, Vec<f64>)> {
     let nx = whole_cells(max[0] - min[0], d, "block width")?;
     let ny = whole_cells(max[1] - min[1], d, "block height")?;
+    if nx.checked_mul(ny).is_none_or(|n| n > MAX_BLOCK) {
+        return Err(Error::InvalidArgument(format!(
+            "a block of {nx} x {ny} particles exceeds the {MAX_BLOCK} one call may make"
+        )));
+    }
     let mut positions = Vec::with_capacity(2 * nx * ny);
     for j in 0..ny {
         for i in 0..nx {

@@ -156,6 +156,19 @@ fn bad_wall_layouts_are_named() {
         m.contains("fluid particle 50") && m.contains("closer than half"),
         "{m}"
     );
+    // Walls deep enough at k = 1.3 are too thin at k = 2, which the solver refuses unchanged.
+    let mut p = ParticleSet::new();
+    fluid_block(&mut p, [0.0, 0.0], [1.0, 0.5], d);
+    walls(&mut p, d, 3);
+    let mut s = Solver::new(&p).unwrap();
+    let code = mrisph::step::PARAMETERS
+        .iter()
+        .find(|q| q.name == "SMOOTHING_RATIO")
+        .unwrap()
+        .code;
+    let m = s.set_parameter(code, 2.0).unwrap_err().to_string();
+    assert!(m.contains("deep") && m.contains("layers"), "{m}");
+    assert_eq!(s.parameter(code).unwrap(), 1.3);
     // Periodic along x, which the side walls close.
     let mut p = ParticleSet::new();
     fluid_block(&mut p, [0.0, 0.0], [1.0, 0.5], d);

@@ -134,7 +134,7 @@ pub const MRISPH_PARAM_SLIP_WALLS: c_int = 31;
 /// Parameter: fluid particles within this many smoothing lengths h_i of a free-surface particle
 /// (and those particles), where the surface cuts the kernel support, use first-order derivative
 /// stencils when their second-order Laplacian's negativity exceeds MRISPH_PARAM_SURFACE_NEGATIVITY;
-/// 0: second order everywhere (default 2; accepted [0, 4]).
+/// 0: second order everywhere (default 2; accepted [0, 2]).
 pub const MRISPH_PARAM_SURFACE_FIRST_ORDER_RADIUS: c_int = 32;
 
 /// Parameter: near a free surface, a second-order stencil whose Laplacian weights have negative

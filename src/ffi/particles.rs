@@ -156,11 +156,12 @@ pub unsafe extern "C" fn mrisph_particles_add_kind(
 
 /// Appends a rectangular block [x_min, x_max) x [y_min, y_max) of particles of one kind and
 /// spacing `d`, one on the centre of each lattice cell (x_min + (i + 1/2) d, ...), row by row
-/// from the bottom. Both sides must be whole multiples of `d` (within 1e-9 d).
+/// from the bottom. Both sides must be whole multiples of `d` (to a relative 1e-9); one call
+/// makes at most 1e8 particles.
 ///
 /// Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
 /// (an unknown kind, non-finite or empty bounds, a side that is not a whole multiple of `d`, a
-/// bad spacing).
+/// bad spacing, more than 1e8 particles).
 ///
 /// Safety: `p` must be NULL or a live handle.
 #[no_mangle]
@@ -192,7 +193,8 @@ pub unsafe extern "C" fn mrisph_particles_add_block(
 /// first thin place.
 ///
 /// Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
-/// (`layers` = 0, non-finite or empty bounds, a side that is not a whole multiple of `d`).
+/// (`layers` = 0, non-finite or empty bounds, a side that is not a whole multiple of `d`, more
+/// than 1e8 particles in one of the three blocks).
 ///
 /// Safety: `p` must be NULL or a live handle.
 #[no_mangle]

@@ -25,8 +25,9 @@ pub const MRISPH_FIELD_SPACING: c_int = 4;
 pub const MRISPH_FIELD_SMOOTHING_LENGTH: c_int = 5;
 /// Field: each particle's kind, `MRISPH_KIND_FLUID` or `MRISPH_KIND_WALL` (1 value, read only).
 pub const MRISPH_FIELD_KIND: c_int = 6;
-/// Field: 1 on particles flagged as free surface by the last step (or at creation), else 0 (1
-/// value, read only; all 0 when free-surface detection is off).
+/// Field: 1 on the fluid particles that are on a free surface at the current positions, else 0
+/// (1 value, read only; all 0 when free-surface detection is off). The step's PPE used the
+/// flags of its predicted positions r*, which differ by at most one step's motion.
 pub const MRISPH_FIELD_FREE_SURFACE: c_int = 7;
 
 /// Log level: a step failed (the message says why).
@@ -129,13 +130,15 @@ unsafe fn solver_mut<'a>(s: *mut MrisphSolver) -> Result<&'a mut MrisphSolver, F
 /// The flow starts at rest with zero pressure, time 0, hybrid MR mode and default parameters.
 /// A set with wall particles is checked first: it must hold fluid, no fluid particle may lie
 /// closer than half a spacing to a wall particle, every wall must be deep enough for the
-/// widest kernel support (2 h_large), and no wall may close a periodic axis; the message names
+/// widest kernel support (2 h_large - d/2 behind its surface, with the set's smoothing ratio),
+/// and no wall may close a periodic axis; the message names
 /// the first particle (or pair) at fault. `*out` is set to NULL first. Destroy with
 /// `mrisph_solver_destroy`.
 ///
 /// Errors: MRISPH_ERROR_NULL_POINTER (`p` or `out`), MRISPH_ERROR_INVALID_HANDLE (`p` is not a
 /// live particle set), MRISPH_ERROR_INVALID_ARGUMENT (an empty set, a wall-only set, fluid
-/// inside a wall, a wall too thin, a wall across a periodic axis).
+/// inside a wall, a wall too thin, a wall across a periodic axis, a periodic box shorter than
+/// twice the interaction radius).
 ///
 /// Safety: `p` must be NULL or a live particle handle; `out` NULL or writable.
 #[no_mangle]

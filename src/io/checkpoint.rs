@@ -10,7 +10,9 @@
 //! the thread count: a run continued from a checkpoint is bitwise identical to one that never
 //! stopped. The density is not stored: it is the kernel sum of the positions. A parameter
 //! missing from a file (written before the parameter existed) keeps its default; an unknown
-//! code, or a code given twice, is refused. Version 2 files (before wall particles: every
+//! code, or a code given twice, is refused. Not stored: the walls' velocity of the step before
+//! (the first step after a load sees no wall acceleration, as the first step of a run does;
+//! walls at a constant velocity, or fixed, continue bitwise). Version 2 files (before wall particles: every
 //! particle fluid, periodic along both axes or none) are still read.
 
 use std::path::Path;

@@ -507,6 +507,14 @@ impl Solver {
         settings.validate()?;
         let smoothing =
             Smoothing::new(self.particles.spacing(), settings.operators.smoothing_ratio)?;
+        if settings.operators.smoothing_ratio != self.settings.operators.smoothing_ratio
+            && self.particles.wall_count() > 0
+        {
+            // The walls' depth is checked against the widest support, which k sets.
+            let walls = WallGeometry::new(&self.particles, &smoothing)?;
+            walls.validate(&self.particles, &smoothing)?;
+            self.walls = walls;
+        }
         if settings.density != self.settings.density
             || settings.operators.smoothing_ratio != self.settings.operators.smoothing_ratio
         {
@@ -673,16 +681,18 @@ impl Solver {
     /// Runs the phases of a step into the workspace; commits nothing.
     fn try_step(&mut self, dt: f64) -> Result<()> {
         // The wall particles' acceleration since the last step (their velocity is prescribed).
+        // Before the first committed step there is no previous velocity: no acceleration
+        // (wall_velocity is written by commit only, so a failed step leaves it as it was).
         self.wall_acceleration.clear();
         if !self.fluid.is_empty() {
             let n = self.len();
-            if self.wall_velocity.len() != n {
-                self.wall_velocity = (0..n).map(|i| [self.u[i], self.v[i]]).collect();
-            }
-            self.wall_acceleration.extend((0..n).map(|i| {
-                let [u0, v0] = self.wall_velocity[i];
-                [(self.u[i] - u0) / dt, (self.v[i] - v0) / dt]
-            }));
+            let previous = &self.wall_velocity;
+            let (u, v) = (&self.u, &self.v);
+            self.wall_acceleration
+                .extend((0..n).map(|i| match previous.get(i) {
+                    Some(&[u0, v0]) if previous.len() == n => [(u[i] - u0) / dt, (v[i] - v0) / dt],
+                    _ => [0.0; 2],
+                }));
         }
         let input = StepInput {
             particles: &self.particles,

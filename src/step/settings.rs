@@ -821,7 +821,7 @@ pub static PARAMETERS: [Parameter; 34] = [
     Parameter {
         name: "SURFACE_FIRST_ORDER_RADIUS",
         code: 32,
-        kind: closed(0.0, 4.0),
+        kind: closed(0.0, 2.0),
         default: 2.0,
         doc: "fluid particles within this many smoothing lengths h_i of a free-surface particle \
               (and those particles), where the surface cuts the kernel support, use first-order \
