@@ -25,7 +25,9 @@
  *   --case C      poiseuille, tank, wave, dam or all (default all)
  *   --runs R      comma-separated: all (default: uniform hybrid + MR fixed, variable, hybrid),
  *                 uniform, mr (the three MR runs), or run names (mr_fixed, mr_variable, ...)
- *   --n N         fine spacings per unit length (defaults: 32, 40, 80, 40)
+ *   --n N         fine spacings per unit length (defaults: 32, 40, 80, 40); every block edge
+ *                 must fall on the lattice (the wave needs 0.8 N whole, and 0.1875 N with MR:
+ *                 N a multiple of 80), else the set-up stops with the library's message
  *   --t-end T     end time in the case's unit (H^2/nu, sqrt(H/g), linear periods, T)
  *   --threads N   worker threads (default 2)
  *   --out DIR     output directory (default output/wall_cases)
@@ -307,6 +309,29 @@ static void poiseuille(Options *o, const Run *r) {
     free_state(&st);
 }
 
+/* Water at rest in an open tank: fluid [0, width) x [0, split) of spacing d_below and
+ * [0, width) x [split, height) of spacing d_above, beside the walls of a tank whose inside is
+ * [0, tank_width) x [0, tank_height), of spacing d_wall and deep enough for the coarser fluid;
+ * water viscosity, gravity -g. NULL (counted as a failed run) when the set-up fails. */
+static MrisphSolver *water_in_tank(Options *o, const Run *r, double width, double split, double height,
+                                   double d_below, double d_above, double tank_width,
+                                   double tank_height, double d_wall) {
+    MrisphParticles *p = NULL;
+    if (check(mrisph_particles_create(&p), "particles_create")) {
+        o->failures++;
+        return NULL;
+    }
+    double coarse = d_below > d_above ? d_below : d_above;
+    int bad = add_fluid(p, width, 0.0, split, d_below) | add_fluid(p, width, split, height, d_above);
+    bad |= check(mrisph_particles_add_tank_walls(p, 0.0, 0.0, tank_width, tank_height, d_wall,
+                                                 wall_layers(coarse, d_wall)),
+                 "tank walls");
+    MrisphSolver *s = bad ? NULL : make_solver(p, o, r->mode, 1e-6, 0.0, -G);
+    mrisph_particles_destroy(p);
+    if (!s) o->failures++;
+    return s;
+}
+
 /* ---- still tank ------------------------------------------------------------------------ */
 
 static void tank(Options *o, const Run *r) {
@@ -315,17 +340,8 @@ static void tank(Options *o, const Run *r) {
     double t_end = (o->t_end > 0 ? o->t_end : 20.0) * sqrt(h / G), start = now();
     char stem[64], json[1024] = "\"message\": \"no figures\"";
     snprintf(stem, sizeof stem, "tank_%s", r->name);
-    MrisphParticles *p = NULL;
-    if (check(mrisph_particles_create(&p), "particles_create")) return;
-    int bad = add_fluid(p, 2 * h, 0.0, 0.5 * h, df) | add_fluid(p, 2 * h, 0.5 * h, h, d_top);
-    bad |= check(mrisph_particles_add_tank_walls(p, 0.0, 0.0, 2 * h, 1.5 * h, df, wall_layers(d_top, df)),
-                 "tank walls");
-    MrisphSolver *s = bad ? NULL : make_solver(p, o, r->mode, 1e-6, 0.0, -G);
-    mrisph_particles_destroy(p);
-    if (!s) {
-        o->failures++;
-        return;
-    }
+    MrisphSolver *s = water_in_tank(o, r, 2 * h, 0.5 * h, h, df, d_top, 2 * h, 1.5 * h, df);
+    if (!s) return;
     State st = {0};
     MrisphVtkSeries *vtk = series_for(o, stem);
     int failed = hydrostatic(s, &st, h, 0.0, 1.0);
@@ -385,18 +401,9 @@ static void wave(Options *o, const Run *r) {
     double t_end = (o->t_end > 0 ? o->t_end : 4.0) * period, dt = 0.05 * sqrt(df / G);
     char stem[64], json[1024] = "\"message\": \"no figures\"";
     snprintf(stem, sizeof stem, "wave_%s", r->name);
-    MrisphParticles *p = NULL;
-    if (check(mrisph_particles_create(&p), "particles_create")) return;
     /* The columns are stretched to the initial surface through the solver's positions. */
-    int bad = add_fluid(p, l, 0.0, h - l / 8, dc) | add_fluid(p, l, h - l / 8, h, df);
-    bad |= check(mrisph_particles_add_tank_walls(p, 0.0, 0.0, l, h + 0.3 * l, df, wall_layers(dc, df)),
-                 "tank walls");
-    MrisphSolver *s = bad ? NULL : make_solver(p, o, r->mode, 1e-6, 0.0, -G);
-    mrisph_particles_destroy(p);
-    if (!s) {
-        o->failures++;
-        return;
-    }
+    MrisphSolver *s = water_in_tank(o, r, l, h - l / 8, h, dc, df, l, h + 0.3 * l, df);
+    if (!s) return;
     State st = {0};
     int failed = read_state(s, &st);
     for (size_t i = 0; !failed && i < st.n; ++i)
@@ -490,17 +497,8 @@ static void dam(Options *o, const Run *r) {
     double t_end = (o->t_end > 0 ? o->t_end : 8.0), start = now();
     char stem[64], json[2048] = "\"message\": \"no figures\"";
     snprintf(stem, sizeof stem, "dam_%s", r->name);
-    MrisphParticles *p = NULL;
-    if (check(mrisph_particles_create(&p), "particles_create")) return;
-    int bad = add_fluid(p, a, 0.0, 0.5 * a, df) | add_fluid(p, a, 0.5 * a, 2 * a, d_top);
-    bad |= check(mrisph_particles_add_tank_walls(p, 0.0, 0.0, 4 * a, 3 * a, df, wall_layers(d_top, df)),
-                 "tank walls");
-    MrisphSolver *s = bad ? NULL : make_solver(p, o, r->mode, 1e-6, 0.0, -G);
-    mrisph_particles_destroy(p);
-    if (!s) {
-        o->failures++;
-        return;
-    }
+    MrisphSolver *s = water_in_tank(o, r, a, 0.5 * a, 2 * a, df, d_top, 4 * a, 3 * a, df);
+    if (!s) return;
     State st = {0};
     /* The run-up jet rises above the open tank's 3a walls. */
     int failed = check(mrisph_solver_set_parameter(s, MRISPH_PARAM_DOMAIN_MARGIN, 2.0), "margin") ||
