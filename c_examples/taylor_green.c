@@ -61,6 +61,7 @@ typedef struct {
     Figures figures[3];
     double *positions[3], *pressure[3], *exact[3]; /* per recorded time, for the PNG maps */
     MrisphStats stats;
+    double energy_start, time_reached; /* E_k(0) (J per metre of depth) and the time reached */
     double output_seconds, wall_seconds;
     size_t steps;
 } ModeRun;
@@ -233,6 +234,9 @@ static int run_mode(ModeRun *run, const Options *o, size_t n, const double *pos0
     }
     CHECK(mrisph_solver_set_field(s, MRISPH_FIELD_VELOCITY, vel, 2 * n));
     CHECK(mrisph_solver_set_field(s, MRISPH_FIELD_PRESSURE, pr, n));
+    run->energy_start = 0.0; /* as the library's energy budget counts it: rho0 d^2 |u|^2 / 2 */
+    for (size_t i = 0; i < n; ++i)
+        run->energy_start += 0.5 * RHO0 * d[i] * d[i] * (vel[2 * i] * vel[2 * i] + vel[2 * i + 1] * vel[2 * i + 1]);
     CHECK(mrisph_solver_set_log_callback(s, log_to_stderr, (void *)run->name, MRISPH_LOG_WARNING));
     MrisphVtkSeries *series = NULL;
     size_t vtk_every = 0;
@@ -283,6 +287,7 @@ static int run_mode(ModeRun *run, const Options *o, size_t n, const double *pos0
     run->wall_seconds = now() - start;
     mrisph_vtk_series_destroy(series);
     CHECK(mrisph_solver_get_stats(s, &run->stats));
+    CHECK(mrisph_solver_time(s, &run->time_reached));
     run->steps = (size_t)run->stats.steps;
     run->ran = 1;
     mrisph_solver_destroy(s);
@@ -331,6 +336,16 @@ static void print_tables(const ModeRun *runs, int count, size_t n) {
         }
         printf("\n");
     }
+    printf("\nKinetic-energy budget: change per second of simulated time / E_k(0)\n");
+    printf("%-10s %12s %12s %12s %12s %12s\n", "mode", "prediction", "projection", "filter", "shifting", "total");
+    for (int r = 0; r < count; ++r) {
+        if (!runs[r].ran || runs[r].time_reached <= 0.0) continue;
+        const MrisphStats *s = &runs[r].stats;
+        double k = 1.0 / (runs[r].time_reached * runs[r].energy_start);
+        printf("%-10s %+12.3e %+12.3e %+12.3e %+12.3e %+12.3e\n", runs[r].name, s->energy_prediction * k,
+               s->energy_projection * k, s->energy_filter * k, s->energy_shifting * k,
+               (s->energy_prediction + s->energy_projection + s->energy_filter + s->energy_shifting) * k);
+    }
     int fixed = -1;
     for (int r = 0; r < count; ++r)
         if (runs[r].ran && runs[r].code == MRISPH_MR_FIXED) fixed = r;
@@ -377,6 +392,9 @@ static int write_summary(const char *dir, const ModeRun *runs, int count, size_t
                 s->time_prediction / steps, s->time_correction / steps, s->time_ppe_build / steps, s->time_ppe_solve / steps,
                 s->time_pressure_gradient / steps, s->time_shifting / steps, out / steps,
                 (s->time_prediction + s->time_correction + s->time_shifting + out) / steps);
+        double k = runs[r].time_reached > 0.0 ? 1.0 / (runs[r].time_reached * runs[r].energy_start) : 0.0;
+        fprintf(f, "      \"energy_budget_per_second_over_initial\": {\"prediction\": %.6g, \"projection\": %.6g, \"filter\": %.6g, \"shifting\": %.6g},\n",
+                s->energy_prediction * k, s->energy_projection * k, s->energy_filter * k, s->energy_shifting * k);
         fprintf(f, "      \"run_seconds\": %.6g,\n      \"mean_ppe_iterations\": %.6g,\n      \"max_ppe_residual\": %.6g,\n      \"ppe_nonzeros\": %llu,\n      \"total_fallbacks\": %llu\n    }",
                 runs[r].wall_seconds, (double)s->total_ppe_iterations / steps, s->max_ppe_residual,
                 (unsigned long long)s->last_ppe_nonzeros, (unsigned long long)s->total_fallbacks);

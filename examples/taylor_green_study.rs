@@ -6,15 +6,18 @@
 //!     [--scale S] [--t-end T] [--threads N] [--cfl C] [--every DT] [--set NAME=VALUE ...]
 //! ```
 //!
-//! Defaults: hybrid, scale 0.4 (4,000 particles), t_end 1 s, 2 threads, dt = C d_small / U with
+//! Defaults: hybrid, scale 0.4 (4,000 particles; 25 S must be a whole number), t_end 1 s, 2 threads, dt = C d_small / U with
 //! C = 0.15, figures every 0.25 s. `--set` takes any parameter of the settings table by its
 //! name without the `MRISPH_PARAM_` prefix, e.g. `--set HYPERVISCOSITY=0`
 //! `--set SHIFTING_SMOOTHING=2`. Prints E_k/E_k,exact, the velocity and pressure relative L2
-//! errors and the band pressure error at each report time, and where the run stops if a step
-//! fails.
+//! errors, the band pressure error and a disorder indicator (the fraction of fine and of coarse
+//! particles with a neighbour closer than 0.8 of the pair's mean spacing) at each report time,
+//! where the run stops if a step fails, and the kinetic-energy budget of the run.
 
 use mrisph::layout::band_layout;
-use mrisph::step::PARAMETERS;
+use mrisph::mr::{Smoothing, SmoothingRule};
+use mrisph::neighbours::NeighbourList;
+use mrisph::step::{Solver, PARAMETERS};
 use mrisph::taylor_green::TaylorGreen;
 use mrisph::{MrMode, ParticleSet};
 
@@ -66,6 +69,13 @@ fn run() -> Result<(), String> {
             other => return Err(format!("unknown option {other}")),
         }
     }
+    // The band edges y = 0.25 and 0.75 must fall on lattice lines of both spacings.
+    let lines = 25.0 * scale;
+    if !(scale > 0.0 && (lines - lines.round()).abs() < 1e-9) {
+        return Err(format!(
+            "--scale {scale}: 25 S must be a whole number (e.g. 0.4, 0.52, 0.72, 1, 1.4)"
+        ));
+    }
     let (d_large, d_small) = (0.01 / scale, 0.005 / scale);
     let (pos, spacing) = band_layout(d_large, d_small, 0.0);
     let mut particles = ParticleSet::new();
@@ -94,25 +104,31 @@ fn run() -> Result<(), String> {
         }
     );
     println!(
-        "{:>8} {:>10} {:>11} {:>11} {:>11}",
-        "t", "E_k ratio", "velocity", "pressure", "band"
+        "{:>8} {:>10} {:>11} {:>11} {:>11} {:>9} {:>9}",
+        "t", "E_k ratio", "velocity", "pressure", "band", "close f", "close c"
     );
+    let mut neighbours = NeighbourList::new();
     let band = 2.0 * 1.3 * d_large;
+    let energy_start = kinetic_energy(&solver);
     for k in 1..=steps {
         if let Err(e) = solver.step(dt) {
             println!("stopped at t = {:.4} s (step {k}): {e}", solver.time());
+            print_energy_budget(&solver, energy_start);
             // A refused step is a failed run: exit status 1 (usage and set-up errors give 2).
             std::process::exit(1);
         }
         if k % report == 0 || k == steps {
             let f = tg.figures(&solver, band);
+            let [fine, coarse] = close_fractions(&solver, d_small, &mut neighbours)?;
             println!(
-                "{:>8.4} {:>10.5} {:>11.3e} {:>11.3e} {:>11.3e}",
+                "{:>8.4} {:>10.5} {:>11.3e} {:>11.3e} {:>11.3e} {:>8.2}% {:>8.2}%",
                 solver.time(),
                 f.energy_ratio,
                 f.velocity_error,
                 f.pressure_error,
-                f.band_pressure_error
+                f.band_pressure_error,
+                100.0 * fine,
+                100.0 * coarse
             );
         }
     }
@@ -124,5 +140,61 @@ fn run() -> Result<(), String> {
         st.total_ppe_iterations as f64 / st.steps.max(1) as f64,
         st.total_fallbacks
     );
+    print_energy_budget(&solver, energy_start);
     Ok(())
+}
+
+/// The fluid's kinetic energy sum_i rho0 V_i |u_i|^2 / 2 (V_i = d_i^2), as the solver's budget
+/// counts it.
+fn kinetic_energy(solver: &Solver) -> f64 {
+    let (u, v) = solver.velocity();
+    let d = solver.particles().spacing();
+    let sum: f64 = (0..u.len())
+        .map(|i| d[i] * d[i] * (u[i] * u[i] + v[i] * v[i]))
+        .sum();
+    0.5 * solver.settings().density * sum
+}
+
+/// The kinetic-energy budget of the run (docs/taylor_green.md): each part's change over the
+/// run per second of simulated time, as a fraction of the initial kinetic energy.
+fn print_energy_budget(solver: &Solver, energy_start: f64) {
+    let e = solver.stats().energy;
+    let per_second = 1.0 / (solver.time().max(f64::MIN_POSITIVE) * energy_start);
+    println!(
+        "energy budget, change per second / E_k(0): prediction {:+.3e}, projection {:+.3e}, \
+         filter {:+.3e}, shifting {:+.3e}, total {:+.3e} (measured {:+.3e})",
+        e.prediction * per_second,
+        e.projection * per_second,
+        e.filter * per_second,
+        e.shifting * per_second,
+        e.total() * per_second,
+        (kinetic_energy(solver) - energy_start) * per_second
+    );
+}
+
+/// The fractions of fine (spacing `d_small`) and of coarse particles that have a neighbour
+/// closer than 0.8 of the pair's mean spacing (d_i + d_j)/2.
+fn close_fractions(
+    solver: &Solver,
+    d_small: f64,
+    neighbours: &mut NeighbourList,
+) -> Result<[f64; 2], String> {
+    let particles = solver.particles();
+    let smoothing = Smoothing::new(particles.spacing(), 1.0).map_err(|e| e.to_string())?;
+    neighbours
+        .build(particles, &smoothing, SmoothingRule::PairMean)
+        .map_err(|e| e.to_string())?;
+    let (mut close, mut count) = ([0usize; 2], [0usize; 2]);
+    for (i, &d) in particles.spacing().iter().enumerate() {
+        let group = usize::from(d > 1.5 * d_small);
+        count[group] += 1;
+        if neighbours
+            .of(i)
+            .iter()
+            .any(|nb| nb.r < 0.4 * (d + particles.spacing()[nb.j]))
+        {
+            close[group] += 1;
+        }
+    }
+    Ok([0, 1].map(|g| close[g] as f64 / count[g].max(1) as f64))
 }

@@ -11,7 +11,7 @@ module mrisph
   implicit none
 
   integer(c_int), parameter, public :: MRISPH_VERSION_MAJOR = 0
-  integer(c_int), parameter, public :: MRISPH_VERSION_MINOR = 1
+  integer(c_int), parameter, public :: MRISPH_VERSION_MINOR = 2
   integer(c_int), parameter, public :: MRISPH_VERSION_PATCH = 0
   integer(c_int), parameter, public :: MRISPH_OK = 0
   integer(c_int), parameter, public :: MRISPH_ERROR_NULL_POINTER = 1
@@ -69,6 +69,8 @@ module mrisph
   integer(c_int), parameter, public :: MRISPH_PARAM_SLIP_WALLS = 31
   integer(c_int), parameter, public :: MRISPH_PARAM_SURFACE_FIRST_ORDER_RADIUS = 32
   integer(c_int), parameter, public :: MRISPH_PARAM_SURFACE_NEGATIVITY = 33
+  integer(c_int), parameter, public :: MRISPH_PARAM_PPE_POSITION_FRACTION = 34
+  integer(c_int), parameter, public :: MRISPH_PARAM_PPE_POSITION_FRACTION_OTHER = 35
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_MODE = 0
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_LARGE = 1
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_PAIR_MEAN = 2
@@ -114,6 +116,10 @@ module mrisph
     integer(c_int64_t) :: last_ppe_nonzeros
     integer(c_int64_t) :: last_fallbacks
     integer(c_int64_t) :: total_fallbacks
+    real(c_double) :: energy_prediction
+    real(c_double) :: energy_projection
+    real(c_double) :: energy_filter
+    real(c_double) :: energy_shifting
   end type mrisph_stats
 
   !> One panel of a PNG map (MrisphPanel): title (C string), n, then c_loc of the positions

@@ -42,7 +42,7 @@
 /**
  * Minor version of the library.
  */
-#define MRISPH_VERSION_MINOR 1
+#define MRISPH_VERSION_MINOR 2
 
 /**
  * Patch version of the library.
@@ -273,7 +273,7 @@
 #define MRISPH_PARAM_MAX_FALLBACK_FRACTION 17
 
 /**
- * Parameter: gamma of the hybrid mode's close-pair separation on the particles' own scale (pairs
+ * Parameter: gamma of the close-pair separation on the particles' own scale, every MR mode (pairs
  * closer than beta (d_i + d_j)/2 pushed apart by gamma times the shortfall; 0 turns it off)
  * (default 0.5; accepted [0, 1]).
  */
@@ -310,8 +310,9 @@
 #define MRISPH_PARAM_SHIFTING_GLOBAL_SPEED 23
 
 /**
- * Parameter: 1: the velocity carried by a shifted particle is corrected by its Taylor expansion u'
- * = u + grad u . dr; 0: not corrected (default 1; 0 or 1).
+ * Parameter: order of the Taylor expansion that corrects the velocity carried by a shifted
+ * particle: 1 u' = u + grad u . dr, 2 adding dr . H(u) . dr / 2 (the Hessian of the derivative
+ * stencils), 0 not corrected (default 1; a whole number in [0, 2]).
  */
 #define MRISPH_PARAM_SHIFTING_VELOCITY_CORRECTION 24
 
@@ -376,6 +377,23 @@
  * negative weight) (default 0.5; accepted [0, 100]).
  */
 #define MRISPH_PARAM_SURFACE_NEGATIVITY 33
+
+/**
+ * Parameter: theta in the fixed and hybrid modes where free-surface detection is off: the PPE and
+ * the pressure gradient are evaluated at r^n + theta dt u* with the source (rho0 / (theta dt)) div
+ * u* (1, default: the study's predicted positions r*; 0.6 removes four fifths of the projection's
+ * first-order energy loss but refused a full-resolution Taylor-Green run; 0.5: the midpoint, which
+ * leaves a divergence from earlier steps undamped); the step ends at r^n + dt u^{n+1} (default 1;
+ * accepted [0.5, 1]).
+ */
+#define MRISPH_PARAM_PPE_POSITION_FRACTION 34
+
+/**
+ * Parameter: theta where free-surface detection is on (MRISPH_PARAM_FREE_SURFACE) and in the
+ * variable mode; default 1, the study's: below 1 the multi-resolution standing wave turned noisy
+ * and the variable-mode Taylor-Green vortex blew up (default 1; accepted [0.5, 1]).
+ */
+#define MRISPH_PARAM_PPE_POSITION_FRACTION_OTHER 35
 
 /**
  * Smoothing-length choice: as the MR mode's table says.
@@ -605,6 +623,23 @@ typedef struct MrisphStats {
    * Stencil fallbacks summed over all successful steps.
    */
   uint64_t total_fallbacks;
+  /**
+   * Kinetic-energy budget over all successful steps (fluid, rho0 V_i |u_i|^2 / 2 summed, J per
+   * metre of depth): the change caused by the prediction (viscous term, body force).
+   */
+  double energy_prediction;
+  /**
+   * The change caused by the projection (pressure gradient).
+   */
+  double energy_projection;
+  /**
+   * The change caused by the velocity filter of the pair-mean modes.
+   */
+  double energy_filter;
+  /**
+   * The change caused by shifting (the Taylor correction of velocity).
+   */
+  double energy_shifting;
 } MrisphStats;
 
 /**

@@ -59,4 +59,4 @@ pub use operators::{
     evaluate, Derivative, FallbackReport, OperatorOrder, OperatorSettings, Stencils, TaylorWeight,
 };
 pub use particles::{ParticleKind, ParticleSet, PeriodicBox};
-pub use step::{Solver, SolverSettings, SolverStats};
+pub use step::{EnergyBudget, Solver, SolverSettings, SolverStats};

@@ -220,3 +220,69 @@ fn settings_and_time_step_are_validated() {
     }
     assert_eq!(s.stats().steps, 0);
 }
+
+/// The fluid's kinetic energy sum_i rho0 d_i^2 |u_i|^2 / 2, computed here independently.
+fn kinetic_energy(s: &Solver) -> f64 {
+    let (u, v) = s.velocity();
+    let d = s.particles().spacing();
+    let sum: f64 = (0..u.len())
+        .map(|i| d[i] * d[i] * (u[i] * u[i] + v[i] * v[i]))
+        .sum();
+    0.5 * s.settings().density * sum
+}
+
+/// The energy budget's parts add up to the change of kinetic energy in every mode, the filter's
+/// part is zero where the filter does not run, and a uniform stream under gravity gains exactly
+/// rho0 sum V (u . g dt + |g dt|^2 / 2) in the prediction and nothing in the projection or the
+/// shifting (its divergence and gradient are zero).
+#[test]
+fn energy_budget_adds_up_and_matches_a_uniform_stream() {
+    let dt = 3.75e-3;
+    for mode in MrMode::ALL {
+        let mut s = tg_solver(mode);
+        let e0 = kinetic_energy(&s);
+        for _ in 0..3 {
+            s.step(dt).unwrap();
+        }
+        let budget = s.stats().energy;
+        let change = kinetic_energy(&s) - e0;
+        assert!(
+            (budget.total() - change).abs() <= 1e-10 * e0,
+            "{mode:?}: parts {budget:?} sum {:e}, change {change:e}",
+            budget.total()
+        );
+        assert!(
+            budget.projection != 0.0 && budget.shifting != 0.0,
+            "{budget:?}"
+        );
+        if mode == MrMode::Fixed {
+            assert_eq!(budget.filter, 0.0, "the fixed mode runs no filter");
+        } else {
+            assert!(budget.filter != 0.0, "{mode:?}: {budget:?}");
+        }
+    }
+    let (g, u0) = ([2.0, -1.0], [1.0, 0.5]);
+    let mut s = tg_solver(MrMode::Fixed);
+    s.set_settings(SolverSettings {
+        gravity: g,
+        ..*s.settings()
+    })
+    .unwrap();
+    let n = s.len();
+    s.set_velocity(&[u0; 1].repeat(n).concat()).unwrap();
+    let e0 = kinetic_energy(&s);
+    s.step(dt).unwrap();
+    let volume: f64 = s.particles().spacing().iter().map(|d| d * d).sum();
+    let (du, dv) = (g[0] * dt, g[1] * dt);
+    let expected =
+        s.settings().density * volume * (u0[0] * du + u0[1] * dv + 0.5 * (du * du + dv * dv));
+    let b = s.stats().energy;
+    assert!(
+        (b.prediction - expected).abs() <= 1e-9 * expected.abs(),
+        "prediction {:e}, expected {expected:e}",
+        b.prediction
+    );
+    for (part, value) in [("projection", b.projection), ("shifting", b.shifting)] {
+        assert!(value.abs() <= 1e-9 * e0, "{part} {value:e} of E {e0:e}");
+    }
+}

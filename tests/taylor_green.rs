@@ -123,3 +123,43 @@ fn viscous_decay_at_re_100() {
         "{ratio} vs {expected}"
     );
 }
+
+/// The projection's first-order energy loss (docs/method.md, deviation 11): with the PPE at
+/// r^n + theta dt u*, a particle loses (2 theta - 1) dt^2 |grad p / rho0|^2 per step, and for
+/// this vortex <|grad p / rho0|^2> / <|u|^2> = 2 pi^2 U^2, so going from theta = 1 to 0.6 saves
+/// 0.8 * 2 pi^2 U^2 dt of the energy per second. Measured on the coarse band layout
+/// (d = 0.05 / 0.025, hybrid, 53 steps): 0.066 against 0.059 predicted; the bound, 25 %,
+/// leaves room for the discretisation at this coarse resolution.
+#[test]
+fn ppe_position_fraction_removes_the_first_order_energy_loss() {
+    let (pos, spacing) = band_layout(0.05, 0.025, 0.0);
+    let mut p = ParticleSet::new();
+    p.add(&pos, &spacing).unwrap();
+    let tg = TaylorGreen::RE_1E6;
+    let dt = 0.15 * 0.025;
+    let code = mrisph::step::PARAMETERS
+        .iter()
+        .find(|q| q.name == "PPE_POSITION_FRACTION")
+        .unwrap()
+        .code;
+    let loss_per_second = |theta: f64| {
+        let mut s = solver(&tg, &p, MrMode::Hybrid);
+        s.set_parameter(code, theta).unwrap();
+        let (u, v) = s.velocity();
+        let d = s.particles().spacing();
+        let e0: f64 = (0..u.len())
+            .map(|i| 0.5 * tg.density * d[i] * d[i] * (u[i] * u[i] + v[i] * v[i]))
+            .sum();
+        for _ in 0..53 {
+            s.step(dt).unwrap();
+        }
+        -s.stats().energy.total() / (e0 * s.time())
+    };
+    let (study, default) = (loss_per_second(1.0), loss_per_second(0.6));
+    let predicted = 0.8 * 2.0 * std::f64::consts::PI.powi(2) * tg.speed.powi(2) * dt;
+    let saved = study - default;
+    assert!(
+        (saved - predicted).abs() <= 0.25 * predicted,
+        "theta 1 loses {study:.4e}/s, 0.6 {default:.4e}/s: saved {saved:.4e}, predicted {predicted:.4e}"
+    );
+}

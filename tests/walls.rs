@@ -248,12 +248,24 @@ fn checkpoints_keep_kinds_axes_and_settings() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Writes a checkpoint file of format `version` around `payload`: magic, version, length,
+/// payload, CRC-32 (the layout of src/io/checkpoint.rs).
+fn write_checkpoint_file(path: &std::path::Path, version: u32, payload: &[u8]) {
+    let mut body = version.to_le_bytes().to_vec();
+    body.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    body.extend_from_slice(payload);
+    let mut file = b"MRISPHCK".to_vec();
+    file.extend_from_slice(&body);
+    file.extend_from_slice(&mrisph::io::checkpoint::crc32(&body).to_le_bytes());
+    std::fs::write(path, file).unwrap();
+}
+
 /// A version-2 checkpoint (before wall particles: no kinds, periodic on both axes) is still
-/// read, every particle fluid. The file is made from a version-3 one by removing the kinds and
-/// the axis flags.
+/// read, every particle fluid. The file is made from a current one by removing the kinds, the
+/// axis flags and the energy budget (the 32 bytes before the thread count).
 #[test]
 fn version_2_checkpoints_are_still_read() {
-    use mrisph::io::checkpoint::{crc32, load, save};
+    use mrisph::io::checkpoint::{load, save};
     let dir = std::env::temp_dir().join(format!("mrisph-walls-v2-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (pos, spacing) = mrisph::layout::uniform_layout(0.1);
@@ -262,28 +274,79 @@ fn version_2_checkpoints_are_still_read() {
     let s = mrisph::taylor_green::TaylorGreen::RE_1E6
         .solver(&p)
         .unwrap();
-    let v3 = dir.join("v3.ckpt");
-    save(&s, &v3).unwrap();
-    let data = std::fs::read(&v3).unwrap();
+    let current = dir.join("current.ckpt");
+    save(&s, &current).unwrap();
+    let data = std::fs::read(&current).unwrap();
     let n = p.len();
     let payload = &data[20..data.len() - 4];
     let kinds_at = 8 + 24 * n;
     assert_eq!(payload[kinds_at + n], 2, "per-axis periodicity code");
     let mut v2_payload = payload[..kinds_at].to_vec();
     v2_payload.push(1);
-    v2_payload.extend_from_slice(&payload[kinds_at + n + 3..]);
-    let mut body = 2u32.to_le_bytes().to_vec();
-    body.extend_from_slice(&(v2_payload.len() as u64).to_le_bytes());
-    body.extend_from_slice(&v2_payload);
-    let mut file = b"MRISPHCK".to_vec();
-    file.extend_from_slice(&body);
-    file.extend_from_slice(&crc32(&body).to_le_bytes());
+    let threads_at = payload.len() - 8;
+    v2_payload.extend_from_slice(&payload[kinds_at + n + 3..threads_at - 32]);
+    v2_payload.extend_from_slice(&payload[threads_at..]);
     let v2 = dir.join("v2.ckpt");
-    std::fs::write(&v2, file).unwrap();
+    write_checkpoint_file(&v2, 2, &v2_payload);
     let loaded = load(&v2).unwrap();
     assert_eq!(loaded.particles().fluid_count(), n);
     assert_eq!(loaded.particles().periodic(), s.particles().periodic());
     assert_eq!(state_bits(&loaded), state_bits(&s));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A version-3 checkpoint (before the energy budget) is still read: the same state, the budget
+/// counting from the load, the PPE positions of the study (PPE_POSITION_FRACTION 1). The file
+/// is made from a current one by removing parameters 34 and 35 and the budget's 32 bytes
+/// before the thread count.
+#[test]
+fn version_3_checkpoints_are_still_read() {
+    use mrisph::io::checkpoint::{load, save};
+    let dir = std::env::temp_dir().join(format!("mrisph-walls-v3-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (pos, spacing) = mrisph::layout::uniform_layout(0.1);
+    let mut p = ParticleSet::new();
+    p.add(&pos, &spacing).unwrap();
+    let mut s = mrisph::taylor_green::TaylorGreen::RE_1E6
+        .solver(&p)
+        .unwrap();
+    // A non-default fraction in the file, so that the test sees which one the load keeps.
+    s.set_parameter(34, 0.6).unwrap();
+    s.step(0.01).unwrap();
+    assert!(s.stats().energy.total() != 0.0, "a step changes the energy");
+    let current = dir.join("current.ckpt");
+    save(&s, &current).unwrap();
+    let data = std::fs::read(&current).unwrap();
+    let payload = &data[20..data.len() - 4];
+    let threads_at = payload.len() - 8;
+    // A version-3 file has neither the budget nor parameters 34 and 35 (the PPE position
+    // fractions): the (code u32, value f64) pairs are stored in code order after their count.
+    let pair = |code: u32, value: f64| {
+        let mut b = code.to_le_bytes().to_vec();
+        b.extend_from_slice(&value.to_le_bytes());
+        b
+    };
+    let first = pair(34, 0.6);
+    let at = payload
+        .windows(12)
+        .position(|w| w == first.as_slice())
+        .expect("parameter 34 stored");
+    assert_eq!(&payload[at + 12..at + 24], pair(35, 1.0).as_slice());
+    let count_at = at - 34 * 12 - 8;
+    assert_eq!(&payload[count_at..count_at + 8], &36u64.to_le_bytes());
+    let mut v3_payload = payload[..count_at].to_vec();
+    v3_payload.extend_from_slice(&34u64.to_le_bytes());
+    v3_payload.extend_from_slice(&payload[count_at + 8..at]);
+    v3_payload.extend_from_slice(&payload[at + 24..threads_at - 32]);
+    v3_payload.extend_from_slice(&payload[threads_at..]);
+    let v3 = dir.join("v3.ckpt");
+    write_checkpoint_file(&v3, 3, &v3_payload);
+    let loaded = load(&v3).unwrap();
+    assert_eq!(state_bits(&loaded), state_bits(&s));
+    assert_eq!(loaded.stats().steps, 1);
+    assert_eq!(loaded.stats().energy, mrisph::EnergyBudget::default());
+    // Computed before the PPE position fraction existed: it continues with the study's 1.
+    assert_eq!(loaded.settings().ppe_position_fraction, 1.0);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -334,4 +397,54 @@ fn fluid_leaving_the_tank_is_refused() {
         }
     }
     panic!("the fluid never left the tank");
+}
+
+/// With the PPE at 0.6 of the step (free-surface detection off, so that the fraction applies)
+/// translating walls end the step at r^n + dt u_w exactly, as with the study's 1, and the
+/// fluid stays inside them.
+#[test]
+fn moving_walls_end_the_step_where_their_velocity_takes_them() {
+    let d = 0.1;
+    let mut p = ParticleSet::new();
+    fluid_block(&mut p, [0.0, 0.0], [1.0, 0.6], d);
+    walls(&mut p, d, 3);
+    let code = |name: &str| {
+        mrisph::step::PARAMETERS
+            .iter()
+            .find(|q| q.name == name)
+            .unwrap()
+            .code
+    };
+    let dt = 0.01;
+    for theta in [1.0, 0.6] {
+        let mut s = Solver::new(&p).unwrap();
+        s.set_parameter(code("FREE_SURFACE"), 2.0).unwrap(); // off
+        s.set_parameter(code("PPE_POSITION_FRACTION"), theta)
+            .unwrap();
+        let wall_u = [0.3, -0.1];
+        let vel: Vec<f64> = (0..p.len())
+            .flat_map(|i| if p.is_fluid(i) { [0.0, 0.0] } else { wall_u })
+            .collect();
+        s.set_velocity(&vel).unwrap();
+        s.step(dt).unwrap();
+        let q = s.particles();
+        for i in (0..p.len()).filter(|&i| !p.is_fluid(i)) {
+            assert_eq!(
+                q.x()[i],
+                p.x()[i] + dt * wall_u[0],
+                "theta {theta}, wall {i}"
+            );
+            assert_eq!(
+                q.y()[i],
+                p.y()[i] + dt * wall_u[1],
+                "theta {theta}, wall {i}"
+            );
+        }
+        let (u, v) = s.velocity();
+        assert!(
+            (0..p.len()).all(|i| p.is_fluid(i) || (u[i], v[i]) == (wall_u[0], wall_u[1])),
+            "theta {theta}: the walls keep their velocity"
+        );
+        assert!(u.iter().chain(v).all(|x| x.is_finite()));
+    }
 }

@@ -42,7 +42,7 @@ pub use solver::*;
 /// Major version of the library (semantic versioning).
 pub const MRISPH_VERSION_MAJOR: c_int = 0;
 /// Minor version of the library.
-pub const MRISPH_VERSION_MINOR: c_int = 1;
+pub const MRISPH_VERSION_MINOR: c_int = 2;
 /// Patch version of the library.
 pub const MRISPH_VERSION_PATCH: c_int = 0;
 

@@ -69,7 +69,7 @@ pub const MRISPH_PARAM_MAX_CFL: c_int = 16;
 /// refused with MRISPH_ERROR_DEFICIENT_STENCILS (1 never refuses) (default 0.1; accepted [0, 1]).
 pub const MRISPH_PARAM_MAX_FALLBACK_FRACTION: c_int = 17;
 
-/// Parameter: gamma of the hybrid mode's close-pair separation on the particles' own scale (pairs
+/// Parameter: gamma of the close-pair separation on the particles' own scale, every MR mode (pairs
 /// closer than beta (d_i + d_j)/2 pushed apart by gamma times the shortfall; 0 turns it off)
 /// (default 0.5; accepted [0, 1]).
 pub const MRISPH_PARAM_SEPARATION_COEFFICIENT: c_int = 18;
@@ -94,8 +94,9 @@ pub const MRISPH_PARAM_ANTI_CLUMPING_EXPONENT: c_int = 22;
 /// stagnation points); 0: each particle's own speed (default 0; 0 or 1).
 pub const MRISPH_PARAM_SHIFTING_GLOBAL_SPEED: c_int = 23;
 
-/// Parameter: 1: the velocity carried by a shifted particle is corrected by its Taylor expansion u'
-/// = u + grad u . dr; 0: not corrected (default 1; 0 or 1).
+/// Parameter: order of the Taylor expansion that corrects the velocity carried by a shifted
+/// particle: 1 u' = u + grad u . dr, 2 adding dr . H(u) . dr / 2 (the Hessian of the derivative
+/// stencils), 0 not corrected (default 1; a whole number in [0, 2]).
 pub const MRISPH_PARAM_SHIFTING_VELOCITY_CORRECTION: c_int = 24;
 
 /// Parameter: free-surface detection (free-surface particles get p = 0 in the PPE), an
@@ -141,6 +142,19 @@ pub const MRISPH_PARAM_SURFACE_FIRST_ORDER_RADIUS: c_int = 32;
 /// parts summing to more than this times the net weight drops to first order (0: every row with a
 /// negative weight) (default 0.5; accepted [0, 100]).
 pub const MRISPH_PARAM_SURFACE_NEGATIVITY: c_int = 33;
+
+/// Parameter: theta in the fixed and hybrid modes where free-surface detection is off: the PPE and
+/// the pressure gradient are evaluated at r^n + theta dt u* with the source (rho0 / (theta dt)) div
+/// u* (1, default: the study's predicted positions r*; 0.6 removes four fifths of the projection's
+/// first-order energy loss but refused a full-resolution Taylor-Green run; 0.5: the midpoint, which
+/// leaves a divergence from earlier steps undamped); the step ends at r^n + dt u^{n+1} (default 1;
+/// accepted [0.5, 1]).
+pub const MRISPH_PARAM_PPE_POSITION_FRACTION: c_int = 34;
+
+/// Parameter: theta where free-surface detection is on (MRISPH_PARAM_FREE_SURFACE) and in the
+/// variable mode; default 1, the study's: below 1 the multi-resolution standing wave turned noisy
+/// and the variable-mode Taylor-Green vortex blew up (default 1; accepted [0.5, 1]).
+pub const MRISPH_PARAM_PPE_POSITION_FRACTION_OTHER: c_int = 35;
 
 /// Smoothing-length choice: as the MR mode's table says.
 pub const MRISPH_SMOOTHING_MODE: c_int = 0;

@@ -111,6 +111,15 @@ pub struct MrisphStats {
     pub last_fallbacks: u64,
     /// Stencil fallbacks summed over all successful steps.
     pub total_fallbacks: u64,
+    /// Kinetic-energy budget over all successful steps (fluid, rho0 V_i |u_i|^2 / 2 summed, J per
+    /// metre of depth): the change caused by the prediction (viscous term, body force).
+    pub energy_prediction: f64,
+    /// The change caused by the projection (pressure gradient).
+    pub energy_projection: f64,
+    /// The change caused by the velocity filter of the pair-mean modes.
+    pub energy_filter: f64,
+    /// The change caused by shifting (the Taylor correction of velocity).
+    pub energy_shifting: f64,
 }
 
 /// Safety: `s` must be NULL or a live solver handle.
@@ -627,6 +636,10 @@ pub unsafe extern "C" fn mrisph_solver_get_stats(
             last_ppe_nonzeros: st.last_ppe_nonzeros as u64,
             last_fallbacks: st.last_fallbacks as u64,
             total_fallbacks: st.total_fallbacks,
+            energy_prediction: st.energy.prediction,
+            energy_projection: st.energy.projection,
+            energy_filter: st.energy.filter,
+            energy_shifting: st.energy.shifting,
         };
         // SAFETY: by contract.
         unsafe { write_out(out, stats, "out") }

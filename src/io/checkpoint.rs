@@ -3,17 +3,19 @@
 //! checkpoint intact.
 //!
 //! Layout (little endian): magic `MRISPHCK`, format version (u32), payload length (u64), the
-//! payload, then the CRC-32 (IEEE) of everything after the magic. The payload of version 3
+//! payload, then the CRC-32 (IEEE) of everything after the magic. The payload of version 4
 //! holds the particles (positions, spacings, kinds, periodic axes and box), velocity, pressure,
-//! time, MR mode,
-//! every parameter of the settings table as (code u32, value f64) pairs, the statistics and
-//! the thread count: a run continued from a checkpoint is bitwise identical to one that never
+//! time, MR mode, every parameter of the settings table as (code u32, value f64) pairs, the
+//! statistics (with the kinetic-energy budget since version 4) and the thread count: a run continued from a checkpoint is bitwise identical to one that never
 //! stopped. The density is not stored: it is the kernel sum of the positions. A parameter
 //! missing from a file (written before the parameter existed) keeps its default; an unknown
 //! code, or a code given twice, is refused. Not stored: the walls' velocity of the step before
 //! (the first step after a load sees no wall acceleration, as the first step of a run does;
-//! walls at a constant velocity, or fixed, continue bitwise). Version 2 files (before wall particles: every
-//! particle fluid, periodic along both axes or none) are still read.
+//! walls at a constant velocity, or fixed, continue bitwise). Version 3 files (no energy budget:
+//! it counts from the load) and version 2 files (before wall particles: every particle fluid,
+//! periodic along both axes or none) are still read, with `PPE_POSITION_FRACTION` = 1, the
+//! value they were computed with (the close-pair separation, which now acts in every mode,
+//! does change a fixed- or variable-mode run continued from such a file).
 
 use std::path::Path;
 
@@ -21,11 +23,13 @@ use super::write_atomically;
 use crate::error::{Error, Result};
 use crate::mr::MrMode;
 use crate::particles::{ParticleKind, ParticleSet, PeriodicBox};
-use crate::step::{parameter, PhaseTimes, Solver, SolverSettings, SolverStats, PARAMETERS};
+use crate::step::{
+    parameter, EnergyBudget, PhaseTimes, Solver, SolverSettings, SolverStats, PARAMETERS,
+};
 
 const MAGIC: &[u8; 8] = b"MRISPHCK";
 /// The format version this build writes and reads.
-pub(crate) const FORMAT_VERSION: u32 = 3;
+pub(crate) const FORMAT_VERSION: u32 = 4;
 /// The oldest format version this build still reads.
 const OLDEST_READABLE: u32 = 2;
 
@@ -194,6 +198,8 @@ fn save_state(solver: &Solver, path: &Path) -> Result<()> {
     w.u64(st.last_ppe_nonzeros as u64);
     w.u64(st.last_fallbacks as u64);
     w.u64(st.total_fallbacks);
+    let e = st.energy;
+    w.slice(&[e.prediction, e.projection, e.filter, e.shifting]);
     w.u64(solver.threads() as u64);
 
     let mut body = Vec::with_capacity(w.0.len() + 12);
@@ -310,12 +316,17 @@ fn read_particles(r: &mut Reader<'_>, version: u32) -> std::result::Result<Parti
 }
 
 /// Reads the (code, value) parameter pairs into settings, each checked against the table.
-fn read_settings(r: &mut Reader<'_>) -> std::result::Result<SolverSettings, String> {
+fn read_settings(r: &mut Reader<'_>, version: u32) -> std::result::Result<SolverSettings, String> {
     let count = r.u64()?;
     if count > 4096 {
         return Err(format!("implausible parameter count {count}"));
     }
     let mut settings = SolverSettings::default();
+    if version < 4 {
+        // Written before the PPE position fraction existed: continue with the study's PPE
+        // positions, as the run was computed (a file that names the code still overrides it).
+        settings.ppe_position_fraction = 1.0;
+    }
     let mut seen = Vec::with_capacity(count as usize);
     for _ in 0..count {
         let code = r.u32()?;
@@ -335,7 +346,7 @@ fn read_settings(r: &mut Reader<'_>) -> std::result::Result<SolverSettings, Stri
     Ok(settings)
 }
 
-fn read_stats(r: &mut Reader<'_>) -> std::result::Result<SolverStats, String> {
+fn read_stats(r: &mut Reader<'_>, version: u32) -> std::result::Result<SolverStats, String> {
     let steps = r.u64()?;
     let failed_steps = r.u64()?;
     let t = r.vec(6)?;
@@ -358,6 +369,19 @@ fn read_stats(r: &mut Reader<'_>) -> std::result::Result<SolverStats, String> {
         last_fallbacks: r.u64()? as usize,
         total_fallbacks: r.u64()?,
         last_rules: [None; 6],
+        last_energy: EnergyBudget::default(),
+        // Version 3 and older files have no energy budget: it counts from the load.
+        energy: if version >= 4 {
+            let e = r.vec(4)?;
+            EnergyBudget {
+                prediction: e[0],
+                projection: e[1],
+                filter: e[2],
+                shifting: e[3],
+            }
+        } else {
+            EnergyBudget::default()
+        },
     })
 }
 
@@ -380,8 +404,8 @@ pub fn load(path: &Path) -> Result<Solver> {
             2 => MrMode::Hybrid,
             c => return Err(format!("unknown MR mode code {c}")),
         };
-        let settings = read_settings(&mut r)?;
-        let stats = read_stats(&mut r)?;
+        let settings = read_settings(&mut r, version)?;
+        let stats = read_stats(&mut r, version)?;
         let threads = r.u64()? as usize;
         if r.pos != r.data.len() {
             return Err("trailing bytes after the payload".into());

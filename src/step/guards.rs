@@ -164,6 +164,7 @@ mod tests {
             fluid: &[],
             wall_acceleration: &[],
             free_surface: false,
+            ppe_position_fraction: 1.0,
         };
         f(&input)
     }

@@ -73,6 +73,37 @@ impl PhaseTimes {
     }
 }
 
+/// Changes of the fluid's kinetic energy E = sum_i rho0 V_i |u_i|^2 / 2 (V_i = d_i^2, joules per
+/// metre of depth) caused by each part of the step, summed over successful steps: the budget of
+/// docs/method.md ("One time step"). The four parts add up to E(u^{n+1}) - E(u^n) of each step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EnergyBudget {
+    /// Prediction: the viscous term and the body force (u^n -> u*).
+    pub prediction: f64,
+    /// Projection: the pressure gradient (u* -> u^{n+1} before the filter), with the walls'
+    /// no-approach guard.
+    pub projection: f64,
+    /// The velocity filter of the pair-mean modes (0 where it does not run).
+    pub filter: f64,
+    /// Shifting: the Taylor correction of the carried velocity (u' = u + grad u . dr at the
+    /// default first order).
+    pub shifting: f64,
+}
+
+impl EnergyBudget {
+    /// The sum of the four parts: the change of kinetic energy.
+    pub fn total(&self) -> f64 {
+        self.prediction + self.projection + self.filter + self.shifting
+    }
+
+    fn add(&mut self, other: &EnergyBudget) {
+        self.prediction += other.prediction;
+        self.projection += other.projection;
+        self.filter += other.filter;
+        self.shifting += other.shifting;
+    }
+}
+
 /// Statistics a solver keeps.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SolverStats {
@@ -101,6 +132,11 @@ pub struct SolverStats {
     /// used in the last step, indexed by [`Operation::index`] (None for an operation the step
     /// skipped). The density's is that of its last computation (it is computed when read).
     pub last_rules: [Option<SmoothingRule>; 6],
+    /// The kinetic-energy changes of the last step (zero for a step refused before its
+    /// shifting phase).
+    pub last_energy: EnergyBudget,
+    /// The kinetic-energy changes summed over all successful steps.
+    pub energy: EnergyBudget,
 }
 
 /// The smoothing rule of each operation in one step (the mode's table with the overrides of
@@ -137,6 +173,8 @@ pub(crate) struct StepInput<'a> {
     pub wall_acceleration: &'a [[f64; 2]],
     /// Whether free-surface particles are detected.
     pub free_surface: bool,
+    /// theta: the PPE lives at r^n + theta dt u* (the setting that applies to this set).
+    pub ppe_position_fraction: f64,
 }
 
 impl StepInput<'_> {
@@ -704,10 +742,18 @@ impl Solver {
             fluid: &self.fluid,
             wall_acceleration: &self.wall_acceleration,
             free_surface: self.detects_free_surface(),
+            ppe_position_fraction: if self.detects_free_surface() || self.mode == MrMode::Variable {
+                self.settings.ppe_position_fraction_other
+            } else {
+                self.settings.ppe_position_fraction
+            },
         };
         let w = &mut self.work;
         let stats = &mut self.stats;
+        // A step refused before the shifting phase leaves a zero budget, not the last one.
+        stats.last_energy = EnergyBudget::default();
         let mut clock = Clock::start();
+        let energy_start = kinetic_energy(&input, &self.u, &self.v);
 
         let viscous = predict::predict(
             &input,
@@ -717,6 +763,7 @@ impl Solver {
             &mut w.flight,
         )?;
         stats.last_rules[Operation::Viscosity.index()] = viscous.rule;
+        let energy_predicted = kinetic_energy(&input, &w.flight.u_star, &w.flight.v_star);
         stats.times.prediction += clock.lap();
         guards::check_cfl(&input, &w.flight)?;
 
@@ -740,14 +787,15 @@ impl Solver {
         stats.last_ppe_nonzeros = solved.nonzeros;
         guards::check_ppe(&input, &solved)?;
 
-        let gradient_rule = project::correct(
+        let corrected = project::correct(
             &input,
             [&self.u, &self.v],
             &mut w.flight,
             &mut w.project,
             &mut w.grid,
         )?;
-        stats.last_rules[Operation::PressureGradient.index()] = gradient_rule;
+        stats.last_rules[Operation::PressureGradient.index()] = corrected.rule;
+        let energy_corrected = kinetic_energy(&input, &w.flight.u_new, &w.flight.v_new);
         stats.times.pressure_gradient += clock.lap();
         guards::check_corrected(&input, &w.flight)?;
 
@@ -760,6 +808,12 @@ impl Solver {
         );
         stats.times.shifting += clock.lap();
         stats.last_rules[Operation::Shifting.index()] = shifting?;
+        stats.last_energy = EnergyBudget {
+            prediction: energy_predicted - energy_start,
+            projection: corrected.energy_before_filter - energy_predicted,
+            filter: energy_corrected - corrected.energy_before_filter,
+            shifting: kinetic_energy(&input, &w.flight.u_new, &w.flight.v_new) - energy_corrected,
+        };
 
         // The walls' extended velocities served the operators; they keep their own.
         for i in (0..self.fluid.len()).filter(|&i| !self.fluid[i]) {
@@ -790,7 +844,22 @@ impl Solver {
         st.total_ppe_iterations += st.last_ppe_iterations as u64;
         st.max_ppe_residual = st.max_ppe_residual.max(st.last_ppe_residual);
         st.total_fallbacks += st.last_fallbacks as u64;
+        let last = st.last_energy;
+        st.energy.add(&last);
     }
+}
+
+/// The fluid's kinetic energy sum_i rho0 V_i |u_i|^2 / 2 for the velocity (u, v) (V_i = d_i^2 at
+/// r^n; the volumes do not change in a step).
+pub(crate) fn kinetic_energy(input: &StepInput<'_>, u: &[f64], v: &[f64]) -> f64 {
+    let spacing = input.particles.spacing();
+    // Serial, so that the figure does not depend on the threads (an O(n) pass, small next to
+    // the step).
+    let sum: f64 = (0..u.len())
+        .filter(|&i| input.is_fluid(i))
+        .map(|i| spacing[i] * spacing[i] * (u[i] * u[i] + v[i] * v[i]))
+        .sum();
+    0.5 * input.settings.density * sum
 }
 
 /// Measures the wall time of consecutive phases.

@@ -1,5 +1,5 @@
 //! Prediction (docs/method.md, "One time step", step 1): u* = u^n + dt (nu lap u^n + g) and
-//! r* = r^n + dt u*.
+//! the positions of the PPE r* = r^n + theta dt u* (theta = 1 in the study; deviation 11).
 //!
 //! Reads the particles at r^n and the velocity u^n; writes u*, v* and the positions r* of the
 //! in-flight state. The viscous Laplacians are used once per step, so they are fitted list-free
@@ -115,6 +115,8 @@ pub(crate) fn predict(
     }
     let (x, y) = flight.star.positions_mut();
     let (x0, y0) = (particles.x(), particles.y());
+    // The positions of the PPE: r^n + theta dt u* (theta = 1: the predicted positions r*).
+    let dt = input.ppe_position_fraction * dt;
     if input.fluid.is_empty() {
         for i in 0..n {
             x[i] = x0[i] + dt * flight.u_star[i];
@@ -184,6 +186,7 @@ mod tests {
             fluid: &[],
             wall_acceleration: &[],
             free_surface: false,
+            ppe_position_fraction: 1.0,
         };
         let mut work = PredictWork::default();
         let mut flight = InFlight::default();

@@ -3,15 +3,15 @@
 //! scale-selective velocity filter and the position update.
 //!
 //! Reads r* and u* of the in-flight state (and p^n as the warm start); writes the free-surface
-//! flags at r*, p^{n+1}, u^{n+1} and the positions r^{n+1} = r* + dt (u^{n+1} - u*) of the fluid
-//! particles (wall particles keep their prescribed velocity). The derivative stencils it builds
+//! flags at r*, p^{n+1}, u^{n+1} and the positions r^{n+1} = r^n + dt u^{n+1} of the fluid
+//! particles (wall particles keep their prescribed velocity and move on with it). The derivative stencils it builds
 //! at r* (rows for the fluid particles, every particle a neighbour) stay available to the
 //! shifting phase ([`ProjectWork::derivative`]). With walls the PPE has a row per wall particle
 //! (the pressure extrapolation) and, with a free surface, p = 0 rows (`crate::ppe::Boundaries`).
 
 use rayon::prelude::*;
 
-use super::{grid_pairs, InFlight, SourceForm, StepInput};
+use super::{grid_pairs, kinetic_energy, InFlight, SourceForm, StepInput};
 use crate::error::Result;
 use crate::free_surface::{flag_surface, position_divergence};
 use crate::mr::SmoothingRule;
@@ -156,7 +156,7 @@ fn near_surface(
 }
 
 /// Builds the derivative stencils at r* and the PPE right-hand side
-/// lap p = (rho0 / dt) div u* (Drho/Dt = -rho0 div u*), after the walls' extrapolation and the
+/// lap p = (rho0 / (theta dt)) div u* (theta = 1: Drho/Dt = -rho0 div u*), after the walls' extrapolation and the
 /// free-surface flags.
 pub(crate) fn build(
     input: &StepInput<'_>,
@@ -247,7 +247,10 @@ pub(crate) fn build(
             .divergence(&flight.u_star, &flight.v_star, &mut work.divergence);
         built.source_rule = work.source.rule();
     }
-    let scale = s.density / input.dt;
+    // At r^n + theta dt u* the carried field's divergence has grown over theta dt only: the
+    // pressure that makes u^{n+1} divergence-free at the end of the step is 1/theta times the
+    // one that would make it so here (docs/method.md, deviations).
+    let scale = s.density / (input.ppe_position_fraction * input.dt);
     work.rhs.clear();
     work.rhs.extend(work.divergence.iter().map(|d| scale * d));
     Ok(built)
@@ -299,16 +302,24 @@ pub(crate) fn solve(
     )
 }
 
+/// What [`correct`] reports.
+pub(crate) struct Corrected {
+    /// The smoothing rule of the pressure gradient's stencils.
+    pub rule: Option<SmoothingRule>,
+    /// The fluid's kinetic energy after the pressure gradient, before the velocity filter.
+    pub energy_before_filter: f64,
+}
+
 /// The correction u^{n+1} = u* - dt/rho0 grad p^{n+1} (with the velocity filter in the
-/// pair-mean modes) and r^{n+1} = r* + dt (u^{n+1} - u*) of the fluid particles; wall particles
-/// keep their prescribed velocity `[u, v]` and their position. Returns the rule of the gradient.
+/// pair-mean modes) and r^{n+1} = r^n + dt u^{n+1} of the fluid particles; wall particles
+/// keep their prescribed velocity `[u, v]` and end at r^n + dt u_w.
 pub(crate) fn correct(
     input: &StepInput<'_>,
     [u, v]: [&[f64]; 2],
     flight: &mut InFlight,
     work: &mut ProjectWork,
     grid: &mut CellGrid,
-) -> Result<Option<SmoothingRule>> {
+) -> Result<Corrected> {
     let s = input.settings;
     let n = flight.star.len();
     let dt = input.dt;
@@ -375,6 +386,7 @@ pub(crate) fn correct(
             );
         }
     }
+    let energy_before_filter = kinetic_energy(input, &flight.u_new, &flight.v_new);
     if s.hyperviscosity > 0.0 && input.rules.derivative == SmoothingRule::PairMean {
         for velocity in [&mut flight.u_new, &mut flight.v_new] {
             velocity_filter(
@@ -388,11 +400,31 @@ pub(crate) fn correct(
         }
     }
     let (x, y) = flight.star.positions_mut();
-    for i in (0..n).filter(|&i| input.is_fluid(i)) {
-        x[i] += dt * (flight.u_new[i] - flight.u_star[i]);
-        y[i] += dt * (flight.v_new[i] - flight.v_star[i]);
+    let theta = input.ppe_position_fraction;
+    if theta == 1.0 {
+        // r^{n+1} = r* + dt (u^{n+1} - u*) = r^n + dt u^{n+1}.
+        for i in (0..n).filter(|&i| input.is_fluid(i)) {
+            x[i] += dt * (flight.u_new[i] - flight.u_star[i]);
+            y[i] += dt * (flight.v_new[i] - flight.v_star[i]);
+        }
+    } else {
+        // From r^n + theta dt u*: fluid to r^n + dt u^{n+1}, walls to r^n + dt u_w (as with
+        // theta = 1), both straight from r^n.
+        let (x0, y0) = (input.particles.x(), input.particles.y());
+        for i in 0..n {
+            let (du, dv) = if input.is_fluid(i) {
+                (flight.u_new[i], flight.v_new[i])
+            } else {
+                (u[i], v[i])
+            };
+            x[i] = x0[i] + dt * du;
+            y[i] = y0[i] + dt * dv;
+        }
     }
-    Ok(work.derivative.rule())
+    Ok(Corrected {
+        rule: work.derivative.rule(),
+        energy_before_filter,
+    })
 }
 
 /// The scale-selective velocity filter u <- u - eps L(L u) / A_ii^2 (docs/method.md,

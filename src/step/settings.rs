@@ -55,14 +55,14 @@ pub struct ShiftingSettings {
     pub anti_clumping_exponent: i32,
     /// gamma of the close-pair separation on the particles' own scale: a pair closer than
     /// beta (d_i + d_j)/2 is pushed apart by gamma times the shortfall, shared in proportion to
-    /// the partner's volume (default 0.5; used where the main term runs on h_large while the
-    /// derivatives use the pair mean: the hybrid mode).
+    /// the partner's volume (default 0.5, every MR mode).
     pub separation_coefficient: f64,
     /// beta of the close-pair separation (default 0.9).
     pub separation_threshold: f64,
-    /// Whether the carried velocity is corrected by its Taylor expansion u' = u + grad u . dr
-    /// (default true).
-    pub correct_velocity: bool,
+    /// The order of the Taylor expansion that corrects the carried velocity of a shifted
+    /// particle: 0 none, 1 u' = u + grad u . dr (default), 2 with + dr . H(u) . dr / 2 (the
+    /// Hessian of the derivative stencils).
+    pub velocity_correction_order: u8,
     /// The speed in D_i = A h_i |u| dt: the particle's own (false, default) or the largest
     /// speed of the set (true), which keeps shifting active at stagnation points.
     pub global_speed: bool,
@@ -126,6 +126,14 @@ pub struct SolverSettings {
     /// The negativity (negative weights over net weight) above which such a row drops to first
     /// order.
     pub surface_negativity: f64,
+    /// theta: the PPE, its stencils and the correction's gradient live at the positions
+    /// r^n + theta dt u* (1: the study's r*; 1/2: the midpoint of the step), with the source
+    /// scaled by 1/theta; the step ends at r^{n+1} = r^n + dt u^{n+1} either way. Used in the
+    /// fixed and hybrid modes where free-surface detection is off (default 1, the study's).
+    pub ppe_position_fraction: f64,
+    /// theta elsewhere: where free-surface detection is on, and in the variable mode (default
+    /// 1, the study's).
+    pub ppe_position_fraction_other: f64,
 }
 
 /// One value of an enumerated parameter.
@@ -477,7 +485,7 @@ fn flag(on: bool) -> f64 {
 }
 
 /// Every setting of a solver, in code order. Codes are stable: new settings get new codes.
-pub static PARAMETERS: [Parameter; 34] = [
+pub static PARAMETERS: [Parameter; 36] = [
     Parameter {
         name: "DENSITY",
         code: 0,
@@ -671,7 +679,7 @@ pub static PARAMETERS: [Parameter; 34] = [
         code: 18,
         kind: closed(0.0, 1.0),
         default: 0.5,
-        doc: "gamma of the hybrid mode's close-pair separation on the particles' own scale \
+        doc: "gamma of the close-pair separation on the particles' own scale, every MR mode \
               (pairs closer than beta (d_i + d_j)/2 pushed apart by gamma times the shortfall; \
               0 turns it off)",
         get: |s| s.shifting.separation_coefficient,
@@ -727,12 +735,13 @@ pub static PARAMETERS: [Parameter; 34] = [
     Parameter {
         name: "SHIFTING_VELOCITY_CORRECTION",
         code: 24,
-        kind: ParameterKind::Flag,
+        kind: ParameterKind::Integer { min: 0, max: 2 },
         default: 1.0,
-        doc: "1: the velocity carried by a shifted particle is corrected by its Taylor expansion \
-              u' = u + grad u . dr; 0: not corrected",
-        get: |s| flag(s.shifting.correct_velocity),
-        set: |s, v| s.shifting.correct_velocity = v == 1.0,
+        doc: "order of the Taylor expansion that corrects the velocity carried by a shifted \
+              particle: 1 u' = u + grad u . dr, 2 adding dr . H(u) . dr / 2 (the Hessian of the \
+              derivative stencils), 0 not corrected",
+        get: |s| f64::from(s.shifting.velocity_correction_order),
+        set: |s, v| s.shifting.velocity_correction_order = v as u8,
     },
     Parameter {
         name: "FREE_SURFACE",
@@ -841,6 +850,31 @@ pub static PARAMETERS: [Parameter; 34] = [
         get: |s| s.surface_negativity,
         set: |s, v| s.surface_negativity = v,
     },
+    Parameter {
+        name: "PPE_POSITION_FRACTION",
+        code: 34,
+        kind: closed(0.5, 1.0),
+        default: 1.0,
+        doc: "theta in the fixed and hybrid modes where free-surface detection is off: the PPE \
+              and the pressure gradient are evaluated at r^n + theta dt u* with the source \
+              (rho0 / (theta dt)) div u* (1, default: the study's predicted positions r*; 0.6 \
+              removes four fifths of the projection's first-order energy loss but refused a \
+              full-resolution Taylor-Green run; 0.5: the midpoint, which leaves a divergence \
+              from earlier steps undamped); the step ends at r^n + dt u^{n+1}",
+        get: |s| s.ppe_position_fraction,
+        set: |s, v| s.ppe_position_fraction = v,
+    },
+    Parameter {
+        name: "PPE_POSITION_FRACTION_OTHER",
+        code: 35,
+        kind: closed(0.5, 1.0),
+        default: 1.0,
+        doc: "theta where free-surface detection is on (MRISPH_PARAM_FREE_SURFACE) and in the \
+              variable mode; default 1, the study's: below 1 the multi-resolution standing \
+              wave turned noisy and the variable-mode Taylor-Green vortex blew up",
+        get: |s| s.ppe_position_fraction_other,
+        set: |s, v| s.ppe_position_fraction_other = v,
+    },
 ];
 
 impl Default for SolverSettings {
@@ -864,7 +898,7 @@ impl Default for SolverSettings {
                 anti_clumping_exponent: 0,
                 separation_coefficient: 0.0,
                 separation_threshold: 0.0,
-                correct_velocity: false,
+                velocity_correction_order: 0,
                 global_speed: false,
             },
             hyperviscosity: 0.0,
@@ -880,6 +914,8 @@ impl Default for SolverSettings {
             slip_walls: false,
             surface_first_order_radius: 0.0,
             surface_negativity: 0.0,
+            ppe_position_fraction: 0.0,
+            ppe_position_fraction_other: 0.0,
         };
         for p in &PARAMETERS {
             (p.set)(&mut s, p.default);

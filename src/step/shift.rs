@@ -3,9 +3,9 @@
 //!
 //! Fickian shifting (Lind et al. 2012): grad C_i = sum_j V_j [1 + R (W_ij / W(d_i, h_ij))^n]
 //! grad_i W_ij and dr_i = -D_i grad C_i with D_i = A h_i |u_i| dt, limited to |dr_i| <= 0.1 h_i.
-//! In the hybrid mode, where the Fickian term runs on the wide h_large kernel while the
-//! derivatives use the pair mean, two terms on the particles' own scale can be added: a light
-//! Fickian term on (h_i + h_j)/2 and the close-pair separation (the default).
+//! Two terms on the particles' own scale can be added: the close-pair separation (the default,
+//! in every mode) and, in the hybrid mode, where the Fickian term runs on the wide h_large
+//! kernel while the derivatives use the pair mean, a light Fickian term on (h_i + h_j)/2.
 //!
 //! Near a free surface (a flagged particle or one within 2 h_i of a flagged particle) only the
 //! shift's component along the surface is kept, dr <- (I - n n) dr with n = -grad C / |grad C|
@@ -33,6 +33,9 @@ pub(crate) struct ShiftWork {
     terms: Vec<[f64; 6]>,
     grad_u: Vec<f64>,
     grad_v: Vec<f64>,
+    /// Hessians of u and v (second-order velocity correction only).
+    hess_u: Vec<f64>,
+    hess_v: Vec<f64>,
     /// Particles whose shift is kept tangential to the free surface (empty without one).
     near_surface: Vec<bool>,
 }
@@ -57,14 +60,16 @@ pub(crate) fn shift(
 ) -> Result<Option<SmoothingRule>> {
     let sh = input.settings.shifting;
     let rule = input.rules.shifting;
-    // The own-scale terms serve modes whose derivatives use the pair mean while shifting runs
-    // on h_large (the hybrid mode); elsewhere the main term already works on that scale or the
-    // derivatives do not need it.
+    // The own-scale Fickian term serves modes whose derivatives use the pair mean while
+    // shifting runs on h_large (the hybrid mode). The close-pair separation acts at the
+    // particles' own spacing in every mode: the Fickian term on h_large is flat at a fine
+    // particle's scale in the fixed mode too, where fine particles pair up without it
+    // (docs/method.md, deviation 1).
     let own_scale_modes =
         rule == SmoothingRule::Large && input.rules.derivative == SmoothingRule::PairMean;
     let terms = ShiftingTerms {
         own_scale: sh.own_scale_coefficient > 0.0 && own_scale_modes,
-        separation: sh.separation_coefficient > 0.0 && own_scale_modes,
+        separation: sh.separation_coefficient > 0.0,
     };
     if !(sh.coefficient > 0.0 || terms.own_scale || terms.separation) {
         return Ok(None);
@@ -116,12 +121,19 @@ pub(crate) fn shift(
     work.grad_v.resize(2 * n, 0.0);
     derivative.gradient(&flight.u_new, &mut work.grad_u);
     derivative.gradient(&flight.v_new, &mut work.grad_v);
+    if sh.velocity_correction_order >= 2 {
+        work.hess_u.resize(3 * n, 0.0);
+        work.hess_v.resize(3 * n, 0.0);
+        derivative.hessian(&flight.u_new, &mut work.hess_u);
+        derivative.hessian(&flight.v_new, &mut work.hess_v);
+    }
     apply(input, terms, work, flight);
     Ok(used)
 }
 
 /// dr_i = -D_i (A grad C_i + A_own grad C_i,own) + separation_i, limited to the shifting limit,
-/// added to the positions; the velocity corrected by u' = u + grad u . dr.
+/// added to the positions; the velocity corrected by its Taylor expansion u' = u + grad u . dr
+/// (+ dr . H . dr / 2 at second order).
 fn apply(input: &StepInput<'_>, terms: ShiftingTerms, work: &ShiftWork, flight: &mut InFlight) {
     let sh = input.settings.shifting;
     let n = flight.star.len();
@@ -171,9 +183,15 @@ fn apply(input: &StepInput<'_>, terms: ShiftingTerms, work: &ShiftWork, flight: 
         }
         x[i] += dx;
         y[i] += dy;
-        if sh.correct_velocity {
+        if sh.velocity_correction_order >= 1 {
             u[i] += work.grad_u[2 * i] * dx + work.grad_u[2 * i + 1] * dy;
             v[i] += work.grad_v[2 * i] * dx + work.grad_v[2 * i + 1] * dy;
+        }
+        if sh.velocity_correction_order >= 2 {
+            let second =
+                |hs: &[f64]| 0.5 * (hs[0] * dx * dx + 2.0 * hs[1] * dx * dy + hs[2] * dy * dy);
+            u[i] += second(&work.hess_u[3 * i..3 * i + 3]);
+            v[i] += second(&work.hess_v[3 * i..3 * i + 3]);
         }
     }
 }
@@ -377,6 +395,120 @@ mod tests {
         assert!(
             own > 0.05,
             "the pair-mean term barely moves interface particles: {own}"
+        );
+    }
+
+    /// A shifted particle carries u' = u(r) + grad u . dr (+ dr . H . dr / 2): with the quadratic
+    /// field u = x^2 + y^2, v = 2xy the second-order correction is exact at the shifted
+    /// position (the stencils are exact for quadratics), the first-order one misses
+    /// dr . H . dr / 2, and without a correction the velocity is the unshifted one.
+    #[test]
+    fn velocity_correction_orders_on_a_quadratic_field() {
+        use crate::operators::{OperatorOrder, Stencils};
+        use crate::step::{InFlight, Rules, SolverSettings, StepInput};
+        use crate::walls::WallGeometry;
+        let d = 0.05;
+        let (mut pos, mut spacing) = (Vec::new(), Vec::new());
+        for j in 0..16 {
+            for i in 0..16 {
+                // A jittered lattice, so that the concentration gradient (and the shift) is
+                // not zero.
+                let jitter = 0.15 * d * (((i * 7 + j * 13) % 5) as f64 / 4.0 - 0.5);
+                pos.extend([(i as f64 + 0.5) * d + jitter, (j as f64 + 0.5) * d - jitter]);
+                spacing.push(d);
+            }
+        }
+        let mut particles = ParticleSet::new();
+        particles.add(&pos, &spacing).unwrap();
+        let n = particles.len();
+        let smoothing = Smoothing::new(particles.spacing(), 1.3).unwrap();
+        let field = |x: f64, y: f64| [x * x + y * y, 2.0 * x * y];
+        let run = |order: u8| {
+            let mut settings = SolverSettings::default();
+            settings.shifting.velocity_correction_order = order;
+            let input = StepInput {
+                particles: &particles,
+                smoothing: &smoothing,
+                settings: &settings,
+                rules: Rules {
+                    derivative: SmoothingRule::PairMean,
+                    viscous: SmoothingRule::PairMean,
+                    source: SmoothingRule::PairMean,
+                    shifting: SmoothingRule::PairMean,
+                },
+                dt: 0.05,
+                walls: &WallGeometry::default(),
+                fluid: &[],
+                wall_acceleration: &[],
+                free_surface: false,
+                ppe_position_fraction: 1.0,
+            };
+            let mut stencils = Stencils::new();
+            stencils
+                .build(
+                    &particles,
+                    &smoothing,
+                    SmoothingRule::PairMean,
+                    OperatorOrder::Second,
+                    &settings.operators,
+                )
+                .unwrap();
+            let (u, v): (Vec<f64>, Vec<f64>) = (0..n)
+                .map(|i| {
+                    let [u, v] = field(particles.x()[i], particles.y()[i]);
+                    (u, v)
+                })
+                .unzip();
+            let mut flight = InFlight {
+                star: particles.clone(),
+                u_new: u,
+                v_new: v,
+                ..InFlight::default()
+            };
+            shift(
+                &input,
+                &stencils,
+                &mut flight,
+                &mut ShiftWork::default(),
+                &mut CellGrid::new(),
+            )
+            .unwrap();
+            flight
+        };
+        let (mut largest_shift, mut first_order_miss) = (0.0f64, 0.0f64);
+        for order in 0..=2u8 {
+            let flight = run(order);
+            for i in 0..n {
+                let (x, y) = (flight.star.x()[i], flight.star.y()[i]);
+                let (dx, dy) = (x - particles.x()[i], y - particles.y()[i]);
+                let exact = field(x, y);
+                let got = [flight.u_new[i], flight.v_new[i]];
+                // dr . H . dr / 2 of u (H = 2 I) and of v (H = [[0, 2], [2, 0]]).
+                let miss = [dx * dx + dy * dy, 2.0 * dx * dy];
+                let expected = match order {
+                    0 => field(particles.x()[i], particles.y()[i]),
+                    1 => [exact[0] - miss[0], exact[1] - miss[1]],
+                    _ => exact,
+                };
+                for c in 0..2 {
+                    assert!(
+                        (got[c] - expected[c]).abs() < 1e-11,
+                        "order {order}, particle {i}, component {c}: {} against {}",
+                        got[c],
+                        expected[c]
+                    );
+                }
+                largest_shift = largest_shift.max(dx.hypot(dy));
+                first_order_miss = first_order_miss.max(miss[0]);
+            }
+        }
+        assert!(
+            largest_shift > 1e-3 * d,
+            "the particles were hardly shifted: {largest_shift}"
+        );
+        assert!(
+            first_order_miss > 1e-9,
+            "first-order miss {first_order_miss}"
         );
     }
 }

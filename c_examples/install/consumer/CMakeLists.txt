@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.16)
 project(mrisph_consumer C)
-find_package(mrisph 0.1 REQUIRED)
+find_package(mrisph 0.2 REQUIRED)
 add_executable(consumer main.c)
 target_link_libraries(consumer PRIVATE mrisph::mrisph)
