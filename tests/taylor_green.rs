@@ -155,11 +155,11 @@ fn ppe_position_fraction_removes_the_first_order_energy_loss() {
         }
         -s.stats().energy.total() / (e0 * s.time())
     };
-    let (study, default) = (loss_per_second(1.0), loss_per_second(0.6));
+    let (study, earlier) = (loss_per_second(1.0), loss_per_second(0.6));
     let predicted = 0.8 * 2.0 * std::f64::consts::PI.powi(2) * tg.speed.powi(2) * dt;
-    let saved = study - default;
+    let saved = study - earlier;
     assert!(
         (saved - predicted).abs() <= 0.25 * predicted,
-        "theta 1 loses {study:.4e}/s, 0.6 {default:.4e}/s: saved {saved:.4e}, predicted {predicted:.4e}"
+        "theta 1 loses {study:.4e}/s, 0.6 {earlier:.4e}/s: saved {saved:.4e}, predicted {predicted:.4e}"
     );
 }

@@ -419,7 +419,10 @@ fn moving_walls_end_the_step_where_their_velocity_takes_them() {
     for theta in [1.0, 0.6] {
         let mut s = Solver::new(&p).unwrap();
         s.set_parameter(code("FREE_SURFACE"), 2.0).unwrap(); // off
+                                                             // Whichever of the two fractions the mode uses.
         s.set_parameter(code("PPE_POSITION_FRACTION"), theta)
+            .unwrap();
+        s.set_parameter(code("PPE_POSITION_FRACTION_OTHER"), theta)
             .unwrap();
         let wall_u = [0.3, -0.1];
         let vel: Vec<f64> = (0..p.len())

@@ -145,10 +145,12 @@ pub const MRISPH_PARAM_SURFACE_NEGATIVITY: c_int = 33;
 
 /// Parameter: theta in the fixed and hybrid modes where free-surface detection is off: the PPE and
 /// the pressure gradient are evaluated at r^n + theta dt u* with the source (rho0 / (theta dt)) div
-/// u* (1, default: the study's predicted positions r*; 0.6 removes four fifths of the projection's
-/// first-order energy loss but refused a full-resolution Taylor-Green run; 0.5: the midpoint, which
-/// leaves a divergence from earlier steps undamped); the step ends at r^n + dt u^{n+1} (default 1;
-/// accepted [0.5, 1]).
+/// u* (1, default: the study's predicted positions r*; below 1 the projection keeps the fraction 2
+/// theta - 1 of its first-order energy loss but a divergence left from earlier steps is only
+/// multiplied by 1 - 1/theta per step: 0.75 halves the loss, but of two full-resolution hybrid runs
+/// with it one lost accuracy after t = 0.5 s, and the fixed mode, which has no velocity filter,
+/// grew interface noise; 0.6 refused a full-resolution run; 0.5 leaves that divergence undamped);
+/// the step ends at r^n + dt u^{n+1} (default 1; accepted [0.5, 1]).
 pub const MRISPH_PARAM_PPE_POSITION_FRACTION: c_int = 34;
 
 /// Parameter: theta where free-surface detection is on (MRISPH_PARAM_FREE_SURFACE) and in the

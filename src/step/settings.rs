@@ -129,7 +129,8 @@ pub struct SolverSettings {
     /// theta: the PPE, its stencils and the correction's gradient live at the positions
     /// r^n + theta dt u* (1: the study's r*; 1/2: the midpoint of the step), with the source
     /// scaled by 1/theta; the step ends at r^{n+1} = r^n + dt u^{n+1} either way. Used in the
-    /// fixed and hybrid modes where free-surface detection is off (default 1, the study's).
+    /// fixed and hybrid modes where free-surface detection is off (default 1, the study's;
+    /// docs/method.md, deviation 11).
     pub ppe_position_fraction: f64,
     /// theta elsewhere: where free-surface detection is on, and in the variable mode (default
     /// 1, the study's).
@@ -857,10 +858,13 @@ pub static PARAMETERS: [Parameter; 36] = [
         default: 1.0,
         doc: "theta in the fixed and hybrid modes where free-surface detection is off: the PPE \
               and the pressure gradient are evaluated at r^n + theta dt u* with the source \
-              (rho0 / (theta dt)) div u* (1, default: the study's predicted positions r*; 0.6 \
-              removes four fifths of the projection's first-order energy loss but refused a \
-              full-resolution Taylor-Green run; 0.5: the midpoint, which leaves a divergence \
-              from earlier steps undamped); the step ends at r^n + dt u^{n+1}",
+              (rho0 / (theta dt)) div u* (1, default: the study's predicted positions r*; \
+              below 1 the projection keeps the fraction 2 theta - 1 of its first-order energy \
+              loss but a divergence left from earlier steps is only multiplied by \
+              1 - 1/theta per step: 0.75 halves the loss, but of two full-resolution hybrid \
+              runs with it one lost accuracy after t = 0.5 s, and the fixed mode, which has no \
+              velocity filter, grew interface noise; 0.6 refused a full-resolution run; 0.5 \
+              leaves that divergence undamped); the step ends at r^n + dt u^{n+1}",
         get: |s| s.ppe_position_fraction,
         set: |s, v| s.ppe_position_fraction = v,
     },
