@@ -5,7 +5,7 @@
 # to t = 1 s in the fixed, variable and hybrid modes, with the defaults, 2 threads. Writes the
 # runs' outputs into the directory given (default output/tg_convergence), then the table and
 # the log-log plot (docs/img/tg_convergence.png; needs matplotlib) with
-# scripts/plot_tg_convergence.py. About 45 minutes on 2 cores.
+# scripts/plot_tg_convergence.py. About 70 minutes on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/prerequisites.sh
