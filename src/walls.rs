@@ -56,6 +56,14 @@ fn large_pairs<'a>(
 }
 
 impl WallGeometry {
+    /// The geometry of a set without walls (the phases' unit tests).
+    #[cfg(test)]
+    pub(crate) const NONE: WallGeometry = WallGeometry {
+        normal: Vec::new(),
+        surface: Vec::new(),
+        facing: Vec::new(),
+    };
+
     /// The geometry of `particles`' walls (empty when there is none).
     pub fn new(particles: &ParticleSet, smoothing: &Smoothing) -> Result<Self> {
         let n = particles.len();

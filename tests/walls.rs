@@ -260,25 +260,36 @@ fn write_checkpoint_file(path: &std::path::Path, version: u32, payload: &[u8]) {
     std::fs::write(path, file).unwrap();
 }
 
+/// A Taylor-Green solver on the uniform layout (d = 0.1) after `prepare`, saved into a fresh
+/// temporary directory named after `tag`: the directory, the solver and the checkpoint's payload
+/// (the bytes between the length and the CRC).
+fn saved_taylor_green(
+    tag: &str,
+    prepare: impl FnOnce(&mut Solver),
+) -> (std::path::PathBuf, Solver, Vec<u8>) {
+    let dir = std::env::temp_dir().join(format!("mrisph-walls-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (pos, spacing) = mrisph::layout::uniform_layout(0.1);
+    let mut p = ParticleSet::new();
+    p.add(&pos, &spacing).unwrap();
+    let mut s = mrisph::taylor_green::TaylorGreen::RE_1E6
+        .solver(&p)
+        .unwrap();
+    prepare(&mut s);
+    let current = dir.join("current.ckpt");
+    mrisph::io::checkpoint::save(&s, &current).unwrap();
+    let data = std::fs::read(&current).unwrap();
+    let payload = data[20..data.len() - 4].to_vec();
+    (dir, s, payload)
+}
+
 /// A version-2 checkpoint (before wall particles: no kinds, periodic on both axes) is still
 /// read, every particle fluid. The file is made from a current one by removing the kinds, the
 /// axis flags and the energy budget (the 32 bytes before the thread count).
 #[test]
 fn version_2_checkpoints_are_still_read() {
-    use mrisph::io::checkpoint::{load, save};
-    let dir = std::env::temp_dir().join(format!("mrisph-walls-v2-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let (pos, spacing) = mrisph::layout::uniform_layout(0.1);
-    let mut p = ParticleSet::new();
-    p.add(&pos, &spacing).unwrap();
-    let s = mrisph::taylor_green::TaylorGreen::RE_1E6
-        .solver(&p)
-        .unwrap();
-    let current = dir.join("current.ckpt");
-    save(&s, &current).unwrap();
-    let data = std::fs::read(&current).unwrap();
-    let n = p.len();
-    let payload = &data[20..data.len() - 4];
+    let (dir, s, payload) = saved_taylor_green("v2", |_| {});
+    let n = s.particles().len();
     let kinds_at = 8 + 24 * n;
     assert_eq!(payload[kinds_at + n], 2, "per-axis periodicity code");
     let mut v2_payload = payload[..kinds_at].to_vec();
@@ -288,7 +299,7 @@ fn version_2_checkpoints_are_still_read() {
     v2_payload.extend_from_slice(&payload[threads_at..]);
     let v2 = dir.join("v2.ckpt");
     write_checkpoint_file(&v2, 2, &v2_payload);
-    let loaded = load(&v2).unwrap();
+    let loaded = mrisph::io::checkpoint::load(&v2).unwrap();
     assert_eq!(loaded.particles().fluid_count(), n);
     assert_eq!(loaded.particles().periodic(), s.particles().periodic());
     assert_eq!(state_bits(&loaded), state_bits(&s));
@@ -301,23 +312,12 @@ fn version_2_checkpoints_are_still_read() {
 /// before the thread count.
 #[test]
 fn version_3_checkpoints_are_still_read() {
-    use mrisph::io::checkpoint::{load, save};
-    let dir = std::env::temp_dir().join(format!("mrisph-walls-v3-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let (pos, spacing) = mrisph::layout::uniform_layout(0.1);
-    let mut p = ParticleSet::new();
-    p.add(&pos, &spacing).unwrap();
-    let mut s = mrisph::taylor_green::TaylorGreen::RE_1E6
-        .solver(&p)
-        .unwrap();
-    // A non-default fraction in the file, so that the test sees which one the load keeps.
-    s.set_parameter(34, 0.6).unwrap();
-    s.step(0.01).unwrap();
+    let (dir, s, payload) = saved_taylor_green("v3", |s| {
+        // A non-default fraction in the file, so that the test sees which one the load keeps.
+        s.set_parameter(34, 0.6).unwrap();
+        s.step(0.01).unwrap();
+    });
     assert!(s.stats().energy.total() != 0.0, "a step changes the energy");
-    let current = dir.join("current.ckpt");
-    save(&s, &current).unwrap();
-    let data = std::fs::read(&current).unwrap();
-    let payload = &data[20..data.len() - 4];
     let threads_at = payload.len() - 8;
     // A version-3 file has neither the budget nor parameters 34 and 35 (the PPE position
     // fractions): the (code u32, value f64) pairs are stored in code order after their count.
@@ -341,7 +341,7 @@ fn version_3_checkpoints_are_still_read() {
     v3_payload.extend_from_slice(&payload[threads_at..]);
     let v3 = dir.join("v3.ckpt");
     write_checkpoint_file(&v3, 3, &v3_payload);
-    let loaded = load(&v3).unwrap();
+    let loaded = mrisph::io::checkpoint::load(&v3).unwrap();
     assert_eq!(state_bits(&loaded), state_bits(&s));
     assert_eq!(loaded.stats().steps, 1);
     assert_eq!(loaded.stats().energy, mrisph::EnergyBudget::default());

@@ -141,7 +141,6 @@ mod tests {
     use crate::mr::{Smoothing, SmoothingRule};
     use crate::particles::ParticleSet;
     use crate::step::{Rules, SolverSettings};
-    use crate::walls::WallGeometry;
 
     fn with_input<R>(f: impl FnOnce(&StepInput<'_>) -> R) -> R {
         let mut p = ParticleSet::new();
@@ -149,23 +148,13 @@ mod tests {
             .unwrap();
         let smoothing = Smoothing::new(p.spacing(), 1.3).unwrap();
         let settings = SolverSettings::default();
-        let input = StepInput {
-            particles: &p,
-            smoothing: &smoothing,
-            settings: &settings,
-            rules: Rules {
-                derivative: SmoothingRule::PairMean,
-                viscous: SmoothingRule::PairMean,
-                source: SmoothingRule::Large,
-                shifting: SmoothingRule::Large,
-            },
-            dt: 0.01,
-            walls: &WallGeometry::default(),
-            fluid: &[],
-            wall_acceleration: &[],
-            free_surface: false,
-            ppe_position_fraction: 1.0,
+        let rules = Rules {
+            derivative: SmoothingRule::PairMean,
+            viscous: SmoothingRule::PairMean,
+            source: SmoothingRule::Large,
+            shifting: SmoothingRule::Large,
         };
+        let input = StepInput::without_walls(&p, &smoothing, &settings, rules, 0.01);
         f(&input)
     }
 

@@ -177,6 +177,33 @@ pub(crate) struct StepInput<'a> {
     pub ppe_position_fraction: f64,
 }
 
+#[cfg(test)]
+impl<'a> StepInput<'a> {
+    /// The input of the phases' unit tests: no walls, no free surface, the study's PPE
+    /// positions.
+    pub(crate) fn without_walls(
+        particles: &'a ParticleSet,
+        smoothing: &'a Smoothing,
+        settings: &'a SolverSettings,
+        rules: Rules,
+        dt: f64,
+    ) -> Self {
+        static NO_WALLS: WallGeometry = WallGeometry::NONE;
+        StepInput {
+            particles,
+            smoothing,
+            settings,
+            rules,
+            dt,
+            walls: &NO_WALLS,
+            fluid: &[],
+            wall_acceleration: &[],
+            free_surface: false,
+            ppe_position_fraction: 1.0,
+        }
+    }
+}
+
 impl StepInput<'_> {
     /// Whether particle i is a fluid particle.
     #[inline]

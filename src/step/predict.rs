@@ -143,7 +143,6 @@ mod tests {
     use crate::mr::Smoothing;
     use crate::particles::ParticleSet;
     use crate::step::{Rules, SolverSettings};
-    use crate::walls::WallGeometry;
 
     /// The Taylor fit is exact for quadratics, on a lattice's edges too: with u = x^2 + y^2
     /// (lap u = 4) and v = 2xy (lap v = 0), u* = u + dt (4 nu + g_x) and v* = v + dt g_y at
@@ -171,23 +170,13 @@ mod tests {
         };
         let smoothing = Smoothing::new(particles.spacing(), 1.3).unwrap();
         let dt = 1e-3;
-        let input = StepInput {
-            particles: &particles,
-            smoothing: &smoothing,
-            settings: &settings,
-            rules: Rules {
-                derivative: SmoothingRule::PairMean,
-                viscous: SmoothingRule::PairMean,
-                source: SmoothingRule::Large,
-                shifting: SmoothingRule::Large,
-            },
-            dt,
-            walls: &WallGeometry::default(),
-            fluid: &[],
-            wall_acceleration: &[],
-            free_surface: false,
-            ppe_position_fraction: 1.0,
+        let rules = Rules {
+            derivative: SmoothingRule::PairMean,
+            viscous: SmoothingRule::PairMean,
+            source: SmoothingRule::Large,
+            shifting: SmoothingRule::Large,
         };
+        let input = StepInput::without_walls(&particles, &smoothing, &settings, rules, dt);
         let mut work = PredictWork::default();
         let mut flight = InFlight::default();
         let report = predict(

@@ -406,7 +406,6 @@ mod tests {
     fn velocity_correction_orders_on_a_quadratic_field() {
         use crate::operators::{OperatorOrder, Stencils};
         use crate::step::{InFlight, Rules, SolverSettings, StepInput};
-        use crate::walls::WallGeometry;
         let d = 0.05;
         let (mut pos, mut spacing) = (Vec::new(), Vec::new());
         for j in 0..16 {
@@ -426,23 +425,13 @@ mod tests {
         let run = |order: u8| {
             let mut settings = SolverSettings::default();
             settings.shifting.velocity_correction_order = order;
-            let input = StepInput {
-                particles: &particles,
-                smoothing: &smoothing,
-                settings: &settings,
-                rules: Rules {
-                    derivative: SmoothingRule::PairMean,
-                    viscous: SmoothingRule::PairMean,
-                    source: SmoothingRule::PairMean,
-                    shifting: SmoothingRule::PairMean,
-                },
-                dt: 0.05,
-                walls: &WallGeometry::default(),
-                fluid: &[],
-                wall_acceleration: &[],
-                free_surface: false,
-                ppe_position_fraction: 1.0,
+            let rules = Rules {
+                derivative: SmoothingRule::PairMean,
+                viscous: SmoothingRule::PairMean,
+                source: SmoothingRule::PairMean,
+                shifting: SmoothingRule::PairMean,
             };
+            let input = StepInput::without_walls(&particles, &smoothing, &settings, rules, 0.05);
             let mut stencils = Stencils::new();
             stencils
                 .build(
