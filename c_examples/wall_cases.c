@@ -17,9 +17,11 @@
  *               the elevation at the left wall against linear theory, amplitude of the third
  *               period over the first.
  *   dam         dam break, column a = 1 m wide and 2a high at the left wall of a tank 4a wide,
- *               to T = t sqrt(2g/a) = 8 (or the first refused step); MR: the column's lower
- *               quarter fine. Surge front Z/a against Koshizuka and Oka (1996) and Martin and
- *               Moyce (1952), pressure history at (4a, 0.2a).
+ *               to T = t sqrt(2g/a) = 8 (or the first refused step, or a suggested step below
+ *               1e-3 of the first: blown up); MR: the column's lower quarter fine. Surge front
+ *               Z/a against Koshizuka and Oka (1996) and Martin and Moyce (1952), pressure
+ *               history at (4a, 0.2a), the highest fluid, the fluid above the walls and outside
+ *               the tank at the end.
  *
  * Usage: wall_cases [options]
  *   --case C      poiseuille, tank, wave, dam or all (default all)
@@ -500,16 +502,28 @@ static void dam(Options *o, const Run *r) {
     MrisphSolver *s = water_in_tank(o, r, a, 0.5 * a, 2 * a, df, d_top, 4 * a, 3 * a, df);
     if (!s) return;
     State st = {0};
-    /* The run-up jet rises above the open tank's 3a walls. */
-    int failed = check(mrisph_solver_set_parameter(s, MRISPH_PARAM_DOMAIN_MARGIN, 2.0), "margin") ||
+    /* The tip of the run-up jet rises far above the open tank's 3a walls (to about 15a, the
+     * thin sheet the impact throws up: docs/walls.md), and a few particles fall outside it. */
+    int failed = check(mrisph_solver_set_parameter(s, MRISPH_PARAM_DOMAIN_MARGIN, 5.0), "margin") ||
                  hydrostatic(s, &st, 2 * a, 0.0, 1.0);
     FILE *csv = curve_file(o, stem, "T,Z_over_a,p_probe_over_rho_g_a");
     MrisphVtkSeries *vtk = series_for(o, stem);
-    double t = 0, next = 0, worst_ko = 0, worst_mm = 0, last_z = 1, last_t = 0, p_peak = 0;
-    size_t ko = 1, mm = 0, steps = 0, retries = 0;
+    double t = 0, next = 0, worst_ko = 0, worst_mm = 0, last_z = 1, last_t = 0, p_peak = 0, top = 0;
+    size_t ko = 1, mm = 0, steps = 0, retries = 0, above = 0, spilled = 0;
+    double dt_start = 0;
     while (!failed && t / unit < t_end) {
         double dt = 0;
         if (check(mrisph_solver_suggest_dt(s, 0.2, &dt), "suggest_dt")) break;
+        /* The fastest water moves about 15 m/s (the run-up jet's tip); a suggested step a
+         * thousand times below the first one means a particle hundreds of times faster: the run
+         * has blown up and would crawl on for hours. */
+        if (dt_start == 0) dt_start = dt;
+        if (dt < 1e-3 * dt_start) {
+            printf("  %s stopped at T = %.3f: the suggested time step fell to %.3g s, 1e-3 of the "
+                   "first (%.3g s): the flow has blown up\n", stem, t / unit, dt, dt_start);
+            failed = 1;
+            break;
+        }
         /* A refused step changes nothing: retry it with half the step, up to three times, when
          * the CFL guard refused it (speeds change fast at the impact). */
         int e = mrisph_solver_step(s, dt);
@@ -533,6 +547,16 @@ static void dam(Options *o, const Run *r) {
                 probe += st.p[i], k++;
         probe = k ? probe / (double)k / (RHO * G * a) : 0;
         p_peak = probe > p_peak ? probe : p_peak;
+        /* The highest fluid, and at the latest state the fluid above the walls' top (3a) and
+         * the fluid outside the tank (beyond its side walls or under its floor). */
+        above = spilled = 0;
+        for (size_t i = 0; i < st.n; ++i) {
+            if (!fluid(&st, i)) continue;
+            double xi = st.pos[2 * i], yi = st.pos[2 * i + 1];
+            top = yi > top ? yi : top;
+            above += yi > 3 * a;
+            spilled += xi < 0 || xi > 4 * a || yi < 0;
+        }
         /* Signed relative differences at the experiments' times within 0.5 <= T <= 3. */
         for (; ko < 9 && KO[ko][0] <= T; ++ko) {
             double zi = last_z + (z - last_z) * (KO[ko][0] - last_t) / (T - last_t), rel = zi / KO[ko][1] - 1;
@@ -551,13 +575,15 @@ static void dam(Options *o, const Run *r) {
     }
     if (st.n) pictures(o, stem, &st, 2 * RHO * G * a);
     printf("  %-24s reached T = %.3f in %zu steps (%zu halved); worst front difference (0.5 <= T <= 3): "
-           "%+.1f %% against Koshizuka-Oka, %+.1f %% against Martin-Moyce; probe peak %.2f rho g a\n",
-           stem, t / unit, steps, retries, 100 * worst_ko, 100 * worst_mm, p_peak);
+           "%+.1f %% against Koshizuka-Oka, %+.1f %% against Martin-Moyce; probe peak %.2f rho g a; "
+           "highest fluid %.2f a; at the end %zu particles above the walls, %zu outside the tank\n",
+           stem, t / unit, steps, retries, 100 * worst_ko, 100 * worst_mm, p_peak, top / a, above, spilled);
     snprintf(json, sizeof json,
              "\"reached_T\": %.4f, \"steps\": %zu, \"halved_steps\": %zu, "
              "\"worst_front_vs_koshizuka_oka\": %.4f, \"worst_front_vs_martin_moyce\": %.4f, "
-             "\"probe_peak_over_rho_g_a\": %.4f",
-             t / unit, steps, retries, worst_ko, worst_mm, p_peak);
+             "\"probe_peak_over_rho_g_a\": %.4f, \"highest_fluid_over_a\": %.4f, "
+             "\"particles_above_walls\": %zu, \"particles_outside_tank\": %zu",
+             t / unit, steps, retries, worst_ko, worst_mm, p_peak, top / a, above, spilled);
     entry(o, "dam", r, json, now() - start, failed);
     if (csv) fclose(csv);
     mrisph_vtk_series_destroy(vtk);

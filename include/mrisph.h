@@ -286,8 +286,8 @@
 
 /**
  * Parameter: epsilon of the scale-selective velocity filter of the pair-mean modes (variable,
- * hybrid), u <- u - epsilon L(L u) / L_ii^2 after each correction (0 turns it off) (default 0.01;
- * accepted [0, 0.5]).
+ * hybrid), u <- u - epsilon L(L u) / L_ii^2 after each correction, clipped to the velocity's range
+ * over the stencil (0 turns it off) (default 0.01; accepted [0, 0.5]).
  */
 #define MRISPH_PARAM_HYPERVISCOSITY 20
 
@@ -345,8 +345,9 @@
 #define MRISPH_PARAM_DRY_WALL_HEIGHT 28
 
 /**
- * Parameter: a fluid particle nearer a wall surface than this times its spacing loses the part of
- * its velocity that approaches the wall (0: off) (default 0.25; accepted [0, 1)).
+ * Parameter: the wall gap: no fluid particle ends a step nearer a wall surface than this times its
+ * spacing (its approach is limited, and one left nearer after shifting is put back at the gap; 0:
+ * off) (default 0.25; accepted [0, 1)).
  */
 #define MRISPH_PARAM_WALL_GAP 29
 

@@ -3,7 +3,8 @@ c_examples/wall_cases.c writes (bash scripts/wall-cases.sh), for docs/walls.md.
 
 Usage: python3 scripts/plot_wall_cases.py [OUTDIR [IMGDIR]]   (defaults output/wall_cases, docs/img)
 Needs matplotlib. Writes IMGDIR/poiseuille_profiles.png, wave_elevation.png, dam_front.png and
-dam_probe.png from the runs present.
+dam_probe.png from the runs present, and, when Python's vtk module is there, dam_frames.png
+(six frames of the uniform dam break from its VTK series, the tank and the jet above it).
 """
 import csv
 import os
@@ -95,10 +96,60 @@ def dam(out, img):
     fig.savefig(os.path.join(img, "dam_front.png"), dpi=90)
     ax2.set_xlabel("T = t sqrt(2 g / a)")
     ax2.set_ylabel("p / (rho g a) at (4a, 0.2a)")
+    ax2.set_ylim(-0.5, 8)  # a failing run's last steps leave the frame
     ax2.set_title("Dam break: pressure on the right wall")
     ax2.legend(fontsize=8)
     fig2.tight_layout()
     fig2.savefig(os.path.join(img, "dam_probe.png"), dpi=90)
+
+
+def dam_frames(out, img):
+    """Six frames of the uniform dam break: fluid coloured by pressure, walls grey, the flagged
+    free surface black, cropped to the tank and the run-up above it."""
+    pvd = os.path.join(out, "dam_uniform.pvd")
+    try:
+        import re
+
+        import vtk
+        from vtk.util.numpy_support import vtk_to_numpy
+    except ImportError:
+        print("dam_frames.png skipped: no vtk module")
+        return
+    if not os.path.exists(pvd):
+        return
+    with open(pvd) as f:
+        frames = re.findall(r'timestep="([^"]*)"[^>]*file="([^"]*)"', f.read())
+    unit = (1.0 / (2 * 9.81)) ** 0.5  # t = T sqrt(a / 2g), a = 1 m
+    wanted = [1.0, 3.0, 3.5, 4.5, 6.0, 8.0]
+    fig, axes = plt.subplots(2, 3, figsize=(12, 8.5), sharex=True, sharey=True)
+    for ax, target in zip(axes.flat, wanted):
+        t, name = min(frames, key=lambda fr: abs(float(fr[0]) / unit - target))
+        reader = vtk.vtkXMLPolyDataReader()
+        reader.SetFileName(os.path.join(out, name))
+        reader.Update()
+        data = reader.GetOutput()
+        xy = vtk_to_numpy(data.GetPoints().GetData())
+        fields = data.GetPointData()
+        kind = vtk_to_numpy(fields.GetArray("kind"))
+        surface = vtk_to_numpy(fields.GetArray("free_surface"))
+        pressure = vtk_to_numpy(fields.GetArray("pressure"))
+        fluid = kind == 0
+        ax.scatter(xy[~fluid, 0], xy[~fluid, 1], s=0.3, c="0.6")
+        sc = ax.scatter(xy[fluid, 0], xy[fluid, 1], s=0.6, c=pressure[fluid], cmap="viridis",
+                        vmin=0, vmax=2 * 1000 * 9.81)
+        top = fluid & (surface > 0.5)
+        ax.scatter(xy[top, 0], xy[top, 1], s=0.3, c="k")
+        ax.set_title(f"T = {float(t) / unit:.2f}")
+        ax.set_aspect("equal")
+        ax.set_xlim(-0.3, 4.4)
+        ax.set_ylim(-0.3, 6.0)
+    for ax in axes[1]:
+        ax.set_xlabel("x / a")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("y / a")
+    fig.colorbar(sc, ax=axes, shrink=0.6, label="pressure (Pa); black: free surface")
+    fig.suptitle("Dam break, uniform a/40: the column, the impact and the run-up jet")
+    fig.savefig(os.path.join(img, "dam_frames.png"), dpi=80)
 
 
 def main():
@@ -108,6 +159,7 @@ def main():
     poiseuille(out, img)
     wave(out, img)
     dam(out, img)
+    dam_frames(out, img)
     print(f"plots written to {img}")
 
 

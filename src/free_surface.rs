@@ -14,6 +14,10 @@
 //!   surface meets a wall: the wall above the waterline fills part of their support, so their
 //!   div r is about 1.5, yet the space along their normal is empty.
 //!
+//! A third pass flags the fluid particles the two tests leave with fewer than
+//! `MIN_INTERIOR_NEIGHBOURS` (3) unflagged fluid neighbours: a cluster too small to hold a
+//! pressure is surface throughout.
+//!
 //! Each particle's own smoothing length h_i is used, so that the test does not depend on the MR
 //! mode and stays near 2 at resolution interfaces inside the fluid; walls fill the support, so a
 //! fluid particle next to a wall is not taken for a surface particle.
@@ -51,9 +55,55 @@ const UMBRELLA: f64 = 0.6;
 /// T while the rest of the support is empty.
 pub(crate) const SPARSE_DIVERGENCE: f64 = 1.0;
 
+/// A fluid particle that the two tests leave unflagged but that has fewer than this many
+/// unflagged fluid neighbours within its support is on the surface too: it sits inside a
+/// cluster too small to hold a pressure (a drop, the tip of a jet along a wall), where the
+/// walls fill the support so that div r stays above the sparse limit and a neighbour covers
+/// the umbrella. Its PPE row would couple it only to walls and to known surface pressures, and
+/// the pressure it got there threw the run-up jet of the dam break out faster and faster
+/// (docs/method.md, "Walls and free surfaces").
+pub(crate) const MIN_INTERIOR_NEIGHBOURS: usize = 3;
+
 /// Flags the fluid particles whose div r (in `divergence`) is below `threshold` and whose
-/// umbrella is empty (module documentation); wall particles are never flagged.
+/// umbrella is empty (module documentation), then those left with fewer than
+/// `MIN_INTERIOR_NEIGHBOURS` (3) unflagged fluid neighbours; wall particles are never flagged.
+/// `candidates` is scratch (the first pass's flags).
 pub fn flag_surface(
+    particles: &ParticleSet,
+    smoothing: &Smoothing,
+    pairs: &impl PairVisitor,
+    divergence: &[f64],
+    threshold: f64,
+    candidates: &mut Vec<bool>,
+    flags: &mut Vec<bool>,
+) {
+    first_pass(
+        particles, smoothing, pairs, divergence, threshold, candidates,
+    );
+    let h = smoothing.h();
+    let first = &*candidates;
+    flags.clear();
+    flags.resize(particles.len(), false);
+    flags.par_iter_mut().enumerate().for_each(|(i, flag)| {
+        if first[i] {
+            *flag = true;
+            return;
+        }
+        if !particles.is_fluid(i) {
+            return;
+        }
+        let mut interior = 0;
+        pairs.visit(i, |nb| {
+            if nb.j != i && nb.r < 2.0 * h[i] && particles.is_fluid(nb.j) && !first[nb.j] {
+                interior += 1;
+            }
+        });
+        *flag = interior < MIN_INTERIOR_NEIGHBOURS;
+    });
+}
+
+/// The two tests of the module documentation, into `flags`.
+fn first_pass(
     particles: &ParticleSet,
     smoothing: &Smoothing,
     pairs: &impl PairVisitor,
@@ -115,7 +165,7 @@ mod tests {
         let mut div = vec![0.0; p.len()];
         position_divergence(p, &s, &pairs, &mut div);
         let mut flags = Vec::new();
-        flag_surface(p, &s, &pairs, &div, 1.75, &mut flags);
+        flag_surface(p, &s, &pairs, &div, 1.75, &mut Vec::new(), &mut flags);
         (flags, div)
     }
 
@@ -161,6 +211,52 @@ mod tests {
             let (x, y) = (p.x()[i], p.y()[i]);
             let ring = x < d || y < d || x > 1.0 - d || y > 1.0 - d;
             assert_eq!(flag, ring, "({x}, {y})");
+        }
+    }
+
+    /// A small cluster of fluid against a wall, above the water of a tank (the tip of a
+    /// run-up jet): the divergence and umbrella tests leave some of it unflagged, the
+    /// neighbour count flags all of it; the water below keeps exactly its top row flagged.
+    #[test]
+    fn a_small_cluster_against_a_wall_is_all_surface() {
+        let d = 0.025;
+        let mut p = ParticleSet::new();
+        let (pos, sp) = block([0.0, 0.0], [1.0, 0.25], d).unwrap();
+        p.add(&pos, &sp).unwrap();
+        let (pos, sp) = block([0.0, 0.5], [3.0 * d, 0.5 + 3.0 * d], d).unwrap();
+        p.add(&pos, &sp).unwrap();
+        let (pos, sp) = tank_walls([0.0, 0.0], [1.0, 0.75], d, 6).unwrap();
+        p.add_kind(ParticleKind::Wall, &pos, &sp).unwrap();
+        let (flags, div) = flags_of(&p);
+        let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+        let mut grid = CellGrid::new();
+        grid.rebuild(&p, &s, SmoothingRule::Large).unwrap();
+        let pairs = GridPairs {
+            grid: &grid,
+            particles: &p,
+            smoothing: &s,
+            rule: SmoothingRule::Large,
+        };
+        let mut first = Vec::new();
+        first_pass(&p, &s, &pairs, &div, 1.75, &mut first);
+        let cluster: Vec<usize> = (0..p.len())
+            .filter(|&i| p.is_fluid(i) && p.y()[i] > 0.4)
+            .collect();
+        assert_eq!(cluster.len(), 9);
+        assert!(
+            cluster.iter().any(|&i| !first[i]),
+            "the first pass already flags the whole cluster"
+        );
+        for &i in &cluster {
+            assert!(flags[i], "cluster particle {i} at x = {}", p.x()[i]);
+        }
+        for i in (0..p.len()).filter(|&i| p.is_fluid(i) && p.y()[i] < 0.4) {
+            assert_eq!(
+                flags[i],
+                p.y()[i] > 0.25 - d,
+                "particle {i} at y = {}",
+                p.y()[i]
+            );
         }
     }
 }

@@ -341,18 +341,61 @@ pub fn extend_slip(rows: &WallRows, walls: &WallGeometry, [u, v]: [&mut [f64]; 2
     }
 }
 
-/// No penetration, kinematically: a fluid particle closer to a wall surface than `gap` times
-/// its spacing (half a spacing on a lattice) loses the part of its velocity with which it
-/// approaches the wall, (u - u_w) . n_w < 0, for each surface-layer wall particle w among its
-/// stencil neighbours whose half-spacing strip along the wall holds it (two in a corner), n_w
-/// out of the wall. The projection keeps fluid particles off the walls where the pressure is
-/// well resolved; this catches the thin layers near a free surface where it is not
-/// (docs/method.md, deviations). `[uw, vw]` holds the walls' velocities.
+/// How deep inside a wall surface, in units of the larger of the two spacings, a fluid
+/// particle still counts as facing it: one step moves a particle at most one spacing (the CFL
+/// guard), and a wall is thicker than 2 spacings, so the far face of a wall lies beyond it.
+const FACING_DEPTH: f64 = 1.25;
+
+/// Whether a fluid particle of spacing `d_i` at `offset` = r_i - r_w from surface-layer wall
+/// particle w faces w's surface: within w's half-spacing strip along the wall, in front of the
+/// surface or less than [`FACING_DEPTH`] behind it. Returns w's normal and the particle's
+/// signed distance to the surface (negative inside the wall).
+/// The offset is taken by minimum image in a periodic set (the solver keeps unwrapped
+/// positions: a channel's fluid drifts many periods away from its walls' coordinates).
+#[inline]
+fn facing_surface(
+    walls: &WallGeometry,
+    particles: &ParticleSet,
+    w: usize,
+    d_i: f64,
+    [dx, dy]: [f64; 2],
+) -> Option<([f64; 2], f64)> {
+    if !walls.on_surface(w) {
+        return None;
+    }
+    let (dx, dy) = match particles.periodic() {
+        Some(b) => (b.minimum_image(dx, 0), b.minimum_image(dy, 1)),
+        None => (dx, dy),
+    };
+    let d = particles.spacing();
+    let n = walls.normal(w);
+    if (dx * n[1] - dy * n[0]).abs() > 0.5 * d[w] {
+        return None;
+    }
+    let distance = dx * n[0] + dy * n[1] - 0.5 * d[w];
+    (distance > -FACING_DEPTH * d_i.max(d[w])).then_some((n, distance))
+}
+
+/// No penetration, kinematically: over the step from the start positions `[x0, y0]` (r^n) to
+/// r^n + dt u^{n+1}, a fluid particle may not come closer to a wall surface than `gap` times its
+/// spacing. For each surface-layer wall particle w among its neighbours in `pairs` that it faces
+/// at the start (within w's half-spacing strip along the wall, in front of the surface or at
+/// most 1.25 spacings behind it, so never the far face of a wall; two in a corner), with n_w
+/// out of the wall and s the particle's distance to the wall surface at the start, the approach speed
+/// (u - u_w) . n_w is raised to at least min(0, (gap d_i - s) / dt): a particle beyond the gap
+/// keeps the part of its approach that stops at the gap, one within it loses its approach (it is
+/// never pushed away: the projection does that). The projection keeps fluid particles off the
+/// walls where the pressure is well resolved; this catches the thin layers near a free surface
+/// and the impacts where it is not (docs/method.md, deviations). `[uw, vw]` holds the walls'
+/// velocities; `pairs` may be built at other positions of the step (only the candidates count).
+#[allow(clippy::too_many_arguments)]
 pub fn stop_approach(
     particles: &ParticleSet,
+    [x0, y0]: [&[f64]; 2],
     walls: &WallGeometry,
     pairs: &impl PairVisitor,
     gap: f64,
+    dt: f64,
     [uw, vw]: [&[f64]; 2],
     [u, v]: [&mut Vec<f64>; 2],
 ) {
@@ -367,27 +410,87 @@ pub fn stop_approach(
             // Every wall surface within reach (two of them in a corner), dry or wet.
             pairs.visit(i, |nb| {
                 let w = nb.j;
-                if !walls.on_surface(w) {
+                // Only the wall particles that i faces at the start.
+                let offset = [x0[i] - x0[w], y0[i] - y0[w]];
+                let Some((n, distance)) = facing_surface(walls, particles, w, d[i], offset) else {
                     return;
-                }
-                let n = walls.normal(w);
-                // Only the wall particle facing i: i lies within its half-spacing strip.
-                let (dx, dy) = (-nb.dx, -nb.dy); // r_i - r_w
-                let along = (dx * n[1] - dy * n[0]).abs();
-                if along > 0.5 * d[w] {
-                    return;
-                }
-                let distance = dx * n[0] + dy * n[1] - 0.5 * d[w];
-                if distance >= gap * d[i] {
-                    return;
-                }
+                };
+                let slowest = ((gap * d[i] - distance) / dt).min(0.0);
                 let un = (*u - uw[w]) * n[0] + (*v - vw[w]) * n[1];
-                if un < 0.0 {
-                    *u -= un * n[0];
-                    *v -= un * n[1];
+                if un < slowest {
+                    *u += (slowest - un) * n[0];
+                    *v += (slowest - un) * n[1];
                 }
             });
         });
+}
+
+/// How many times [`keep_clear`] visits a particle's wall surfaces at most (a corner needs two).
+const CLEARANCE_PASSES: usize = 4;
+
+/// Keeps fluid particles clear of the walls at the end of a step, in position: a fluid particle
+/// of `particles` nearer a wall surface than `gap` times its spacing, or beyond it (the velocity
+/// guard [`stop_approach`] bounds the approach of the correction; the velocity filter and
+/// shifting can still carry a particle on), is moved out along the normal of each
+/// surface-layer wall particle w it faces (as in [`stop_approach`]; two in a corner) to that
+/// distance, and loses its approach speed (u - u_w) . n_w < 0. The displacements go to
+/// `moved` (zero for particles left alone, one per particle) for the caller to add to the
+/// positions; returns how many particles moved. `[uw, vw]` holds the walls' velocities; `pairs`
+/// must be built at `particles`' positions or near them (only the candidates count).
+pub fn keep_clear(
+    particles: &ParticleSet,
+    walls: &WallGeometry,
+    pairs: &impl PairVisitor,
+    gap: f64,
+    [uw, vw]: [&[f64]; 2],
+    [u, v]: [&mut Vec<f64>; 2],
+    moved: &mut Vec<[f64; 2]>,
+) -> usize {
+    let (d, x, y) = (particles.spacing(), particles.x(), particles.y());
+    moved.clear();
+    moved.resize(particles.len(), [0.0; 2]);
+    moved
+        .par_iter_mut()
+        .zip(u.par_iter_mut().zip(v.par_iter_mut()))
+        .enumerate()
+        .map(|(i, (moved, (u, v)))| {
+            if !particles.is_fluid(i) {
+                return 0;
+            }
+            // The pushes accumulate, each from the position the previous one left; in a corner
+            // a push can bring the particle into the strip of a surface already visited, so
+            // the surfaces are visited again (at most CLEARANCE_PASSES times) until none pushes.
+            let mut to = [x[i], y[i]];
+            for _ in 0..CLEARANCE_PASSES {
+                let mut pushed = false;
+                pairs.visit(i, |nb| {
+                    let w = nb.j;
+                    let offset = [to[0] - x[w], to[1] - y[w]];
+                    let Some((n, distance)) = facing_surface(walls, particles, w, d[i], offset)
+                    else {
+                        return;
+                    };
+                    let short = gap * d[i] - distance;
+                    if short <= 1e-12 * d[i] {
+                        return;
+                    }
+                    pushed = true;
+                    to[0] += short * n[0];
+                    to[1] += short * n[1];
+                    let un = (*u - uw[w]) * n[0] + (*v - vw[w]) * n[1];
+                    if un < 0.0 {
+                        *u -= un * n[0];
+                        *v -= un * n[1];
+                    }
+                });
+                if !pushed {
+                    break;
+                }
+            }
+            *moved = [to[0] - x[i], to[1] - y[i]];
+            usize::from(*moved != [0.0; 2])
+        })
+        .sum()
 }
 
 /// The wall rows of the PPE: each wall particle's pressure as a linear function of the fluid
@@ -476,6 +579,43 @@ mod tests {
             .validate(p, &s)
             .unwrap_err()
             .to_string()
+    }
+
+    /// The cell grid of the pair-mean rule at `p`'s positions.
+    fn pair_mean_grid(p: &ParticleSet, s: &Smoothing) -> CellGrid {
+        let mut grid = CellGrid::new();
+        grid.rebuild(p, s, SmoothingRule::PairMean).unwrap();
+        grid
+    }
+
+    /// The pair-mean pairs of `grid`.
+    fn pair_mean<'a>(grid: &'a CellGrid, p: &'a ParticleSet, s: &'a Smoothing) -> GridPairs<'a> {
+        GridPairs {
+            grid,
+            particles: p,
+            smoothing: s,
+            rule: SmoothingRule::PairMean,
+        }
+    }
+
+    /// `keep_clear` with the gap 0.25 and walls at rest: how many moved, and the displacements.
+    fn clear_still(
+        p: &ParticleSet,
+        g: &WallGeometry,
+        pairs: &impl PairVisitor,
+        [u, v]: [&mut Vec<f64>; 2],
+    ) -> (usize, Vec<[f64; 2]>) {
+        let zero = vec![0.0; p.len()];
+        let mut moved = Vec::new();
+        let count = keep_clear(p, g, pairs, 0.25, [&zero, &zero], [u, v], &mut moved);
+        (count, moved)
+    }
+
+    /// The fluid particle at (x, y).
+    fn fluid_at(p: &ParticleSet, x: f64, y: f64) -> usize {
+        (0..p.len())
+            .find(|&i| p.is_fluid(i) && (p.x()[i] - x).abs() < 1e-9 && (p.y()[i] - y).abs() < 1e-9)
+            .unwrap()
     }
 
     /// The walls of an open tank around a 1 x 0.5 block of fluid (spacing 0.05, 3 layers).
@@ -570,14 +710,8 @@ mod tests {
     fn wall_pressure_extrapolation_is_exact_for_hydrostatic_pressure() {
         let p = tank(3);
         let s = Smoothing::new(p.spacing(), 1.3).unwrap();
-        let mut grid = CellGrid::new();
-        grid.rebuild(&p, &s, SmoothingRule::PairMean).unwrap();
-        let pairs = GridPairs {
-            grid: &grid,
-            particles: &p,
-            smoothing: &s,
-            rule: SmoothingRule::PairMean,
-        };
+        let grid = pair_mean_grid(&p, &s);
+        let pairs = pair_mean(&grid, &p, &s);
         let (rho, g, h) = (1000.0, 9.81, 0.5);
         let mut rows = WallRows::default();
         rows.build(&p, &s, SmoothingRule::PairMean, &pairs, rho, [0.0, -g], &[]);
@@ -602,5 +736,233 @@ mod tests {
             checked += 1;
         }
         assert!(checked > 80, "{checked} wall rows checked");
+    }
+
+    /// Over a step, fluid heading for the floor stops at the gap: one beyond it keeps the
+    /// approach that ends there, one within it loses its approach, one moving away or along the
+    /// wall keeps its velocity, and in a corner both walls keep it out.
+    #[test]
+    fn no_approach_stops_a_step_at_the_gap() {
+        let p = tank(3);
+        let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+        let g = WallGeometry::new(&p, &s).unwrap();
+        let grid = pair_mean_grid(&p, &s);
+        let pairs = pair_mean(&grid, &p, &s);
+        let (d, gap, dt) = (0.05, 0.25, 0.01);
+        // The bottom row sits half a spacing above the floor's surface (y = 0).
+        let (mid, corner, second) = (
+            fluid_at(&p, 0.525, 0.025),
+            fluid_at(&p, 0.025, 0.025),
+            fluid_at(&p, 0.525, 0.075),
+        );
+        let zero = vec![0.0; p.len()];
+        let mut u = vec![0.0; p.len()];
+        let mut v = vec![0.0; p.len()];
+        // 2 spacings per step towards the floor, 0.3 along it.
+        v[mid] = -2.0 * d / dt;
+        u[mid] = 0.3;
+        // Into the corner, 0.6 spacings per step along each axis.
+        u[corner] = -3.0;
+        v[corner] = -3.0;
+        // Away from the floor.
+        v[second] = 0.7;
+        let (u0, v0) = (u.clone(), v.clone());
+        let mut x0 = p.x().to_vec();
+        let mut y0 = p.y().to_vec();
+        let guard = |x0: &[f64], y0: &[f64], u: &mut Vec<f64>, v: &mut Vec<f64>| {
+            stop_approach(&p, [x0, y0], &g, &pairs, gap, dt, [&zero, &zero], [u, v]);
+        };
+        guard(&x0, &y0, &mut u, &mut v);
+        // Beyond the gap at the start (0.5 d): the step ends at the gap.
+        assert!(
+            (p.y()[mid] + dt * v[mid] - gap * d).abs() < 1e-12,
+            "{}",
+            v[mid]
+        );
+        assert!((u[mid] - 0.3).abs() < 1e-12);
+        // In the corner the wall normals turn (the surface layer's normals are smoothed over
+        // the kernel): the step ends at least the gap away from both walls.
+        let end = [
+            p.x()[corner] + dt * u[corner],
+            p.y()[corner] + dt * v[corner],
+        ];
+        assert!(
+            end[0] >= gap * d - 1e-12 && end[1] >= gap * d - 1e-12,
+            "{end:?}"
+        );
+        assert!(u[corner] > -3.0 && v[corner] > -3.0);
+        assert_eq!(v[second], 0.7);
+        for i in (0..p.len()).filter(|&i| ![mid, corner].contains(&i)) {
+            assert_eq!((u[i], v[i]), (u0[i], v0[i]), "particle {i}");
+        }
+        // Within the gap (0.1 d above the floor): the approach goes, nothing pushes it away.
+        y0[mid] = 0.1 * d;
+        x0[mid] = 0.52;
+        let (mut u, mut v) = (u0.clone(), v0.clone());
+        guard(&x0, &y0, &mut u, &mut v);
+        assert!(
+            (u[mid] - 0.3).abs() < 1e-12 && v[mid].abs() < 1e-12,
+            "{} {}",
+            u[mid],
+            v[mid]
+        );
+    }
+
+    /// At the end of a step, fluid found within the gap or inside a wall goes back to the gap
+    /// and loses its approach; one beyond the gap, or moving away, is left alone.
+    #[test]
+    fn clearance_puts_fluid_back_at_the_gap() {
+        let mut p = tank(3);
+        let (d, gap) = (0.05, 0.25);
+        let (inside, near, corner, clear) = (
+            fluid_at(&p, 0.525, 0.025),
+            fluid_at(&p, 0.325, 0.025),
+            fluid_at(&p, 0.025, 0.025),
+            fluid_at(&p, 0.725, 0.025),
+        );
+        {
+            // The floor's surface is y = 0: one particle 0.3 d into the floor, one 0.1 d above
+            // it, one beyond both walls of the corner; the fourth stays half a spacing up.
+            let (x, y) = p.positions_mut();
+            y[inside] = -0.3 * d;
+            y[near] = 0.1 * d;
+            (x[corner], y[corner]) = (-0.2 * d, -0.2 * d);
+        }
+        let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+        let g = WallGeometry::new(&p, &s).unwrap();
+        let grid = pair_mean_grid(&p, &s);
+        let pairs = pair_mean(&grid, &p, &s);
+        let zero = vec![0.0; p.len()];
+        let mut u = vec![0.2; p.len()];
+        let mut v = vec![-1.0; p.len()];
+        v[near] = 0.5;
+        let mut moved = Vec::new();
+        let count = keep_clear(
+            &p,
+            &g,
+            &pairs,
+            gap,
+            [&zero, &zero],
+            [&mut u, &mut v],
+            &mut moved,
+        );
+        assert_eq!(count, 3);
+        let end = |i: usize| [p.x()[i] + moved[i][0], p.y()[i] + moved[i][1]];
+        // Mid-floor the normal is vertical: straight up to the gap, the approach gone.
+        assert!(moved[inside][0].abs() < 1e-12, "{:?}", moved[inside]);
+        assert!(
+            (end(inside)[1] - gap * d).abs() < 1e-12,
+            "{:?}",
+            end(inside)
+        );
+        assert!((u[inside] - 0.2).abs() < 1e-12 && v[inside].abs() < 1e-12);
+        // Within the gap and leaving the wall: moved to the gap, its velocity kept.
+        assert!((end(near)[1] - gap * d).abs() < 1e-12, "{:?}", end(near));
+        assert_eq!((u[near], v[near]), (0.2, 0.5));
+        // In the corner the normals turn (kernel-smoothed): the corner particle's is diagonal,
+        // and the particle ends out of both walls, the gap away from the corner's surface
+        // along that normal.
+        let c = end(corner);
+        assert!(c[0] > 0.0 && c[1] > 0.0, "{c:?}");
+        let w = (0..p.len())
+            .find(|&w| {
+                g.on_surface(w) && (p.x()[w] + 0.5 * d).abs() + (p.y()[w] + 0.5 * d).abs() < 1e-9
+            })
+            .unwrap();
+        let n = g.normal(w);
+        let along_normal = (c[0] - p.x()[w]) * n[0] + (c[1] - p.y()[w]) * n[1] - 0.5 * d;
+        assert!(
+            (along_normal - gap * d).abs() < 1e-12,
+            "{along_normal} {n:?}"
+        );
+        assert!(
+            u[corner] >= 0.0 && v[corner] > -1.0,
+            "{} {}",
+            u[corner],
+            v[corner]
+        );
+        // Half a spacing up: untouched.
+        assert_eq!(moved[clear], [0.0; 2]);
+        assert_eq!((u[clear], v[clear]), (0.2, -1.0));
+    }
+
+    /// With a support that reaches through the wall (h = 2 d: 4 spacings, the tank's floor is 3
+    /// layers deep), the floor's outer face is among the neighbours of the bottom row; neither
+    /// guard takes it for a surface the fluid faces (it would pull the row through the floor).
+    #[test]
+    fn the_far_face_of_a_wall_is_not_faced() {
+        let p = tank(3);
+        let s = Smoothing::new(p.spacing(), 2.0).unwrap();
+        let g = WallGeometry::new(&p, &s).unwrap();
+        let grid = pair_mean_grid(&p, &s);
+        let pairs = pair_mean(&grid, &p, &s);
+        let outer_face_in_reach = (0..p.len()).any(|i| {
+            p.is_fluid(i) && {
+                let mut found = false;
+                pairs.visit(i, |nb| {
+                    found |= g.on_surface(nb.j) && g.normal(nb.j)[1] < -0.9
+                });
+                found
+            }
+        });
+        assert!(
+            outer_face_in_reach,
+            "the support does not reach the outer face"
+        );
+        let mut u = vec![0.0; p.len()];
+        let mut v = vec![1.0; p.len()];
+        let (count, _) = clear_still(&p, &g, &pairs, [&mut u, &mut v]);
+        assert_eq!(count, 0);
+        let zero = vec![0.0; p.len()];
+        stop_approach(
+            &p,
+            [p.x(), p.y()],
+            &g,
+            &pairs,
+            0.25,
+            0.01,
+            [&zero, &zero],
+            [&mut u, &mut v],
+        );
+        for i in (0..p.len()).filter(|&i| p.is_fluid(i)) {
+            assert_eq!((u[i], v[i]), (0.0, 1.0), "particle {i}");
+        }
+    }
+
+    /// In a channel periodic in x, a fluid particle that has drifted a whole period away from
+    /// the walls' coordinates (the solver keeps unwrapped positions) still faces its wall: the
+    /// clearance takes the offset by minimum image.
+    #[test]
+    fn clearance_faces_walls_across_periods() {
+        let d = 0.05;
+        let mut p = ParticleSet::new();
+        let (pos, sp) = block([0.0, 0.0], [1.0, 0.5], d).unwrap();
+        p.add(&pos, &sp).unwrap();
+        for (lo, hi) in [(-3.0 * d, 0.0), (0.5, 0.5 + 3.0 * d)] {
+            let (pos, sp) = block([0.0, lo], [1.0, hi], d).unwrap();
+            p.add_kind(ParticleKind::Wall, &pos, &sp).unwrap();
+        }
+        p.set_periodic(Some(
+            PeriodicBox::with_axes([true, false], [0.0, -1.0], [1.0, 2.0]).unwrap(),
+        ));
+        let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+        let g = WallGeometry::new(&p, &s).unwrap();
+        let i = fluid_at(&p, 0.525, 0.025);
+        {
+            let (x, y) = p.positions_mut();
+            x[i] += 3.0;
+            y[i] = 0.1 * d;
+        }
+        let grid = pair_mean_grid(&p, &s);
+        let pairs = pair_mean(&grid, &p, &s);
+        let (mut u, mut v) = (vec![0.0; p.len()], vec![-1.0; p.len()]);
+        let (count, moved) = clear_still(&p, &g, &pairs, [&mut u, &mut v]);
+        assert_eq!(count, 1);
+        assert!(
+            (p.y()[i] + moved[i][1] - 0.25 * d).abs() < 1e-12,
+            "{:?}",
+            moved[i]
+        );
+        assert!(v[i].abs() < 1e-12);
     }
 }

@@ -78,8 +78,8 @@ pub const MRISPH_PARAM_SEPARATION_COEFFICIENT: c_int = 18;
 pub const MRISPH_PARAM_SEPARATION_THRESHOLD: c_int = 19;
 
 /// Parameter: epsilon of the scale-selective velocity filter of the pair-mean modes (variable,
-/// hybrid), u <- u - epsilon L(L u) / L_ii^2 after each correction (0 turns it off) (default 0.01;
-/// accepted [0, 0.5]).
+/// hybrid), u <- u - epsilon L(L u) / L_ii^2 after each correction, clipped to the velocity's range
+/// over the stencil (0 turns it off) (default 0.01; accepted [0, 0.5]).
 pub const MRISPH_PARAM_HYPERVISCOSITY: c_int = 20;
 
 /// Parameter: anti-clumping weight R of the shifting concentration gradient (default 0.2; accepted
@@ -119,8 +119,9 @@ pub const MRISPH_PARAM_DOMAIN_MARGIN: c_int = 27;
 /// [0, 10]).
 pub const MRISPH_PARAM_DRY_WALL_HEIGHT: c_int = 28;
 
-/// Parameter: a fluid particle nearer a wall surface than this times its spacing loses the part of
-/// its velocity that approaches the wall (0: off) (default 0.25; accepted [0, 1)).
+/// Parameter: the wall gap: no fluid particle ends a step nearer a wall surface than this times its
+/// spacing (its approach is limited, and one left nearer after shifting is put back at the gap; 0:
+/// off) (default 0.25; accepted [0, 1)).
 pub const MRISPH_PARAM_WALL_GAP: c_int = 29;
 
 /// Parameter: 1: with a free surface, negative pressures from the PPE are set to 0 (the ambient

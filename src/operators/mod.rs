@@ -510,6 +510,20 @@ impl Stencils {
         });
     }
 
+    /// The smallest and largest value of phi over each particle's stencil (itself and its
+    /// neighbours) into `out` = [min0, max0, min1, max1, ...].
+    pub fn range(&self, phi: &[f64], out: &mut [f64]) {
+        self.check(phi, out, 2);
+        self.for_each_row(out, 2, |i, cols, _, r| {
+            let (mut lo, mut hi) = (phi[i], phi[i]);
+            for &j in cols {
+                lo = lo.min(phi[j as usize]);
+                hi = hi.max(phi[j as usize]);
+            }
+            r.copy_from_slice(&[lo, hi]);
+        });
+    }
+
     /// Hessian of phi into `out` = [xx0, xy0, yy0, xx1, ...]. Meaningful for second-order
     /// stencils; a particle on a fallback gets the Morris Laplacian split evenly on the
     /// diagonal.

@@ -483,6 +483,7 @@ impl Solver {
                         &pairs,
                         &div,
                         threshold,
+                        &mut Vec::new(),
                         &mut flags,
                     );
                 }
@@ -833,6 +834,16 @@ impl Solver {
             &mut w.shift,
             &mut w.grid,
         );
+        let shifting = shifting.and_then(|rule| {
+            shift::keep_clear_of_walls(
+                &input,
+                [&self.u, &self.v],
+                &mut w.flight,
+                &mut w.shift,
+                &mut w.grid,
+            )
+            .map(|_| rule)
+        });
         stats.times.shifting += clock.lap();
         stats.last_rules[Operation::Shifting.index()] = shifting?;
         stats.last_energy = EnergyBudget {

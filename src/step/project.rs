@@ -36,7 +36,11 @@ pub(crate) struct ProjectWork {
     grad_p: Vec<f64>,
     lap: Vec<f64>,
     lap_lap: Vec<f64>,
+    /// The velocity's range over each stencil (the velocity filter's clip).
+    filter_range: Vec<f64>,
     position_divergence: Vec<f64>,
+    /// The free-surface detection's first-pass flags.
+    surface_candidates: Vec<bool>,
     wall_rows: WallRows,
     /// The fluid particles near a free surface, on first-order derivative stencils.
     near_surface: Vec<bool>,
@@ -183,6 +187,7 @@ pub(crate) fn build(
             &pairs,
             &work.position_divergence,
             s.free_surface_threshold,
+            &mut work.surface_candidates,
             &mut flight.surface,
         );
     }
@@ -369,9 +374,11 @@ pub(crate) fn correct(
             let pairs = grid_pairs(input.rules.derivative, grid, &flight.star, input.smoothing)?;
             stop_approach(
                 &flight.star,
+                [input.particles.x(), input.particles.y()],
                 input.walls,
                 &pairs,
                 s.wall_gap,
+                dt,
                 [u, v],
                 [&mut flight.u_new, &mut flight.v_new],
             );
@@ -394,7 +401,7 @@ pub(crate) fn correct(
                 work.ppe.diagonal(),
                 s.hyperviscosity,
                 velocity,
-                [&mut work.lap, &mut work.lap_lap],
+                [&mut work.lap, &mut work.lap_lap, &mut work.filter_range],
                 input.fluid,
             );
         }
@@ -439,21 +446,28 @@ pub(crate) fn velocity_filter(
     diagonal: &[f64],
     eps: f64,
     velocity: &mut [f64],
-    [lap, lap_lap]: [&mut Vec<f64>; 2],
+    [lap, lap_lap, range]: [&mut Vec<f64>; 3],
     active: &[bool],
 ) {
     let n = velocity.len();
     lap.resize(n, 0.0);
     lap_lap.resize(n, 0.0);
+    range.resize(2 * n, 0.0);
     stencils.laplacian(velocity, lap);
     stencils.laplacian(lap, lap_lap);
+    stencils.range(velocity, range);
     velocity
         .par_iter_mut()
         .zip(lap_lap.par_iter().zip(diagonal))
+        .zip(range.par_chunks(2))
         .enumerate()
-        .for_each(|(i, (v, (l2, d)))| {
+        .for_each(|(i, ((v, (l2, d)), r))| {
             if *d != 0.0 && (active.is_empty() || active[i]) {
-                *v -= eps * l2 / (d * d);
+                // A damping filter creates no new extremum: where the stencil is degenerate
+                // (a sparse splash, the corner at a wall's top) L(L u) can be far larger than
+                // A_ii^2 u, and the unclipped update would throw the particle out faster than
+                // any of its neighbours move (docs/method.md, deviation 3).
+                *v = (*v - eps * l2 / (d * d)).clamp(r[0], r[1]);
             }
         });
 }
@@ -503,8 +517,8 @@ mod tests {
         let (st, diag) = stencils_and_diagonal(&p);
         let u0: Vec<f64> = (0..p.len()).map(|i| (i as f64 * 0.37).sin()).collect();
         let mut u = u0.clone();
-        let (mut a, mut b) = (Vec::new(), Vec::new());
-        velocity_filter(&st, &diag, 0.0, &mut u, [&mut a, &mut b], &[]);
+        let (mut a, mut b, mut r) = (Vec::new(), Vec::new(), Vec::new());
+        velocity_filter(&st, &diag, 0.0, &mut u, [&mut a, &mut b, &mut r], &[]);
         assert_eq!(
             u.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
             u0.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
@@ -533,8 +547,8 @@ mod tests {
         };
         let checker: Vec<f64> = (0..n).map(sign).collect();
         let mut u = checker.clone();
-        let (mut a, mut b) = (Vec::new(), Vec::new());
-        velocity_filter(&st, &diag, eps, &mut u, [&mut a, &mut b], &[]);
+        let (mut a, mut b, mut r) = (Vec::new(), Vec::new(), Vec::new());
+        velocity_filter(&st, &diag, eps, &mut u, [&mut a, &mut b, &mut r], &[]);
         // Independent eigenvalue of a coarse particle in the middle of its region (y = 0.1)
         // and of a fine one (y = 0.5): lambda = sum_j c_ij (s_j - s_i) / s_i.
         for target_y in [0.1, 0.5] {
@@ -571,12 +585,52 @@ mod tests {
             .map(|i| (2.0 * PI * p.x()[i]).cos() * (2.0 * PI * p.y()[i]).sin())
             .collect();
         let mut u = tg.clone();
-        velocity_filter(&st, &diag, eps, &mut u, [&mut a, &mut b], &[]);
+        velocity_filter(&st, &diag, eps, &mut u, [&mut a, &mut b, &mut r], &[]);
         let change: Vec<f64> = u.iter().zip(&tg).map(|(a, b)| a - b).collect();
         let min_diag = diag.iter().map(|d| d.abs()).fold(f64::INFINITY, f64::min);
         let bound = eps * (8.0 * PI * PI / min_diag).powi(2);
         let relative = norm(&change) / norm(&tg);
         println!("Taylor-Green mode: relative change {relative:.3e}, bound {bound:.3e}");
         assert!(relative <= 1.5 * bound, "{relative} > {bound}");
+    }
+
+    /// The filter creates no new extremum: a single-particle spike filtered with the largest
+    /// epsilon would, unclipped, undershoot below zero at particles two stencils out (the
+    /// bi-Laplacian's negative lobe, computed here from the stencils); clipped, every value
+    /// stays within its stencil's range, and the rest of the update is the unclipped one.
+    #[test]
+    fn filter_clips_to_the_stencil_range() {
+        let p = band(0.4);
+        let (st, diag) = stencils_and_diagonal(&p);
+        let n = p.len();
+        let eps = 0.5;
+        let spike = (0..n)
+            .min_by(|&a, &b| {
+                let da = (p.y()[a] - 0.1).abs() + (p.x()[a] - 0.5).abs();
+                let db = (p.y()[b] - 0.1).abs() + (p.x()[b] - 0.5).abs();
+                da.total_cmp(&db)
+            })
+            .unwrap();
+        let mut u0 = vec![0.0; n];
+        u0[spike] = 1.0;
+        let (mut lap, mut lap_lap) = (vec![0.0; n], vec![0.0; n]);
+        st.laplacian(&u0, &mut lap);
+        st.laplacian(&lap, &mut lap_lap);
+        let unclipped: Vec<f64> = (0..n)
+            .map(|i| u0[i] - eps * lap_lap[i] / (diag[i] * diag[i]))
+            .collect();
+        let mut range = vec![0.0; 2 * n];
+        st.range(&u0, &mut range);
+        let undershoots = (0..n).filter(|&i| unclipped[i] < range[2 * i]).count();
+        assert!(undershoots > 0, "the spike's update makes no new minimum");
+        let mut u = u0.clone();
+        let (mut a, mut b, mut r) = (Vec::new(), Vec::new(), Vec::new());
+        velocity_filter(&st, &diag, eps, &mut u, [&mut a, &mut b, &mut r], &[]);
+        for i in 0..n {
+            let expected = unclipped[i].clamp(range[2 * i], range[2 * i + 1]);
+            assert!((u[i] - expected).abs() < 1e-14, "{i}: {} {expected}", u[i]);
+            assert!((0.0..=1.0).contains(&u[i]), "{i}: {}", u[i]);
+        }
+        assert!(u[spike] < 1.0, "the spike is not damped");
     }
 }

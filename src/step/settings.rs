@@ -111,8 +111,9 @@ pub struct SolverSettings {
     /// extrapolation support lies at most `dry_wall_height` d_w below it (against gravity);
     /// otherwise it is dry: p = 0, outside the fluid's operators.
     pub dry_wall_height: f64,
-    /// A fluid particle nearer a wall surface than `wall_gap` d_i loses the part of its
-    /// velocity that approaches the wall (0: off).
+    /// The wall gap: no fluid particle ends a step nearer a wall surface than `wall_gap` d_i
+    /// (its approach over the step is limited, and after shifting one left nearer or inside
+    /// the wall is put back at the gap; 0: off).
     pub wall_gap: f64,
     /// With a free surface, negative pressures from the PPE are set to 0 before the correction.
     pub clamp_negative_pressure: bool,
@@ -701,7 +702,8 @@ pub static PARAMETERS: [Parameter; 36] = [
         kind: closed(0.0, 0.5),
         default: 0.01,
         doc: "epsilon of the scale-selective velocity filter of the pair-mean modes (variable, \
-              hybrid), u <- u - epsilon L(L u) / L_ii^2 after each correction (0 turns it off)",
+              hybrid), u <- u - epsilon L(L u) / L_ii^2 after each correction, clipped to the velocity's \
+              range over the stencil (0 turns it off)",
         get: |s| s.hyperviscosity,
         set: |s, v| s.hyperviscosity = v,
     },
@@ -802,8 +804,9 @@ pub static PARAMETERS: [Parameter; 36] = [
             max_open: true,
         },
         default: 0.25,
-        doc: "a fluid particle nearer a wall surface than this times its spacing loses the part \
-              of its velocity that approaches the wall (0: off)",
+        doc: "the wall gap: no fluid particle ends a step nearer a wall surface than this times \
+              its spacing (its approach is limited, and one left nearer after shifting is put \
+              back at the gap; 0: off)",
         get: |s| s.wall_gap,
         set: |s, v| s.wall_gap = v,
     },

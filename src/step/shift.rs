@@ -26,6 +26,7 @@ use crate::mr::{Smoothing, SmoothingRule};
 use crate::neighbours::{CellGrid, OnlyPairs, PairVisitor};
 use crate::operators::Stencils;
 use crate::particles::ParticleSet;
+use crate::walls::keep_clear;
 
 /// The shifting phase's buffers.
 #[derive(Debug, Default)]
@@ -38,6 +39,8 @@ pub(crate) struct ShiftWork {
     hess_v: Vec<f64>,
     /// Particles whose shift is kept tangential to the free surface (empty without one).
     near_surface: Vec<bool>,
+    /// The displacements that keep fluid particles clear of the walls.
+    clearance: Vec<[f64; 2]>,
 }
 
 /// Which terms of the shift [`shifting_terms`] computes besides the concentration gradient.
@@ -129,6 +132,42 @@ pub(crate) fn shift(
     }
     apply(input, terms, work, flight);
     Ok(used)
+}
+
+/// Keeps the fluid clear of the walls at the end of the step (`crate::walls::keep_clear`, the
+/// wall gap in position; docs/method.md, deviation 9): moves the fluid particles of `flight`
+/// that shifting or the velocity filter left nearer a wall surface than the gap, and removes
+/// their approach speed. `[u, v]` holds the walls' prescribed velocities (the state's).
+/// Returns how many particles moved (0 without walls or with the gap off).
+pub(crate) fn keep_clear_of_walls(
+    input: &StepInput<'_>,
+    [u, v]: [&[f64]; 2],
+    flight: &mut InFlight,
+    work: &mut ShiftWork,
+    grid: &mut CellGrid,
+) -> Result<usize> {
+    let gap = input.settings.wall_gap;
+    if input.fluid.is_empty() || gap <= 0.0 {
+        return Ok(0);
+    }
+    let pairs = grid_pairs(input.rules.derivative, grid, &flight.star, input.smoothing)?;
+    let moved = keep_clear(
+        &flight.star,
+        input.walls,
+        &pairs,
+        gap,
+        [u, v],
+        [&mut flight.u_new, &mut flight.v_new],
+        &mut work.clearance,
+    );
+    if moved > 0 {
+        let (x, y) = flight.star.positions_mut();
+        for (i, m) in work.clearance.iter().enumerate() {
+            x[i] += m[0];
+            y[i] += m[1];
+        }
+    }
+    Ok(moved)
 }
 
 /// dr_i = -D_i (A grad C_i + A_own grad C_i,own) + separation_i, limited to the shifting limit,
