@@ -640,7 +640,8 @@ typedef struct MrisphStats {
    */
   double energy_filter;
   /**
-   * The change caused by shifting (the Taylor correction of velocity).
+   * The change caused by shifting (the Taylor correction of velocity, and with walls the
+   * clearance's removal of approach speeds).
    */
   double energy_shifting;
 } MrisphStats;

@@ -342,16 +342,33 @@ pub fn extend_slip(rows: &WallRows, walls: &WallGeometry, [u, v]: [&mut [f64]; 2
 }
 
 /// How deep inside a wall surface, in units of the larger of the two spacings, a fluid
-/// particle still counts as facing it: one step moves a particle at most one spacing (the CFL
-/// guard), and a wall is thicker than 2 spacings, so the far face of a wall lies beyond it.
+/// particle still counts as facing it: one step moves a particle about one spacing at most (the
+/// CFL guard's default, with a shift of at most 0.1 h).
 const FACING_DEPTH: f64 = 1.25;
 
+/// The most wall surfaces one particle faces at a time (two or three in a corner, each possibly
+/// from two wall particles whose strips meet at the particle); more are ignored.
+const MAX_FACED: usize = 8;
+
+/// A wall surface that a fluid particle faces.
+#[derive(Debug, Clone, Copy, Default)]
+struct Faced {
+    /// The surface-layer wall particle.
+    w: usize,
+    /// Its outward normal.
+    n: [f64; 2],
+    /// The particle's distance along n to the surface, half a wall spacing out from w
+    /// (negative inside the wall).
+    distance: f64,
+}
+
 /// Whether a fluid particle of spacing `d_i` at `offset` = r_i - r_w from surface-layer wall
-/// particle w faces w's surface: within w's half-spacing strip along the wall, in front of the
-/// surface or less than [`FACING_DEPTH`] behind it. Returns w's normal and the particle's
-/// signed distance to the surface (negative inside the wall).
-/// The offset is taken by minimum image in a periodic set (the solver keeps unwrapped
-/// positions: a channel's fluid drifts many periods away from its walls' coordinates).
+/// particle w faces w's surface: within w's half-spacing strip along the wall, and in front of
+/// the surface or less than [`FACING_DEPTH`] spacings behind it. The surface lies half a wall
+/// spacing out from w along its normal (at a corner, where the kernel-smoothed normal is
+/// diagonal, that point lies inside both walls' cells). The offset is taken by minimum image in a periodic set
+/// (the solver keeps unwrapped positions: a channel's fluid drifts many periods away from its
+/// walls' coordinates).
 #[inline]
 fn facing_surface(
     walls: &WallGeometry,
@@ -359,7 +376,7 @@ fn facing_surface(
     w: usize,
     d_i: f64,
     [dx, dy]: [f64; 2],
-) -> Option<([f64; 2], f64)> {
+) -> Option<Faced> {
     if !walls.on_surface(w) {
         return None;
     }
@@ -373,14 +390,54 @@ fn facing_surface(
         return None;
     }
     let distance = dx * n[0] + dy * n[1] - 0.5 * d[w];
-    (distance > -FACING_DEPTH * d_i.max(d[w])).then_some((n, distance))
+    (distance > -FACING_DEPTH * d_i.max(d[w])).then_some(Faced { w, n, distance })
+}
+
+/// The wall surfaces fluid particle i faces among its neighbours in `pairs`, with `offset(w)`
+/// = r_i - r_w, into `out`; returns how many. Of two opposite surfaces (both faces of a thin
+/// wall, when i is inside it) only the one i is nearer stays: the far face would pull it
+/// through the wall.
+fn faced_surfaces(
+    walls: &WallGeometry,
+    particles: &ParticleSet,
+    pairs: &impl PairVisitor,
+    i: usize,
+    offset: impl Fn(usize) -> [f64; 2],
+    out: &mut [Faced; MAX_FACED],
+) -> usize {
+    let d_i = particles.spacing()[i];
+    let mut count = 0;
+    pairs.visit(i, |nb| {
+        if count < MAX_FACED {
+            if let Some(f) = facing_surface(walls, particles, nb.j, d_i, offset(nb.j)) {
+                out[count] = f;
+                count += 1;
+            }
+        }
+    });
+    let mut keep = [true; MAX_FACED];
+    for a in 0..count {
+        keep[a] = !(0..count).any(|b| {
+            let opposite = out[a].n[0] * out[b].n[0] + out[a].n[1] * out[b].n[1] < -0.5;
+            opposite && out[b].distance > out[a].distance
+        });
+    }
+    let mut kept = 0;
+    for a in 0..count {
+        if keep[a] {
+            out[kept] = out[a];
+            kept += 1;
+        }
+    }
+    kept
 }
 
 /// No penetration, kinematically: over the step from the start positions `[x0, y0]` (r^n) to
 /// r^n + dt u^{n+1}, a fluid particle may not come closer to a wall surface than `gap` times its
 /// spacing. For each surface-layer wall particle w among its neighbours in `pairs` that it faces
 /// at the start (within w's half-spacing strip along the wall, in front of the surface or at
-/// most 1.25 spacings behind it, so never the far face of a wall; two in a corner), with n_w
+/// most 1.25 spacings behind it, and of two opposite faces of a thin wall only the nearer; two
+/// in a corner), with n_w
 /// out of the wall and s the particle's distance to the wall surface at the start, the approach speed
 /// (u - u_w) . n_w is raised to at least min(0, (gap d_i - s) / dt): a particle beyond the gap
 /// keeps the part of its approach that stops at the gap, one within it loses its approach (it is
@@ -407,21 +464,19 @@ pub fn stop_approach(
             if !particles.is_fluid(i) {
                 return;
             }
-            // Every wall surface within reach (two of them in a corner), dry or wet.
-            pairs.visit(i, |nb| {
-                let w = nb.j;
-                // Only the wall particles that i faces at the start.
-                let offset = [x0[i] - x0[w], y0[i] - y0[w]];
-                let Some((n, distance)) = facing_surface(walls, particles, w, d[i], offset) else {
-                    return;
-                };
-                let slowest = ((gap * d[i] - distance) / dt).min(0.0);
+            // Every wall surface i faces at the start (two of them in a corner), dry or wet.
+            let mut faced = [Faced::default(); MAX_FACED];
+            let offset = |w: usize| [x0[i] - x0[w], y0[i] - y0[w]];
+            let count = faced_surfaces(walls, particles, pairs, i, offset, &mut faced);
+            for f in &faced[..count] {
+                let (n, w) = (f.n, f.w);
+                let slowest = ((gap * d[i] - f.distance) / dt).min(0.0);
                 let un = (*u - uw[w]) * n[0] + (*v - vw[w]) * n[1];
                 if un < slowest {
                     *u += (slowest - un) * n[0];
                     *v += (slowest - un) * n[1];
                 }
-            });
+            }
         });
 }
 
@@ -429,7 +484,8 @@ pub fn stop_approach(
 const CLEARANCE_PASSES: usize = 4;
 
 /// Keeps fluid particles clear of the walls at the end of a step, in position: a fluid particle
-/// of `particles` nearer a wall surface than `gap` times its spacing, or beyond it (the velocity
+/// of `particles` nearer a wall surface than `gap` times its spacing, or inside the wall up to
+/// 1.25 spacings deep (deeper ones are left where they are; the velocity
 /// guard [`stop_approach`] bounds the approach of the correction; the velocity filter and
 /// shifting can still carry a particle on), is moved out along the normal of each
 /// surface-layer wall particle w it faces (as in [`stop_approach`]; two in a corner) to that
@@ -461,28 +517,28 @@ pub fn keep_clear(
             // a push can bring the particle into the strip of a surface already visited, so
             // the surfaces are visited again (at most CLEARANCE_PASSES times) until none pushes.
             let mut to = [x[i], y[i]];
+            let mut faced = [Faced::default(); MAX_FACED];
             for _ in 0..CLEARANCE_PASSES {
+                let from = to;
+                let offset = |w: usize| [from[0] - x[w], from[1] - y[w]];
+                let count = faced_surfaces(walls, particles, pairs, i, offset, &mut faced);
                 let mut pushed = false;
-                pairs.visit(i, |nb| {
-                    let w = nb.j;
-                    let offset = [to[0] - x[w], to[1] - y[w]];
-                    let Some((n, distance)) = facing_surface(walls, particles, w, d[i], offset)
-                    else {
-                        return;
-                    };
-                    let short = gap * d[i] - distance;
+                for f in &faced[..count] {
+                    // The distance from where the earlier pushes of this pass left the particle.
+                    let moved_along = (to[0] - from[0]) * f.n[0] + (to[1] - from[1]) * f.n[1];
+                    let short = gap * d[i] - (f.distance + moved_along);
                     if short <= 1e-12 * d[i] {
-                        return;
+                        continue;
                     }
                     pushed = true;
-                    to[0] += short * n[0];
-                    to[1] += short * n[1];
-                    let un = (*u - uw[w]) * n[0] + (*v - vw[w]) * n[1];
+                    to[0] += short * f.n[0];
+                    to[1] += short * f.n[1];
+                    let un = (*u - uw[f.w]) * f.n[0] + (*v - vw[f.w]) * f.n[1];
                     if un < 0.0 {
-                        *u -= un * n[0];
-                        *v -= un * n[1];
+                        *u -= un * f.n[0];
+                        *v -= un * f.n[1];
                     }
-                });
+                }
                 if !pushed {
                     break;
                 }
@@ -859,22 +915,17 @@ mod tests {
         // Within the gap and leaving the wall: moved to the gap, its velocity kept.
         assert!((end(near)[1] - gap * d).abs() < 1e-12, "{:?}", end(near));
         assert_eq!((u[near], v[near]), (0.2, 0.5));
-        // In the corner the normals turn (kernel-smoothed): the corner particle's is diagonal,
-        // and the particle ends out of both walls, the gap away from the corner's surface
-        // along that normal.
+        // In the corner the normals turn (kernel-smoothed): the corner particle's is diagonal
+        // and its surface point lies inside both walls' cells, so the particle ends the gap
+        // from that point along the diagonal: out of both walls, but only 0.03 spacings from
+        // each (docs/method.md, deviation 9).
         let c = end(corner);
-        assert!(c[0] > 0.0 && c[1] > 0.0, "{c:?}");
-        let w = (0..p.len())
-            .find(|&w| {
-                g.on_surface(w) && (p.x()[w] + 0.5 * d).abs() + (p.y()[w] + 0.5 * d).abs() < 1e-9
-            })
-            .unwrap();
-        let n = g.normal(w);
-        let along_normal = (c[0] - p.x()[w]) * n[0] + (c[1] - p.y()[w]) * n[1] - 0.5 * d;
+        let expected = (0.5 * d + gap * d) / 2f64.sqrt() - 0.5 * d;
         assert!(
-            (along_normal - gap * d).abs() < 1e-12,
-            "{along_normal} {n:?}"
+            (c[0] - expected).abs() < 1e-3 * d && (c[1] - expected).abs() < 1e-3 * d,
+            "{c:?} {expected}"
         );
+        assert!(expected > 0.0);
         assert!(
             u[corner] >= 0.0 && v[corner] > -1.0,
             "{} {}",
@@ -964,5 +1015,50 @@ mod tests {
             moved[i]
         );
         assert!(v[i].abs() < 1e-12);
+    }
+
+    /// A wall two layers thick (accepted with h = d: 2 h - d/2 = 1.5 d): a particle found 0.8
+    /// spacings inside the floor faces both of its faces; only the nearer counts, so the
+    /// clearance puts it back above the floor (not out below it) and the velocity guard lets
+    /// it move up.
+    #[test]
+    fn inside_a_thin_wall_only_the_nearer_face_counts() {
+        let mut p = tank(2);
+        let s = Smoothing::new(p.spacing(), 1.0).unwrap();
+        let g = WallGeometry::new(&p, &s).unwrap();
+        g.validate(&p, &s).unwrap();
+        let d = 0.05;
+        let i = fluid_at(&p, 0.525, 0.025);
+        p.positions_mut().1[i] = -0.8 * d;
+        let grid = pair_mean_grid(&p, &s);
+        let pairs = pair_mean(&grid, &p, &s);
+        let mut faced = [Faced::default(); MAX_FACED];
+        let offset = |w: usize| [p.x()[i] - p.x()[w], p.y()[i] - p.y()[w]];
+        let count = faced_surfaces(&g, &p, &pairs, i, offset, &mut faced);
+        assert_eq!(count, 1);
+        assert!(faced[0].n[1] > 0.99, "{:?}", faced[0]);
+        let all = |v0: f64| (vec![0.0; p.len()], vec![v0; p.len()]);
+        let (mut u, mut v) = all(-1.0);
+        let (count, moved) = clear_still(&p, &g, &pairs, [&mut u, &mut v]);
+        assert_eq!(count, 1);
+        assert!(
+            (p.y()[i] + moved[i][1] - 0.25 * d).abs() < 1e-12,
+            "{:?}",
+            moved[i]
+        );
+        assert_eq!(v[i], 0.0);
+        let (mut u, mut v) = all(1.0);
+        let zero = vec![0.0; p.len()];
+        stop_approach(
+            &p,
+            [p.x(), p.y()],
+            &g,
+            &pairs,
+            0.25,
+            0.01,
+            [&zero, &zero],
+            [&mut u, &mut v],
+        );
+        assert_eq!((u[i], v[i]), (0.0, 1.0));
     }
 }

@@ -118,7 +118,8 @@ pub struct MrisphStats {
     pub energy_projection: f64,
     /// The change caused by the velocity filter of the pair-mean modes.
     pub energy_filter: f64,
-    /// The change caused by shifting (the Taylor correction of velocity).
+    /// The change caused by shifting (the Taylor correction of velocity, and with walls the
+    /// clearance's removal of approach speeds).
     pub energy_shifting: f64,
 }
 

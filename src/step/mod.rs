@@ -54,8 +54,8 @@ pub struct PhaseTimes {
     pub ppe_solve: f64,
     /// Correction, part 3: pressure gradient, velocity filter, velocity and position update.
     pub pressure_gradient: f64,
-    /// Particle shifting with the Taylor correction of velocity (the density is computed when
-    /// read).
+    /// Particle shifting with the Taylor correction of velocity, and the wall clearance (the
+    /// density is computed when read).
     pub shifting: f64,
     /// Output (files written from the solver through the library: VTK and checkpoints).
     pub output: f64,
@@ -86,7 +86,7 @@ pub struct EnergyBudget {
     /// The velocity filter of the pair-mean modes (0 where it does not run).
     pub filter: f64,
     /// Shifting: the Taylor correction of the carried velocity (u' = u + grad u . dr at the
-    /// default first order).
+    /// default first order), with the wall clearance's removal of approach speeds.
     pub shifting: f64,
 }
 

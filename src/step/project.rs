@@ -439,8 +439,11 @@ pub(crate) fn correct(
 /// The scale-selective velocity filter u <- u - eps L(L u) / A_ii^2 (docs/method.md,
 /// deviations), with L the stencils' Laplacian and A_ii its diagonal (the PPE matrix's). A
 /// mode with L u = lambda u loses the fraction eps (lambda / A_ii)^2: about eps for
-/// particle-scale modes, eps (k h)^4 times less for smooth ones. `scratch` holds L u and
-/// L(L u). Only the particles `active` flags are filtered (every particle when it is empty).
+/// particle-scale modes, eps (k h)^4 times less for smooth ones. Each filtered value is clipped
+/// to the velocity's range over the particle's stencil (a damping filter makes no new
+/// extremum; where the clip acts the loss is not that fraction). The scratch buffers hold L u,
+/// L(L u) and the ranges. Only the particles `active` flags are filtered (every particle when
+/// it is empty).
 pub(crate) fn velocity_filter(
     stencils: &Stencils,
     diagonal: &[f64],
@@ -467,7 +470,14 @@ pub(crate) fn velocity_filter(
                 // (a sparse splash, the corner at a wall's top) L(L u) can be far larger than
                 // A_ii^2 u, and the unclipped update would throw the particle out faster than
                 // any of its neighbours move (docs/method.md, deviation 3).
-                *v = (*v - eps * l2 / (d * d)).clamp(r[0], r[1]);
+                let filtered = *v - eps * l2 / (d * d);
+                // A NaN bound would make clamp panic: such a value is left for the finiteness
+                // guard to refuse.
+                *v = if r[0] <= r[1] {
+                    filtered.clamp(r[0], r[1])
+                } else {
+                    filtered
+                };
             }
         });
 }

@@ -112,8 +112,8 @@ pub struct SolverSettings {
     /// otherwise it is dry: p = 0, outside the fluid's operators.
     pub dry_wall_height: f64,
     /// The wall gap: no fluid particle ends a step nearer a wall surface than `wall_gap` d_i
-    /// (its approach over the step is limited, and after shifting one left nearer or inside
-    /// the wall is put back at the gap; 0: off).
+    /// (its approach over the step is limited, and after shifting one left nearer, or inside
+    /// the wall up to 1.25 spacings deep, is put back at the gap; 0: off).
     pub wall_gap: f64,
     /// With a free surface, negative pressures from the PPE are set to 0 before the correction.
     pub clamp_negative_pressure: bool,
