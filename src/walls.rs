@@ -393,10 +393,19 @@ fn facing_surface(
     (distance > -FACING_DEPTH * d_i.max(d[w])).then_some(Faced { w, n, distance })
 }
 
+/// Whether `face` is the far face of a thin wall that the particle is inside: it is behind
+/// `face` (negative distance) and another of `faced` opposes it with a larger distance. Two
+/// opposite faces the particle is in front of (a narrow slot between two walls) both count.
+fn is_far_face(face: &Faced, faced: &[Faced]) -> bool {
+    face.distance < 0.0
+        && faced
+            .iter()
+            .any(|f| f.n[0] * face.n[0] + f.n[1] * face.n[1] < -0.5 && f.distance > face.distance)
+}
+
 /// The wall surfaces fluid particle i faces among its neighbours in `pairs`, with `offset(w)`
-/// = r_i - r_w, into `out`; returns how many. Of two opposite surfaces (both faces of a thin
-/// wall, when i is inside it) only the one i is nearer stays: the far face would pull it
-/// through the wall.
+/// = r_i - r_w, into `out`; returns how many. The far face of a thin wall that i is inside
+/// ([`is_far_face`]) is left out: it would pull i through the wall.
 fn faced_surfaces(
     walls: &WallGeometry,
     particles: &ParticleSet,
@@ -417,10 +426,7 @@ fn faced_surfaces(
     });
     let mut keep = [true; MAX_FACED];
     for a in 0..count {
-        keep[a] = !(0..count).any(|b| {
-            let opposite = out[a].n[0] * out[b].n[0] + out[a].n[1] * out[b].n[1] < -0.5;
-            opposite && out[b].distance > out[a].distance
-        });
+        keep[a] = !is_far_face(&out[a], &out[..count]);
     }
     let mut kept = 0;
     for a in 0..count {
@@ -519,26 +525,35 @@ pub fn keep_clear(
             let mut to = [x[i], y[i]];
             let mut faced = [Faced::default(); MAX_FACED];
             for _ in 0..CLEARANCE_PASSES {
+                // The faces of this pass's start, so that the far face of a thin wall is known
+                // (`faced_surfaces` leaves it out); each push then starts from where the
+                // previous one left the particle, facing tested again there.
                 let from = to;
                 let offset = |w: usize| [from[0] - x[w], from[1] - y[w]];
                 let count = faced_surfaces(walls, particles, pairs, i, offset, &mut faced);
                 let mut pushed = false;
-                for f in &faced[..count] {
-                    // The distance from where the earlier pushes of this pass left the particle.
-                    let moved_along = (to[0] - from[0]) * f.n[0] + (to[1] - from[1]) * f.n[1];
-                    let short = gap * d[i] - (f.distance + moved_along);
+                pairs.visit(i, |nb| {
+                    let w = nb.j;
+                    let offset = [to[0] - x[w], to[1] - y[w]];
+                    let Some(f) = facing_surface(walls, particles, w, d[i], offset) else {
+                        return;
+                    };
+                    if is_far_face(&f, &faced[..count]) {
+                        return;
+                    }
+                    let short = gap * d[i] - f.distance;
                     if short <= 1e-12 * d[i] {
-                        continue;
+                        return;
                     }
                     pushed = true;
                     to[0] += short * f.n[0];
                     to[1] += short * f.n[1];
-                    let un = (*u - uw[f.w]) * f.n[0] + (*v - vw[f.w]) * f.n[1];
+                    let un = (*u - uw[w]) * f.n[0] + (*v - vw[w]) * f.n[1];
                     if un < 0.0 {
                         *u -= un * f.n[0];
                         *v -= un * f.n[1];
                     }
-                }
+                });
                 if !pushed {
                     break;
                 }
