@@ -525,12 +525,12 @@ pub fn keep_clear(
             let mut to = [x[i], y[i]];
             let mut faced = [Faced::default(); MAX_FACED];
             for _ in 0..CLEARANCE_PASSES {
-                // The faces of this pass's start, so that the far face of a thin wall is known
-                // (`faced_surfaces` leaves it out); each push then starts from where the
-                // previous one left the particle, facing tested again there.
+                // Each push starts from where the previous one left the particle, facing tested
+                // again there. Only a particle behind a face can be inside a thin wall: for it
+                // the faces of this pass's start are listed (once, when first needed), so that
+                // the wall's far face is known (`faced_surfaces` leaves it out).
                 let from = to;
-                let offset = |w: usize| [from[0] - x[w], from[1] - y[w]];
-                let count = faced_surfaces(walls, particles, pairs, i, offset, &mut faced);
+                let mut listed: Option<usize> = None;
                 let mut pushed = false;
                 pairs.visit(i, |nb| {
                     let w = nb.j;
@@ -538,8 +538,14 @@ pub fn keep_clear(
                     let Some(f) = facing_surface(walls, particles, w, d[i], offset) else {
                         return;
                     };
-                    if is_far_face(&f, &faced[..count]) {
-                        return;
+                    if f.distance < 0.0 {
+                        let count = *listed.get_or_insert_with(|| {
+                            let offset = |w: usize| [from[0] - x[w], from[1] - y[w]];
+                            faced_surfaces(walls, particles, pairs, i, offset, &mut faced)
+                        });
+                        if is_far_face(&f, &faced[..count]) {
+                            return;
+                        }
                     }
                     let short = gap * d[i] - f.distance;
                     if short <= 1e-12 * d[i] {
@@ -680,6 +686,26 @@ mod tests {
         let mut moved = Vec::new();
         let count = keep_clear(p, g, pairs, 0.25, [&zero, &zero], [u, v], &mut moved);
         (count, moved)
+    }
+
+    /// `stop_approach` from the current positions with the gap 0.25, dt = 0.01 and walls at rest.
+    fn approach_still(
+        p: &ParticleSet,
+        g: &WallGeometry,
+        pairs: &impl PairVisitor,
+        [u, v]: [&mut Vec<f64>; 2],
+    ) {
+        let zero = vec![0.0; p.len()];
+        stop_approach(
+            p,
+            [p.x(), p.y()],
+            g,
+            pairs,
+            0.25,
+            0.01,
+            [&zero, &zero],
+            [u, v],
+        );
     }
 
     /// The fluid particle at (x, y).
@@ -979,17 +1005,7 @@ mod tests {
         let mut v = vec![1.0; p.len()];
         let (count, _) = clear_still(&p, &g, &pairs, [&mut u, &mut v]);
         assert_eq!(count, 0);
-        let zero = vec![0.0; p.len()];
-        stop_approach(
-            &p,
-            [p.x(), p.y()],
-            &g,
-            &pairs,
-            0.25,
-            0.01,
-            [&zero, &zero],
-            [&mut u, &mut v],
-        );
+        approach_still(&p, &g, &pairs, [&mut u, &mut v]);
         for i in (0..p.len()).filter(|&i| p.is_fluid(i)) {
             assert_eq!((u[i], v[i]), (0.0, 1.0), "particle {i}");
         }
@@ -1063,17 +1079,7 @@ mod tests {
         );
         assert_eq!(v[i], 0.0);
         let (mut u, mut v) = all(1.0);
-        let zero = vec![0.0; p.len()];
-        stop_approach(
-            &p,
-            [p.x(), p.y()],
-            &g,
-            &pairs,
-            0.25,
-            0.01,
-            [&zero, &zero],
-            [&mut u, &mut v],
-        );
+        approach_still(&p, &g, &pairs, [&mut u, &mut v]);
         assert_eq!((u[i], v[i]), (0.0, 1.0));
     }
 }
