@@ -2,7 +2,9 @@
 # The performance benchmark: builds mrisph-bench (the workspace member bench/) in release mode
 # and runs, on the Taylor-Green band case (25,000 particles), the three MR modes side by side
 # (per-phase medians and spreads, PPE iterations, ratios), 1 against 2 threads, the PPE solvers
-# side by side, and the memory-bandwidth floor. Numbers go to stdout and, as JSON, to the directory given (default
+# side by side, the memory-bandwidth floor, and the wall-bounded cases: the dam break and the
+# still tank per step (`walls`), and the dam break's whole run from rest to T = 3, uniform fine
+# against MR (`dam-run`, about 2 minutes). Numbers go to stdout and, as JSON, to the directory given (default
 # output/bench). With --scaling it also runs the size scaling, 25k to 1.6M particles (about 10
 # more minutes and 10 GB of memory); with --lu one step with the sparse-LU PPE solver (about
 # 4 minutes).
@@ -34,6 +36,8 @@ if [ "$lu" = 1 ]; then
     --json "$out/solvers_lu.json"
 fi
 run $bench floor --threads 2 --json "$out/floor.json"
+run $bench walls --threads 2 --steps 10 --repeat 3 --json "$out/walls.json"
+run $bench dam-run --threads 2 --json "$out/dam_run.json"
 if [ "$scaling" = 1 ]; then
   run $bench scaling --modes hybrid,fixed --threads 2 --steps 2 --repeat 3 --warmup 1 \
     --json "$out/scaling.json"

@@ -29,8 +29,9 @@ use crate::mr::Smoothing;
 use crate::neighbours::PairVisitor;
 use crate::particles::ParticleSet;
 
-/// div r of every particle over the pairs `pairs` visits (a rule whose cut-off covers 2 h_i,
-/// such as h_large), into `out`.
+/// div r of every fluid particle over the pairs `pairs` visits (a rule whose cut-off covers
+/// 2 h_i, such as h_large), into `out`; wall particles, never flagged, get 0 (their sums would
+/// be most of the work in a set with deep walls).
 pub fn position_divergence(
     particles: &ParticleSet,
     smoothing: &Smoothing,
@@ -39,6 +40,10 @@ pub fn position_divergence(
 ) {
     let (d, h) = (particles.spacing(), smoothing.h());
     out.par_iter_mut().enumerate().for_each(|(i, div)| {
+        if !particles.is_fluid(i) {
+            *div = 0.0;
+            return;
+        }
         let mut sum = 0.0;
         pairs.visit(i, |nb| {
             sum -= d[nb.j] * d[nb.j] * dw_dr(nb.r, h[i]) * nb.r;

@@ -102,13 +102,23 @@ impl WallGeometry {
                     return;
                 }
                 let nrm = [g[0] / len, g[1] / len];
-                // On the surface when the place one spacing out along the normal is free of wall.
+                // On the surface when the place one spacing out along the normal is free of wall:
+                // within half a spacing of a wall particle of this spacing or finer, or within
+                // the cell of a coarser one (half its diagonal). Inside a wall whose layers change
+                // spacing, the concentration gradient does not vanish where they meet, so the
+                // normal there points anywhere, and the place it gives lies in a coarse cell.
                 let q = [nrm[0] * spacing[i], nrm[1] * spacing[i]];
                 let mut covered = false;
                 pairs.visit(i, |nb| {
-                    if !particles.is_fluid(nb.j)
-                        && (nb.dx - q[0]).hypot(nb.dy - q[1]) < 0.5 * spacing[i]
-                    {
+                    if particles.is_fluid(nb.j) {
+                        return;
+                    }
+                    let radius = if spacing[nb.j] > spacing[i] {
+                        std::f64::consts::FRAC_1_SQRT_2 * spacing[nb.j]
+                    } else {
+                        0.5 * spacing[i]
+                    };
+                    if (nb.dx - q[0]).hypot(nb.dy - q[1]) < radius {
                         covered = true;
                     }
                 });
@@ -763,6 +773,45 @@ mod tests {
                 // The second layer is not on a surface (the outer faces and the walls' top ends
                 // are, but no fluid reaches the outer faces).
                 assert!(!g.on_surface(i), "inner layer ({x}, {y}) flagged");
+            }
+        }
+    }
+
+    /// A wall whose layers change spacing through its depth (two layers of the fluid's fine
+    /// spacing d, then coarse layers of 2d behind them, as for fluid of both spacings): only
+    /// the inner face of the fine skin is a surface, and the wall is deep enough. Where the
+    /// layers meet, the wall's concentration gradient does not vanish (the fine particles of the
+    /// skin's outer corner got a diagonal normal and were refused as a 1.5 d deep surface).
+    #[test]
+    fn a_wall_of_two_spacings_has_its_surface_on_the_fluid_side_only() {
+        let (d, dc) = (0.05, 0.1);
+        let mut p = ParticleSet::new();
+        let (pos, sp) = block([0.0, 0.0], [1.0, 0.4], d).unwrap();
+        p.add(&pos, &sp).unwrap();
+        let (pos, sp) = block([0.0, 0.4], [1.0, 0.6], dc).unwrap();
+        p.add(&pos, &sp).unwrap();
+        let skin = 2.0 * d;
+        let (pos, sp) = tank_walls([0.0, 0.0], [1.0, 0.8], d, 2).unwrap();
+        p.add_kind(ParticleKind::Wall, &pos, &sp).unwrap();
+        let (pos, sp) = tank_walls([-skin, -skin], [1.0 + skin, 0.8], dc, 2).unwrap();
+        p.add_kind(ParticleKind::Wall, &pos, &sp).unwrap();
+        let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+        let g = WallGeometry::new(&p, &s).unwrap();
+        // 2 h_large - d/2 = 0.235 from the fine skin's face; the wall is 0.3 deep.
+        g.validate(&p, &s).unwrap();
+        for i in (0..p.len()).filter(|&i| !p.is_fluid(i)) {
+            let (x, y) = (p.x()[i], p.y()[i]);
+            // The skin's layer on the inner faces; the inner corners' particles, the walls' top
+            // ends and the outer faces (surfaces too, facing no fluid) are left out.
+            if !(-0.2..=1.2).contains(&x) || y < -0.2 {
+                continue;
+            }
+            let inner_bottom = y > -d && x > 0.0 && x < 1.0;
+            let inner_side = (x > -d && x < 0.0 || x > 1.0 && x < 1.0 + d) && y > 0.0;
+            let corner = (x > -d && x < 0.0 || x > 1.0 && x < 1.0 + d) && y > -d && y < 0.0;
+            if !(corner || y > 0.8 - dc) {
+                let face = inner_bottom || inner_side;
+                assert_eq!(g.on_surface(i), face, "wall particle at ({x}, {y})");
             }
         }
     }

@@ -11,12 +11,17 @@
 //! - `walls`: the dam break and the still tank (mrisph::cases), the uniform layout at the fine
 //!   spacing against the multi-resolution layout in each MR mode, from t = 0 at the fine
 //!   spacing's body-force time step; per-phase times, PPE iterations and the MR/uniform ratio.
+//! - `dam-run`: the dam break from rest to T (default 3, the end of the front comparison) with
+//!   the suggested time step, uniform fine against the MR layout in each mode: the wall time of
+//!   the whole run, steps, PPE iterations, the front against the uniform run and the
+//!   experiments, and the MR/uniform wall-time ratios.
 //! - `operators`: stencil build + gradient + Laplacian; `floor`: memory bandwidth and the PPE
 //!   product and stencil build against it.
 //!
 //! `--json FILE` writes every number; a configuration that fails is reported (in the table and
 //! in the JSON, with its error) and the program exits with status 1 after the others ran.
 
+mod dam_run;
 mod kernels;
 mod measure;
 mod report;
@@ -173,6 +178,27 @@ enum Command {
         #[arg(long, default_value_t = 20)]
         n: usize,
     },
+    /// The dam break from rest to T with the suggested step: uniform fine against MR, whole runs.
+    DamRun {
+        /// MR modes.
+        #[arg(long, value_delimiter = ',', default_values = ["fixed", "variable", "hybrid"])]
+        modes: Vec<Mode>,
+        /// Coarse spacings per column width; the fine spacing is half.
+        #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(4..=400))]
+        n: u64,
+        /// End of each run in T = t sqrt(2 g / a).
+        #[arg(long, default_value_t = 3.0)]
+        t_end: f64,
+        /// CFL number of the suggested time step.
+        #[arg(long, default_value_t = 0.2)]
+        cfl: f64,
+        /// Worker threads of the solver.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+        threads: u64,
+        /// Also write the numbers as JSON.
+        #[arg(long)]
+        json: Option<String>,
+    },
     /// Stencil build + gradient + Laplacian.
     Operators {
         #[arg(long, default_value_t = 1.0)]
@@ -314,6 +340,26 @@ fn run(command: Command) -> Result<(), String> {
             cases,
             n,
         } => walls(&c, &cases, n),
+        Command::DamRun {
+            modes,
+            n,
+            t_end,
+            cfl,
+            threads,
+            json,
+        } => {
+            if !(t_end.is_finite() && t_end > 0.0) {
+                return Err(format!("--t-end {t_end} must be positive"));
+            }
+            let options = dam_run::Options {
+                n: n as usize,
+                t_end,
+                cfl,
+                threads: threads as usize,
+                modes: modes.iter().map(|&m| m.into()).collect(),
+            };
+            dam_run::dam_run(&options, json.as_deref())
+        }
         Command::Operators {
             scale,
             threads,

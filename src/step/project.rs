@@ -152,9 +152,11 @@ fn near_surface(
         .par_iter_mut()
         .enumerate()
         .for_each(|(i, near)| {
-            let mut found = surface[i];
-            pairs.visit(i, |nb| found |= surface[nb.j] && nb.r < radius * h[i]);
-            *near = found && input.is_fluid(i);
+            *near = input.is_fluid(i) && {
+                let mut found = surface[i];
+                pairs.visit(i, |nb| found |= surface[nb.j] && nb.r < radius * h[i]);
+                found
+            };
         });
     Ok(())
 }

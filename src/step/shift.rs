@@ -115,8 +115,11 @@ pub(crate) fn shift(
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, near)| {
+                // Only the fluid's entries are read (walls do not shift).
                 let mut found = surface[i];
-                pairs.visit(i, |nb| found |= surface[nb.j] && nb.r < 2.0 * h[i]);
+                if input.is_fluid(i) {
+                    pairs.visit(i, |nb| found |= surface[nb.j] && nb.r < 2.0 * h[i]);
+                }
                 *near = found;
             });
     }
@@ -235,9 +238,9 @@ fn apply(input: &StepInput<'_>, terms: ShiftingTerms, work: &ShiftWork, flight: 
     }
 }
 
-/// The shifting terms of every particle at the particles' current positions, in one pass over
-/// the pairs `pairs` visits for `rule` (pairs out of range contribute zero through the kernel's
-/// support). For particle i, `out[i]` receives:
+/// The shifting terms of every fluid particle at the particles' current positions (wall
+/// particles get zeros), in one pass over the pairs `pairs` visits for `rule` (pairs out of
+/// range contribute zero through the kernel's support). For fluid particle i, `out[i]` receives:
 /// - (0, 1) the concentration gradient grad C_i on `rule`;
 /// - (2, 3) with `terms.own_scale`, the same on the pair mean (else 0);
 /// - (4, 5) with `terms.separation`, the close-pair separation (else 0): for r_ij < beta s_ij,
@@ -286,6 +289,11 @@ pub fn shifting_terms(
     };
     out.par_iter_mut().enumerate().for_each(|(i, o)| {
         let mut acc = [0.0; 6];
+        // Wall particles do not shift: their terms stay zero.
+        if !particles.is_fluid(i) {
+            *o = acc;
+            return;
+        }
         let (mut reference, mut own_reference) = ((f64::NAN, 0.0), (f64::NAN, 0.0));
         let vi = spacing[i] * spacing[i];
         pairs.visit(i, |nb| {
