@@ -4,8 +4,9 @@
 //! T = t sqrt(2 g / a); from T = `watch` on, each step in which the projection or the shifting
 //! changed the kinetic energy by more than 5 J/m, with the particle that gained most (its
 //! position, spacing, speed before and after, pressure, free-surface flag and how many fluid and
-//! wall particles lie within 2.6 coarse spacings). The measurement behind docs/walls.md, "Why
-//! the MR fixed and variable runs blow up".
+//! wall particles lie within 2.6 coarse spacings; the flag is the one at the end of the step,
+//! not the one the step's PPE used at the predicted positions). The measurement behind
+//! docs/walls.md, "Why the MR fixed and variable runs blow up".
 //!
 //!     cargo run --release --example dam_energy_budget -- MODE LAYOUT T_END [EVERY [WATCH]]
 //!
@@ -21,11 +22,25 @@ use mrisph::{EnergyBudget, Error, MrMode, Solver};
 /// (J per metre of tank).
 const EVENT: f64 = 5.0;
 
-fn parse<T: std::str::FromStr>(args: &[String], k: usize, default: T) -> T {
-    args.get(k).map_or(default, |s| {
+const USAGE: &str =
+    "usage: dam_energy_budget fixed|variable|hybrid uniform|mr T_END [EVERY [WATCH]]";
+
+/// Prints the usage with what is wrong and exits with status 2.
+fn refuse(why: &str) -> ! {
+    eprintln!("dam_energy_budget: {why}\n{USAGE}");
+    std::process::exit(2);
+}
+
+/// Argument k as a number (`default` when absent); refuses a non-number or one out of `valid`.
+fn number(args: &[String], k: usize, default: f64, valid: impl Fn(f64) -> bool) -> f64 {
+    let x = args.get(k).map_or(default, |s| {
         s.parse()
-            .unwrap_or_else(|_| panic!("argument {k} ({s}) is not a number"))
-    })
+            .unwrap_or_else(|_| refuse(&format!("argument {k} ({s}) is not a number")))
+    });
+    if !valid(x) {
+        refuse(&format!("argument {k} ({x}) is out of range"));
+    }
+    x
 }
 
 /// Kinetic and potential energy of the fluid (J per metre), and the fastest fluid particle.
@@ -47,25 +62,29 @@ fn energies(s: &Solver) -> (f64, f64, usize) {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.len() < 4 {
-        eprintln!(
-            "usage: dam_energy_budget fixed|variable|hybrid uniform|mr T_END [EVERY [WATCH]]"
-        );
-        std::process::exit(2);
+        refuse("too few arguments");
     }
     let mode = match args[1].as_str() {
         "fixed" => MrMode::Fixed,
         "variable" => MrMode::Variable,
-        _ => MrMode::Hybrid,
+        "hybrid" => MrMode::Hybrid,
+        other => refuse(&format!("unknown mode {other}")),
     };
-    let layout = if args[2] == "uniform" {
-        Layout::Uniform
-    } else {
-        Layout::MultiResolution
+    let layout = match args[2].as_str() {
+        "uniform" => Layout::Uniform,
+        "mr" => Layout::MultiResolution,
+        other => refuse(&format!("unknown layout {other}")),
     };
     let (t_end, every, watch) = (
-        parse(&args, 3, 8.0),
-        parse(&args, 4, 0.25),
-        parse(&args, 5, f64::INFINITY),
+        number(&args, 3, 8.0, |x| x.is_finite() && x > 0.0),
+        number(&args, 4, 0.25, |x| x.is_finite() && x > 0.0),
+        number(&args, 5, f64::INFINITY, |x| !x.is_nan()),
+    );
+    println!(
+        "dam break, {} layout, {} mode, to T = {t_end}; the budget every {every}, the steps from \
+         T = {watch}",
+        args[2],
+        mode.name()
     );
     let n = if layout == Layout::Uniform { 40 } else { 20 };
     let case = dam_break::case(n, layout).expect("the case builds");

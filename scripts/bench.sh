@@ -4,7 +4,7 @@
 # (per-phase medians and spreads, PPE iterations, ratios), 1 against 2 threads, the PPE solvers
 # side by side, the memory-bandwidth floor, and the wall-bounded cases: the dam break and the
 # still tank per step (`walls`), and the dam break's whole run from rest to T = 3, uniform fine
-# against MR (`dam-run`, about 2 minutes). Numbers go to stdout and, as JSON, to the directory given (default
+# against MR (`dam-run`, about 1 minute). Numbers go to stdout and, as JSON, to the directory given (default
 # output/bench). With --scaling it also runs the size scaling, 25k to 1.6M particles (about 10
 # more minutes and 10 GB of memory); with --lu one step with the sparse-LU PPE solver (about
 # 4 minutes).

@@ -27,8 +27,9 @@ pub struct WallGeometry {
     /// Unit normal of the wall surface, pointing out of the wall, at each surface-layer wall
     /// particle (zero elsewhere).
     normal: Vec<[f64; 2]>,
-    /// Whether each particle is a wall particle on a wall surface (its neighbour one spacing out
-    /// along the normal is not a wall particle).
+    /// Whether each particle is a wall particle on a wall surface: the place one spacing out
+    /// along its normal holds no wall particle (none of its spacing or finer within half its
+    /// spacing, none coarser within half that one's cell diagonal).
     surface: Vec<bool>,
     /// The normal of the nearest surface-layer particle, at every wall particle.
     facing: Vec<[f64; 2]>,
@@ -812,6 +813,38 @@ mod tests {
             if !(corner || y > 0.8 - dc) {
                 let face = inner_bottom || inner_side;
                 assert_eq!(g.on_surface(i), face, "wall particle at ({x}, {y})");
+            }
+        }
+    }
+
+    /// A floor of two spacings side by side, tops level (fine under the left half of the
+    /// fluid, twice as coarse under the right): both top rows are the surface, and nothing
+    /// below them or at the joint is.
+    #[test]
+    fn a_floor_of_two_spacings_side_by_side_has_its_top_rows_for_surface() {
+        let (d, dc) = (0.05, 0.1);
+        let mut p = ParticleSet::new();
+        let (pos, sp) = block([0.0, 0.0], [1.0, 0.4], d).unwrap();
+        p.add(&pos, &sp).unwrap();
+        let (pos, sp) = block([1.0, 0.0], [2.0, 0.4], dc).unwrap();
+        p.add(&pos, &sp).unwrap();
+        let (pos, sp) = block([-0.4, -0.4], [1.0, 0.0], d).unwrap();
+        p.add_kind(ParticleKind::Wall, &pos, &sp).unwrap();
+        let (pos, sp) = block([1.0, -0.4], [2.4, 0.0], dc).unwrap();
+        p.add_kind(ParticleKind::Wall, &pos, &sp).unwrap();
+        let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+        let g = WallGeometry::new(&p, &s).unwrap();
+        for i in (0..p.len()).filter(|&i| !p.is_fluid(i)) {
+            let (x, y) = (p.x()[i], p.y()[i]);
+            // The floor's ends and its underside are surfaces too (facing no fluid).
+            if !(-0.2..=2.2).contains(&x) || y < -0.2 {
+                continue;
+            }
+            let top = y > -p.spacing()[i];
+            assert_eq!(g.on_surface(i), top, "wall particle at ({x}, {y})");
+            if top && (0.2..=1.8).contains(&x) {
+                let n = g.normal(i);
+                assert!(n[1] > 0.9, "normal {n:?} at ({x}, {y})");
             }
         }
     }

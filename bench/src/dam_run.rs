@@ -1,6 +1,8 @@
-//! The `dam-run` command: the dam break from rest to a time T, with the time step that
-//! `Solver::suggest_dt` gives each step (as the wall-cases driver steps it), the uniform layout
-//! at the fine spacing against the MR layout in each mode, one after the other in one run. The
+//! The `dam-run` command: the dam break from rest to a time T, stepped as the wall-cases
+//! driver steps it (`Solver::suggest_dt` each step, a step the CFL guard refuses retried with
+//! half the step up to three times, a run whose suggested step falls below 1e-3 of the first
+//! stopped as blown up, fluid allowed 5 box sizes beyond the walls), the uniform layout at the
+//! fine spacing against the MR layout in each mode, one after the other in one process. The
 //! measure is the wall time of the whole run and the surge front along the way, so that the MR
 //! runs are compared with the uniform one over the same physical time and the same flow (a
 //! fixed number of steps from rest times the still column, whose PPE is easier than the
@@ -16,16 +18,27 @@ use mrisph::{Error, MrMode};
 use crate::measure::configure;
 use crate::report::write_json;
 
-/// The surge front is sampled at T = 0.5, 1.0, ... up to the end.
+/// The surge front is compared with the uniform run's at T = 0.5, 1.0, ... up to the end.
 const SAMPLE_EVERY: f64 = 0.5;
+
+/// The experiments are compared within 0.5 <= T <= 3 (the issue's window).
+const COMPARED: (f64, f64) = (0.5, 3.0);
+
+/// The driver's margin: the run-up jet rises far above the tank's walls.
+const DOMAIN_MARGIN: f64 = 5.0;
+
+/// A suggested step below this fraction of the first ends the run as blown up (the driver's
+/// rule: the fastest water moves about 15 m/s; a step a thousand times smaller means a particle
+/// hundreds of times faster, and the run would crawl on for hours).
+const BLOWN_UP: f64 = 1e-3;
 
 /// How the runs are stepped.
 pub struct Options {
-    /// Coarse spacings per column width; the fine spacing is half.
+    /// Coarse spacings per column width (even); the fine spacing is half.
     pub n: usize,
     /// End of each run, in T = t sqrt(2 g / a).
     pub t_end: f64,
-    /// CFL number of the suggested step.
+    /// CFL number of the suggested step, in (0, 1].
     pub cfl: f64,
     /// Worker threads.
     pub threads: usize,
@@ -50,8 +63,29 @@ struct DamRun {
     stopped: Option<String>,
 }
 
-/// Runs one configuration to `o.t_end`: suggested step, a step the CFL guard refuses retried
-/// with half the step up to three times (the driver's rule).
+impl DamRun {
+    /// T reached.
+    fn reached(&self) -> f64 {
+        self.series.last().map_or(0.0, |s| s.0)
+    }
+
+    /// Z/a at the last step.
+    fn last_front(&self) -> f64 {
+        self.series.last().map_or(f64::NAN, |s| s.1)
+    }
+}
+
+/// The label of a configuration.
+fn label(layout: Layout, mode: MrMode) -> String {
+    let kind = if layout == Layout::Uniform {
+        "uniform fine"
+    } else {
+        "MR"
+    };
+    format!("dam {kind} {}", mode.name())
+}
+
+/// Runs one configuration to `o.t_end` (module documentation).
 fn run_one(o: &Options, layout: Layout, mode: MrMode) -> Result<DamRun, String> {
     let n = if layout == Layout::Uniform {
         2 * o.n
@@ -61,9 +95,12 @@ fn run_one(o: &Options, layout: Layout, mode: MrMode) -> Result<DamRun, String> 
     let setup = dam_break::case(n, layout).map_err(|e| e.to_string())?;
     let mut solver = setup.solver(mode, o.threads).map_err(|e| e.to_string())?;
     configure(&mut solver, mode, o.threads, None)?;
+    let mut settings = *solver.settings();
+    settings.domain_margin = DOMAIN_MARGIN;
+    solver.set_settings(settings).map_err(|e| e.to_string())?;
     let unit = dam_break::time_unit();
     let mut run = DamRun {
-        label: format!("dam {} {}", layout_name(layout), mode.name()),
+        label: label(layout, mode),
         particles: solver.len(),
         seconds: 0.0,
         steps: 0,
@@ -74,15 +111,25 @@ fn run_one(o: &Options, layout: Layout, mode: MrMode) -> Result<DamRun, String> 
         fronts: Vec::new(),
         stopped: None,
     };
+    let mut first_dt = None;
     let clock = Instant::now();
     while solver.time() / unit < o.t_end {
+        let at = solver.time() / unit;
         let mut dt = match solver.suggest_dt(o.cfl) {
             Ok(dt) => dt,
             Err(e) => {
-                run.stopped = Some(e.to_string());
+                run.stopped = Some(format!("at T = {at:.3}: {e}"));
                 break;
             }
         };
+        let first = *first_dt.get_or_insert(dt);
+        if dt < BLOWN_UP * first {
+            run.stopped = Some(format!(
+                "at T = {at:.3}: the suggested step fell to {dt:.3e} s, below {BLOWN_UP:e} of \
+                 the first ({first:.3e} s): the flow has blown up"
+            ));
+            break;
+        }
         let mut result = solver.step(dt);
         for _ in 0..3 {
             if !matches!(result, Err(Error::TimeStepTooLarge { .. })) {
@@ -93,11 +140,11 @@ fn run_one(o: &Options, layout: Layout, mode: MrMode) -> Result<DamRun, String> 
             result = solver.step(dt);
         }
         if let Err(e) = result {
-            run.stopped = Some(format!("at T = {:.3}: {e}", solver.time() / unit));
+            run.stopped = Some(format!("at T = {at:.3}: {e}"));
             break;
         }
         // The front is read between steps, outside the solver's phases, as the driver does;
-        // it is a cheap pass over the particles and counted in the wall time of both runs.
+        // it is a cheap pass over the particles and counted in the wall time of every run.
         run.series.push((
             solver.time() / unit,
             dam_break::front(&solver) / dam_break::WIDTH,
@@ -116,28 +163,75 @@ fn run_one(o: &Options, layout: Layout, mode: MrMode) -> Result<DamRun, String> 
     Ok(run)
 }
 
-/// The largest |difference| (signed) of a run's front against the experiments' points within
-/// 0.5 <= T <= 3 that the run reached, by linear interpolation between its steps (as the
-/// wall-cases driver compares them).
+/// The largest |difference| (signed) of a run's front against an experiment's points within
+/// COMPARED that the run reached, by linear interpolation between its steps (as the wall-cases
+/// driver compares them); None when no point was reached.
 fn worst_against(series: &[(f64, f64)], data: &[(f64, f64)]) -> Option<f64> {
     data.iter()
-        .filter(|&&(t, _)| (0.5..=3.0).contains(&t))
+        .filter(|&&(t, _)| (COMPARED.0..=COMPARED.1).contains(&t))
         .filter_map(|&(t, z)| dam_break::interpolate(series, t).map(|zi| zi / z - 1.0))
         .max_by(|a, b| a.abs().total_cmp(&b.abs()))
 }
 
-/// The dam break to `o.t_end` in the uniform layout and the MR layout in each mode; prints the
-/// table and the MR/uniform ratios of the wall time, writes JSON when asked. An error when a run
-/// failed to start or stopped early (after printing the others).
+/// An MR run against the uniform one: the wall-time ratio (when both reached the end) and the
+/// largest |front difference| (signed) at the samples both reached, with how many.
+struct Against {
+    label: String,
+    ratio: Option<f64>,
+    worst: Option<f64>,
+    samples: usize,
+}
+
+fn against(run: &DamRun, uniform: &DamRun) -> Against {
+    let samples = run.fronts.len().min(uniform.fronts.len());
+    let worst = (0..samples)
+        .map(|k| run.fronts[k] / uniform.fronts[k] - 1.0)
+        .max_by(|a, b| a.abs().total_cmp(&b.abs()));
+    let both_finished = run.stopped.is_none() && uniform.stopped.is_none();
+    Against {
+        label: run.label.clone(),
+        ratio: both_finished.then(|| run.seconds / uniform.seconds),
+        worst,
+        samples,
+    }
+}
+
+/// The dam break to `o.t_end` in the uniform layout and the MR layout in each mode; prints a
+/// line as each run ends, then the table, the MR/uniform ratios and the fronts against the
+/// experiments; writes JSON when asked. An error when a run failed to start or stopped early
+/// (after printing and writing the others).
 pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
+    if !(o.cfl > 0.0 && o.cfl <= 1.0) {
+        return Err(format!("--cfl {} must lie in (0, 1]", o.cfl));
+    }
+    if o.n % 2 != 0 {
+        return Err(format!(
+            "--n {} must be even (the MR column's coarse part is 1.5 n spacings high)",
+            o.n
+        ));
+    }
     let mut configs = vec![(Layout::Uniform, MrMode::Hybrid)];
     configs.extend(o.modes.iter().map(|&m| (Layout::MultiResolution, m)));
     let mut runs = Vec::new();
+    let mut failed = Vec::new();
     for (layout, mode) in configs {
         match run_one(o, layout, mode) {
-            Ok(r) => runs.push(r),
+            Ok(r) => {
+                println!(
+                    "{}: T = {:.3} in {} steps, {:.2} s{}",
+                    r.label,
+                    r.reached(),
+                    r.steps,
+                    r.seconds,
+                    r.stopped
+                        .as_ref()
+                        .map_or(String::new(), |why| format!("; stopped {why}"))
+                );
+                runs.push(r);
+            }
             Err(e) => {
-                println!("dam {} {}: FAILED: {e}", layout_name(layout), mode.name());
+                println!("{}: FAILED: {e}", label(layout, mode));
+                failed.push((label(layout, mode), e));
             }
         }
     }
@@ -146,7 +240,7 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
         o.t_end, o.cfl, o.threads, o.n
     );
     println!(
-        "{:<24} {:>9} {:>9} {:>7} {:>7} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8}",
+        "{:<24} {:>9} {:>9} {:>7} {:>7} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8}",
         "configuration",
         "particles",
         "seconds",
@@ -157,12 +251,13 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
         "PPE bld",
         "PPE slv",
         "shift",
+        "T end",
         "Z/a end"
     );
     for r in &runs {
         let steps = r.steps.max(1) as f64;
         println!(
-            "{:<24} {:>9} {:>9.2} {:>7} {:>7} {:>9.2} {:>8.1} {:>8.2} {:>8.2} {:>8.2} {:>8.3}",
+            "{:<24} {:>9} {:>9.2} {:>7} {:>7} {:>9.2} {:>8.1} {:>8.2} {:>8.2} {:>8.2} {:>8.3} {:>8.3}",
             r.label,
             r.particles,
             r.seconds,
@@ -173,48 +268,56 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
             r.times.ppe_build,
             r.times.ppe_solve,
             r.times.shifting,
-            r.fronts.last().copied().unwrap_or(f64::NAN),
+            r.reached(),
+            r.last_front(),
         );
-        if let Some(why) = &r.stopped {
-            println!("  {} stopped {why}", r.label);
-        }
     }
-    println!("(seconds: wall time of the run; PPE bld, PPE slv, shift: seconds in those phases)");
+    for (label, e) in &failed {
+        println!("{label:<24} FAILED: {e}");
+    }
+    println!(
+        "(seconds: wall time of the run; PPE bld, PPE slv, shift: seconds in those phases; \
+         T end, Z/a end: where the run ended)"
+    );
     let uniform = runs.first().filter(|r| r.label.starts_with("dam uniform"));
-    let mut ratios = Vec::new();
-    if let Some(u) = uniform {
-        for r in &runs[1..] {
-            let compared = r.fronts.len().min(u.fronts.len());
-            let worst = (0..compared)
-                .map(|k| r.fronts[k] / u.fronts[k] - 1.0)
-                .max_by(|a, b| a.abs().total_cmp(&b.abs()))
-                .unwrap_or(f64::NAN);
-            let ratio = r.seconds / u.seconds;
-            println!(
-                "{}: wall time {:.3}x the uniform fine run's; front within {:+.1} % of it \
-                 (T = {SAMPLE_EVERY}, {}, ..., {})",
-                r.label,
-                ratio,
-                100.0 * worst,
-                2.0 * SAMPLE_EVERY,
-                compared as f64 * SAMPLE_EVERY
-            );
-            ratios.push((r.label.clone(), ratio, worst));
-        }
+    let comparisons: Vec<Against> = uniform
+        .map(|u| runs[1..].iter().map(|r| against(r, u)).collect())
+        .unwrap_or_default();
+    for c in &comparisons {
+        let ratio = c.ratio.map_or(
+            "no wall-time ratio (a run stopped early)".to_string(),
+            |x| format!("wall time {x:.3}x the uniform fine run's"),
+        );
+        let front = match c.worst {
+            Some(w) => format!(
+                "front {:+.1} % from it at worst (T = {SAMPLE_EVERY} to {})",
+                100.0 * w,
+                c.samples as f64 * SAMPLE_EVERY
+            ),
+            None => "no front sample to compare".to_string(),
+        };
+        println!("{}: {ratio}; {front}", c.label);
     }
-    for r in &runs {
-        if let (Some(ko), Some(mm)) = (
-            worst_against(&r.series, &KOSHIZUKA_OKA),
-            worst_against(&r.series, &MARTIN_MOYCE),
-        ) {
-            println!(
-                "{}: worst front difference (0.5 <= T <= 3) {:+.1} % against Koshizuka-Oka, \
-                 {:+.1} % against Martin-Moyce",
-                r.label,
-                100.0 * ko,
-                100.0 * mm
-            );
-        }
+    let experiments: Vec<(String, Option<f64>, Option<f64>)> = runs
+        .iter()
+        .map(|r| {
+            (
+                r.label.clone(),
+                worst_against(&r.series, &KOSHIZUKA_OKA),
+                worst_against(&r.series, &MARTIN_MOYCE),
+            )
+        })
+        .collect();
+    let percent = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{:+.1} %", 100.0 * x));
+    for (r, (label, ko, mm)) in runs.iter().zip(&experiments) {
+        println!(
+            "{label}: worst front difference ({} <= T <= {:.3}) {} against Koshizuka-Oka, {} \
+             against Martin-Moyce",
+            COMPARED.0,
+            r.reached().min(COMPARED.1),
+            percent(*ko),
+            percent(*mm)
+        );
     }
     if let Some(path) = json {
         let report = serde_json::json!({
@@ -224,10 +327,11 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
             "threads": o.threads,
             "coarse_spacings_per_width": o.n,
             "front_sampled_every_T": SAMPLE_EVERY,
-            "runs": runs.iter().map(|r| serde_json::json!({
+            "runs": runs.iter().zip(&experiments).map(|(r, (_, ko, mm))| serde_json::json!({
                 "label": r.label,
                 "particles": r.particles,
                 "wall_seconds": r.seconds,
+                "reached_T": r.reached(),
                 "steps": r.steps,
                 "halved_steps": r.halved,
                 "ppe_iterations": r.ppe_iterations,
@@ -239,37 +343,33 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
                     "shifting": r.times.shifting,
                 },
                 "front_over_a": r.fronts,
+                "worst_front_vs_koshizuka_oka": ko,
+                "worst_front_vs_martin_moyce": mm,
                 "stopped": r.stopped,
-            })).collect::<Vec<_>>(),
-            "against_uniform": ratios.iter().map(|(label, ratio, worst)| serde_json::json!({
-                "label": label, "wall_time_ratio": ratio, "worst_front_difference": worst,
+            })).chain(failed.iter().map(|(label, e)| serde_json::json!({
+                "label": label, "error": e,
+            }))).collect::<Vec<_>>(),
+            "against_uniform": comparisons.iter().map(|c| serde_json::json!({
+                "label": c.label,
+                "wall_time_ratio": c.ratio,
+                "worst_front_difference": c.worst,
+                "front_samples": c.samples,
             })).collect::<Vec<_>>(),
         });
         write_json(path, &report)?;
     }
-    let stopped: Vec<&str> = runs
+    let unfinished: Vec<&str> = runs
         .iter()
         .filter(|r| r.stopped.is_some())
         .map(|r| r.label.as_str())
+        .chain(failed.iter().map(|(label, _)| label.as_str()))
         .collect();
-    if stopped.is_empty() && runs.len() == o.modes.len() + 1 {
+    if unfinished.is_empty() {
         Ok(())
     } else {
         Err(format!(
             "runs that failed or stopped early: {}",
-            if stopped.is_empty() {
-                "see above".to_string()
-            } else {
-                stopped.join(", ")
-            }
+            unfinished.join(", ")
         ))
-    }
-}
-
-fn layout_name(layout: Layout) -> &'static str {
-    if layout == Layout::Uniform {
-        "uniform fine"
-    } else {
-        "MR"
     }
 }
