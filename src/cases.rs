@@ -11,7 +11,7 @@
 use std::f64::consts::PI;
 
 use crate::error::Result;
-use crate::layout::{block, tank_walls};
+use crate::layout::{block, graded_tank_walls, tank_walls};
 use crate::mr::MrMode;
 use crate::particles::{ParticleKind, ParticleSet, PeriodicBox};
 use crate::step::{Solver, SolverSettings};
@@ -61,7 +61,13 @@ impl Case {
 /// Wall layers of spacing `d_wall` that give a full support of radius 2 k d_coarse (k = 1.3)
 /// to the first fluid particle, which sits d_wall / 2 from the wall.
 pub fn wall_layers(d_coarse: f64, d_wall: f64) -> usize {
-    ((2.0 * 1.3 * d_coarse - 0.5 * d_wall) / d_wall - 1e-9).ceil() as usize
+    (wall_depth(d_coarse, d_wall) / d_wall - 1e-9).ceil() as usize
+}
+
+/// The depth 2 k d_coarse - d_wall / 2 (k = 1.3) that a wall whose surface layer has spacing
+/// `d_wall` needs behind its surface.
+pub fn wall_depth(d_coarse: f64, d_wall: f64) -> f64 {
+    2.0 * 1.3 * d_coarse - 0.5 * d_wall
 }
 
 fn settings(viscosity: f64, gravity: [f64; 2]) -> SolverSettings {
@@ -459,6 +465,36 @@ pub mod dam_break {
         )?;
         case.settings.domain_margin = 2.0;
         Ok(case)
+    }
+
+    /// The MR layout of [`case`] with walls of two spacings in place of fine walls throughout
+    /// ([`crate::layout::graded_tank_walls`]: two layers of the fine spacing, then coarse
+    /// layers to the depth the coarse fluid's support needs; 1,224 wall particles instead of
+    /// 2,050 at n = 20). The fluid, the pressure and the settings are those of [`case`].
+    pub fn case_with_graded_walls(n: usize) -> Result<Case> {
+        let mr = case(n, Layout::MultiResolution)?;
+        let q = &mr.particles;
+        let fluid: Vec<usize> = (0..q.len()).filter(|&i| q.is_fluid(i)).collect();
+        let positions: Vec<f64> = fluid.iter().flat_map(|&i| [q.x()[i], q.y()[i]]).collect();
+        let spacing: Vec<f64> = fluid.iter().map(|&i| q.spacing()[i]).collect();
+        let mut p = ParticleSet::new();
+        p.add(&positions, &spacing)?;
+        let (d_fine, d_coarse) = (mr.d_fine, mr.d_coarse);
+        let a = WIDTH;
+        let (w, s) = graded_tank_walls(
+            [0.0, 0.0],
+            [4.0 * a, 3.0 * a],
+            [d_fine, d_coarse],
+            2,
+            wall_depth(d_coarse, d_fine),
+        )?;
+        p.add_kind(ParticleKind::Wall, &w, &s)?;
+        let pressure = hydrostatic(&p, |_| 2.0 * a);
+        Ok(Case {
+            particles: p,
+            pressure,
+            ..mr
+        })
     }
 
     /// The surge front Z: the right edge (x + d/2) of the fluid connected to the column along

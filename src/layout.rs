@@ -115,6 +115,52 @@ pub fn tank_walls(
     Ok((positions, spacing))
 }
 
+/// The walls of an open-topped rectangular tank whose inside is [min, max), of two spacings: a
+/// skin of `skin_layers` layers of the fine spacing `d_fine` (what the fluid next to the wall
+/// sees at its own scale) and behind it layers of the coarse spacing `d_coarse` until the wall
+/// is at least `depth` deep. It gives the depth that fluid of the coarse spacing needs,
+/// 2 h_large - d_fine / 2, with fewer particles than fine layers all through (for d_coarse =
+/// 2 d_fine and k = 1.3: 2 fine + 2 coarse layers, 120 particles per unit length of wall per
+/// d_fine = 1/40, against 200 for 5 fine layers). The skin's thickness must be a whole number
+/// of coarse spacings, and the inside's sides whole multiples of both spacings, so that the
+/// coarse layers tile the ring around the skin; the two parts are [`tank_walls`] calls (in the
+/// C ABI, two `mrisph_particles_add_tank_walls` calls, the second around the first).
+pub fn graded_tank_walls(
+    min: [f64; 2],
+    max: [f64; 2],
+    [d_fine, d_coarse]: [f64; 2],
+    skin_layers: usize,
+    depth: f64,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    if !(d_fine > 0.0 && d_coarse > d_fine && d_coarse.is_finite()) {
+        return Err(Error::InvalidArgument(format!(
+            "graded tank walls: the coarse spacing {d_coarse} must exceed the fine one {d_fine}"
+        )));
+    }
+    let skin = skin_layers as f64 * d_fine;
+    whole_cells(
+        skin,
+        d_coarse,
+        "graded tank walls: the fine skin's thickness",
+    )?;
+    if !(depth.is_finite() && depth > skin) {
+        return Err(Error::InvalidArgument(format!(
+            "graded tank walls: the depth {depth} must exceed the fine skin's {skin}"
+        )));
+    }
+    let coarse_layers = ((depth - skin) / d_coarse - 1e-9).ceil() as usize;
+    let (mut positions, mut spacing) = tank_walls(min, max, d_fine, skin_layers)?;
+    let (p, s) = tank_walls(
+        [min[0] - skin, min[1] - skin],
+        [max[0] + skin, max[1]],
+        d_coarse,
+        coarse_layers,
+    )?;
+    positions.extend(p);
+    spacing.extend(s);
+    Ok((positions, spacing))
+}
+
 /// Cell centres (i + 1/2) d of the lattice anchored at 0 that lie in [lo, hi) (within round-off
 /// of d: a centre within 1e-9 d of hi is excluded, one within 1e-9 d of lo included).
 fn lattice_centres(d: f64, lo: f64, hi: f64) -> Vec<f64> {
@@ -151,5 +197,34 @@ mod tests {
         assert_eq!(s.len(), 16 * 3 + 2 * 3 * 10);
         assert!(p.chunks(2).all(|q| q[1] < 0.0 || q[0] < 0.0 || q[0] > 1.0));
         assert!(tank_walls([0.0, 0.0], [1.0, 1.0], 0.1, 0).is_err());
+    }
+
+    /// Two fine layers (0.1 thick) and coarse layers of 0.1 to a depth of 0.25: two coarse
+    /// layers (the wall 0.3 deep); no two cells overlap, and the cells' areas add up to the
+    /// ring's area (the wall is filled).
+    #[test]
+    fn graded_tank_walls_tile_the_ring() {
+        let (p, s) = graded_tank_walls([0.0, 0.0], [1.0, 1.0], [0.05, 0.1], 2, 0.25).unwrap();
+        // Skin: bottom 24 x 2, sides 2 x 20 each; coarse: bottom 16 x 2, sides 2 x 11 each.
+        let fine = s.iter().filter(|&&d| d == 0.05).count();
+        assert_eq!(fine, 24 * 2 + 2 * 2 * 20);
+        assert_eq!(s.len() - fine, 16 * 2 + 2 * 2 * 11);
+        let area: f64 = s.iter().map(|d| d * d).sum();
+        let ring = 1.6 * 1.3 - 1.0 * 1.0;
+        assert!((area - ring).abs() < 1e-12, "area {area}, ring {ring}");
+        let pts: Vec<[f64; 2]> = p.chunks(2).map(|q| [q[0], q[1]]).collect();
+        for (i, a) in pts.iter().enumerate() {
+            for (j, b) in pts.iter().enumerate().skip(i + 1) {
+                let gap = 0.5 * (s[i] + s[j]);
+                assert!(
+                    (a[0] - b[0]).abs() >= gap - 1e-12 || (a[1] - b[1]).abs() >= gap - 1e-12,
+                    "cells of {a:?} and {b:?} overlap"
+                );
+            }
+        }
+        // The skin must be whole coarse cells thick; the depth must exceed it.
+        assert!(graded_tank_walls([0.0, 0.0], [1.0, 1.0], [0.05, 0.1], 3, 0.25).is_err());
+        assert!(graded_tank_walls([0.0, 0.0], [1.0, 1.0], [0.05, 0.1], 2, 0.1).is_err());
+        assert!(graded_tank_walls([0.0, 0.0], [1.0, 1.0], [0.1, 0.05], 2, 0.25).is_err());
     }
 }

@@ -121,6 +121,33 @@ fn dam_break_front_starts_to_advance() {
     );
 }
 
+/// The MR dam break with walls of two spacings (a fine skin of two layers, coarse layers behind)
+/// against fine walls throughout: the solver accepts it, it has fewer wall particles, and the
+/// front at T = 0.8 is the same within 3 % (the MR target against the uniform front).
+#[test]
+fn graded_walls_give_the_dam_break_front_of_fine_walls() {
+    let unit = dam_break::time_unit();
+    let front = |case: &mrisph::cases::Case| {
+        let mut s = case.solver(MrMode::Hybrid, 2).unwrap();
+        while s.time() < 0.8 * unit {
+            let dt = s.suggest_dt(0.2).unwrap();
+            s.step(dt).unwrap();
+        }
+        dam_break::front(&s) / dam_break::WIDTH
+    };
+    let fine = dam_break::case(8, Layout::MultiResolution).unwrap();
+    let graded = dam_break::case_with_graded_walls(8).unwrap();
+    let walls = |c: &mrisph::cases::Case| c.particles.wall_count();
+    assert!(
+        walls(&graded) < walls(&fine),
+        "{} graded against {} fine wall particles",
+        walls(&graded),
+        walls(&fine)
+    );
+    let (zf, zg) = (front(&fine), front(&graded));
+    assert!((zg / zf - 1.0).abs() <= 0.03, "Z/a {zg} graded, {zf} fine");
+}
+
 fn fluid_block(p: &mut ParticleSet, min: [f64; 2], max: [f64; 2], d: f64) {
     let (q, s) = mrisph::layout::block(min, max, d).unwrap();
     p.add(&q, &s).unwrap();

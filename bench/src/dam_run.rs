@@ -44,6 +44,18 @@ pub struct Options {
     pub threads: usize,
     /// MR modes of the MR layout.
     pub modes: Vec<MrMode>,
+    /// Also run the MR layout with walls of two spacings
+    /// (`mrisph::cases::dam_break::case_with_graded_walls`) in each mode.
+    pub graded_walls: bool,
+}
+
+/// The walls of a run's layout.
+#[derive(Clone, Copy, PartialEq)]
+enum Walls {
+    /// Walls of the fine spacing throughout (the case's layout).
+    Fine,
+    /// A fine skin of two layers backed by coarse layers.
+    Graded,
 }
 
 /// One run's outcome.
@@ -76,23 +88,23 @@ impl DamRun {
 }
 
 /// The label of a configuration.
-fn label(layout: Layout, mode: MrMode) -> String {
-    let kind = if layout == Layout::Uniform {
-        "uniform fine"
-    } else {
-        "MR"
+fn label(layout: Layout, walls: Walls, mode: MrMode) -> String {
+    let kind = match (layout, walls) {
+        (Layout::Uniform, _) => "uniform fine",
+        (_, Walls::Fine) => "MR",
+        (_, Walls::Graded) => "MR graded",
     };
     format!("dam {kind} {}", mode.name())
 }
 
 /// Runs one configuration to `o.t_end` (module documentation).
-fn run_one(o: &Options, layout: Layout, mode: MrMode) -> Result<DamRun, String> {
-    let n = if layout == Layout::Uniform {
-        2 * o.n
-    } else {
-        o.n
-    };
-    let setup = dam_break::case(n, layout).map_err(|e| e.to_string())?;
+fn run_one(o: &Options, layout: Layout, walls: Walls, mode: MrMode) -> Result<DamRun, String> {
+    let setup = match (layout, walls) {
+        (Layout::Uniform, _) => dam_break::case(2 * o.n, layout),
+        (_, Walls::Fine) => dam_break::case(o.n, layout),
+        (_, Walls::Graded) => dam_break::case_with_graded_walls(o.n),
+    }
+    .map_err(|e| e.to_string())?;
     let mut solver = setup.solver(mode, o.threads).map_err(|e| e.to_string())?;
     configure(&mut solver, mode, o.threads, None)?;
     let mut settings = *solver.settings();
@@ -100,7 +112,7 @@ fn run_one(o: &Options, layout: Layout, mode: MrMode) -> Result<DamRun, String> 
     solver.set_settings(settings).map_err(|e| e.to_string())?;
     let unit = dam_break::time_unit();
     let mut run = DamRun {
-        label: label(layout, mode),
+        label: label(layout, walls, mode),
         particles: solver.len(),
         seconds: 0.0,
         steps: 0,
@@ -210,12 +222,23 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
             o.n
         ));
     }
-    let mut configs = vec![(Layout::Uniform, MrMode::Hybrid)];
-    configs.extend(o.modes.iter().map(|&m| (Layout::MultiResolution, m)));
+    let mut configs = vec![(Layout::Uniform, Walls::Fine, MrMode::Hybrid)];
+    configs.extend(
+        o.modes
+            .iter()
+            .map(|&m| (Layout::MultiResolution, Walls::Fine, m)),
+    );
+    if o.graded_walls {
+        configs.extend(
+            o.modes
+                .iter()
+                .map(|&m| (Layout::MultiResolution, Walls::Graded, m)),
+        );
+    }
     let mut runs = Vec::new();
     let mut failed = Vec::new();
-    for (layout, mode) in configs {
-        match run_one(o, layout, mode) {
+    for (layout, walls, mode) in configs {
+        match run_one(o, layout, walls, mode) {
             Ok(r) => {
                 println!(
                     "{}: T = {:.3} in {} steps, {:.2} s{}",
@@ -230,8 +253,8 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
                 runs.push(r);
             }
             Err(e) => {
-                println!("{}: FAILED: {e}", label(layout, mode));
-                failed.push((label(layout, mode), e));
+                println!("{}: FAILED: {e}", label(layout, walls, mode));
+                failed.push((label(layout, walls, mode), e));
             }
         }
     }

@@ -14,7 +14,8 @@
 //! - `dam-run`: the dam break from rest to T (default 3, the end of the front comparison) with
 //!   the suggested time step, uniform fine against the MR layout in each mode: the wall time of
 //!   the whole run, steps, PPE iterations, the front against the uniform run and the
-//!   experiments, and the MR/uniform wall-time ratios.
+//!   experiments, and the MR/uniform wall-time ratios; `--graded-walls` adds the MR layout with
+//!   walls of two spacings in each mode.
 //! - `operators`: stencil build + gradient + Laplacian; `floor`: memory bandwidth and the PPE
 //!   product and stencil build against it.
 //!
@@ -195,6 +196,9 @@ enum Command {
         /// Worker threads of the solver.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
         threads: u64,
+        /// Also run the MR layout with walls of two spacings (a fine skin, coarse behind).
+        #[arg(long)]
+        graded_walls: bool,
         /// Also write the numbers as JSON.
         #[arg(long)]
         json: Option<String>,
@@ -346,6 +350,7 @@ fn run(command: Command) -> Result<(), String> {
             t_end,
             cfl,
             threads,
+            graded_walls,
             json,
         } => {
             if !(t_end.is_finite() && t_end > 0.0) {
@@ -357,6 +362,7 @@ fn run(command: Command) -> Result<(), String> {
                 cfl,
                 threads: threads as usize,
                 modes: modes.iter().map(|&m| m.into()).collect(),
+                graded_walls,
             };
             dam_run::dam_run(&options, json.as_deref())
         }
