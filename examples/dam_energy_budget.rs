@@ -61,8 +61,8 @@ fn energies(s: &Solver) -> (f64, f64, usize) {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    if args.len() < 4 {
-        refuse("too few arguments");
+    if !(4..=6).contains(&args.len()) {
+        refuse("three to five arguments");
     }
     let mode = match args[1].as_str() {
         "fixed" => MrMode::Fixed,
@@ -76,13 +76,17 @@ fn main() {
         other => refuse(&format!("unknown layout {other}")),
     };
     let (t_end, every, watch) = (
-        number(&args, 3, 8.0, |x| x.is_finite() && x > 0.0),
+        number(&args, 3, f64::NAN, |x| x.is_finite() && x > 0.0),
         number(&args, 4, 0.25, |x| x.is_finite() && x > 0.0),
         number(&args, 5, f64::INFINITY, |x| !x.is_nan()),
     );
+    let steps_from = if watch.is_finite() {
+        format!("the steps from T = {watch}")
+    } else {
+        "no steps".to_string()
+    };
     println!(
-        "dam break, {} layout, {} mode, to T = {t_end}; the budget every {every}, the steps from \
-         T = {watch}",
+        "dam break, {} layout, {} mode, to T = {t_end}; the budget every {every}, {steps_from}",
         args[2],
         mode.name()
     );

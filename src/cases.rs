@@ -6,7 +6,8 @@
 //!
 //! Every case has a uniform layout and a multi-resolution one (fine particles where the flow
 //! needs them, spacing ratio 2). Walls are wall particles of the finest spacing next to them,
-//! deep enough for the widest kernel support in use ([`wall_layers`]).
+//! deep enough for the widest kernel support in use ([`wall_layers`]); the dam break also comes
+//! with walls of two spacings ([`dam_break::case_with_graded_walls`]).
 
 use std::f64::consts::PI;
 

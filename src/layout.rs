@@ -116,15 +116,19 @@ pub fn tank_walls(
 }
 
 /// The walls of an open-topped rectangular tank whose inside is [min, max), of two spacings: a
-/// skin of `skin_layers` layers of the fine spacing `d_fine` (what the fluid next to the wall
-/// sees at its own scale) and behind it layers of the coarse spacing `d_coarse` until the wall
-/// is at least `depth` deep. It gives the depth that fluid of the coarse spacing needs,
-/// 2 h_large - d_fine / 2, with fewer particles than fine layers all through (for d_coarse =
-/// 2 d_fine and k = 1.3: 2 fine + 2 coarse layers, 120 particles per unit length of wall per
-/// d_fine = 1/40, against 200 for 5 fine layers). The skin's thickness must be a whole number
-/// of coarse spacings, and the inside's sides whole multiples of both spacings, so that the
-/// coarse layers tile the ring around the skin; the two parts are [`tank_walls`] calls (in the
-/// C ABI, two `mrisph_particles_add_tank_walls` calls, the second around the first).
+/// skin of `skin_layers` layers of the fine spacing `d_fine` next to the inside (what fine fluid
+/// at the wall sees at its own scale) and behind it layers of the coarse spacing `d_coarse`
+/// until the wall is at least `depth` deep. With `depth` = `cases::wall_depth(d_coarse,
+/// d_fine)` (2 h_large - d_fine / 2, what a fine particle at the wall needs when its sums run
+/// on h_large) it gives that depth with fewer particles than fine layers all through: for
+/// d_coarse = 2 d_fine and k = 1.3, 2 fine + 2 coarse layers, 120 particles per unit length of
+/// wall at d_fine = 1/40 against 200 for 5 fine layers. The skin's thickness and the inside's
+/// sides must be whole numbers of coarse spacings (the coarse layers tile the ring around the
+/// skin). The parts are two [`tank_walls`] calls, which in the C ABI are two
+/// `mrisph_particles_add_tank_walls` calls: the skin over [min, max), then the coarse layers
+/// over [min[0] - t, min[1] - t] to [max[0] + t, max[1]], t the skin's thickness. The
+/// wall-surface test is checked for spacing ratios of 2 (docs/method.md, "Walls and free
+/// surfaces").
 pub fn graded_tank_walls(
     min: [f64; 2],
     max: [f64; 2],
@@ -132,23 +136,39 @@ pub fn graded_tank_walls(
     skin_layers: usize,
     depth: f64,
 ) -> Result<(Vec<f64>, Vec<f64>)> {
-    if !(d_fine > 0.0 && d_coarse > d_fine && d_coarse.is_finite()) {
+    let what = "graded tank walls";
+    if !(d_fine.is_finite() && d_fine > 0.0 && d_coarse.is_finite() && d_coarse > 0.0) {
         return Err(Error::InvalidArgument(format!(
-            "graded tank walls: the coarse spacing {d_coarse} must exceed the fine one {d_fine}"
+            "{what}: the spacings {d_fine} and {d_coarse} must be finite and positive"
+        )));
+    }
+    if d_coarse <= d_fine {
+        return Err(Error::InvalidArgument(format!(
+            "{what}: the coarse spacing {d_coarse} must exceed the fine one {d_fine}"
+        )));
+    }
+    if skin_layers == 0 {
+        return Err(Error::InvalidArgument(format!(
+            "{what}: the fine skin needs at least one layer"
         )));
     }
     let skin = skin_layers as f64 * d_fine;
     whole_cells(
         skin,
         d_coarse,
-        "graded tank walls: the fine skin's thickness",
+        &format!("{what}: the fine skin's thickness"),
     )?;
-    if !(depth.is_finite() && depth > skin) {
+    for (k, side) in ["width", "height"].iter().enumerate() {
+        for d in [d_fine, d_coarse] {
+            whole_cells(max[k] - min[k], d, &format!("{what}: the inside's {side}"))?;
+        }
+    }
+    if !(depth.is_finite() && depth > skin + 1e-9 * d_coarse) {
         return Err(Error::InvalidArgument(format!(
-            "graded tank walls: the depth {depth} must exceed the fine skin's {skin}"
+            "{what}: the depth {depth} must exceed the fine skin's thickness {skin}"
         )));
     }
-    let coarse_layers = ((depth - skin) / d_coarse - 1e-9).ceil() as usize;
+    let coarse_layers = (((depth - skin) / d_coarse - 1e-9).ceil() as usize).max(1);
     let (mut positions, mut spacing) = tank_walls(min, max, d_fine, skin_layers)?;
     let (p, s) = tank_walls(
         [min[0] - skin, min[1] - skin],
@@ -199,32 +219,71 @@ mod tests {
         assert!(tank_walls([0.0, 0.0], [1.0, 1.0], 0.1, 0).is_err());
     }
 
-    /// Two fine layers (0.1 thick) and coarse layers of 0.1 to a depth of 0.25: two coarse
-    /// layers (the wall 0.3 deep); no two cells overlap, and the cells' areas add up to the
-    /// ring's area (the wall is filled).
-    #[test]
-    fn graded_tank_walls_tile_the_ring() {
-        let (p, s) = graded_tank_walls([0.0, 0.0], [1.0, 1.0], [0.05, 0.1], 2, 0.25).unwrap();
-        // Skin: bottom 24 x 2, sides 2 x 20 each; coarse: bottom 16 x 2, sides 2 x 11 each.
-        let fine = s.iter().filter(|&&d| d == 0.05).count();
-        assert_eq!(fine, 24 * 2 + 2 * 2 * 20);
-        assert_eq!(s.len() - fine, 16 * 2 + 2 * 2 * 11);
-        let area: f64 = s.iter().map(|d| d * d).sum();
-        let ring = 1.6 * 1.3 - 1.0 * 1.0;
-        assert!((area - ring).abs() < 1e-12, "area {area}, ring {ring}");
+    /// The cells of graded walls: every one inside the ring [min - depth_built, max) minus the
+    /// inside (sides up to max[1]), no two overlapping, their areas adding up to the ring's: the
+    /// wall is the ring, filled.
+    fn assert_tiles_ring(min: [f64; 2], max: [f64; 2], p: &[f64], s: &[f64], depth: f64) {
+        let outer = ([min[0] - depth, min[1] - depth], [max[0] + depth, max[1]]);
         let pts: Vec<[f64; 2]> = p.chunks(2).map(|q| [q[0], q[1]]).collect();
+        let eps = 1e-12;
         for (i, a) in pts.iter().enumerate() {
+            let h = 0.5 * s[i];
+            let inside_ring = a[0] - h >= outer.0[0] - eps
+                && a[0] + h <= outer.1[0] + eps
+                && a[1] - h >= outer.0[1] - eps
+                && a[1] + h <= outer.1[1] + eps;
+            let in_tank =
+                a[0] + h > min[0] + eps && a[0] - h < max[0] - eps && a[1] + h > min[1] + eps;
+            assert!(
+                inside_ring && !in_tank,
+                "cell of {a:?} (d {}) outside the ring",
+                s[i]
+            );
             for (j, b) in pts.iter().enumerate().skip(i + 1) {
                 let gap = 0.5 * (s[i] + s[j]);
                 assert!(
-                    (a[0] - b[0]).abs() >= gap - 1e-12 || (a[1] - b[1]).abs() >= gap - 1e-12,
+                    (a[0] - b[0]).abs() >= gap - eps || (a[1] - b[1]).abs() >= gap - eps,
                     "cells of {a:?} and {b:?} overlap"
                 );
             }
         }
-        // The skin must be whole coarse cells thick; the depth must exceed it.
-        assert!(graded_tank_walls([0.0, 0.0], [1.0, 1.0], [0.05, 0.1], 3, 0.25).is_err());
-        assert!(graded_tank_walls([0.0, 0.0], [1.0, 1.0], [0.05, 0.1], 2, 0.1).is_err());
-        assert!(graded_tank_walls([0.0, 0.0], [1.0, 1.0], [0.1, 0.05], 2, 0.25).is_err());
+        let area: f64 = s.iter().map(|d| d * d).sum();
+        let ring = (outer.1[0] - outer.0[0]) * (outer.1[1] - outer.0[1])
+            - (max[0] - min[0]) * (max[1] - min[1]);
+        assert!(
+            (area - ring).abs() < 1e-9 * ring,
+            "area {area}, ring {ring}"
+        );
+    }
+
+    /// Two fine layers (0.1 thick) and coarse layers of 0.1 to a depth of 0.25: two coarse
+    /// layers (the wall 0.3 deep), tiling the ring; off the origin with a spacing ratio of 3 as
+    /// well; bad arguments refused with what is wrong.
+    #[test]
+    fn graded_tank_walls_tile_the_ring() {
+        let (min, max) = ([0.0, 0.0], [1.0, 1.0]);
+        let (p, s) = graded_tank_walls(min, max, [0.05, 0.1], 2, 0.25).unwrap();
+        // Skin: bottom 24 x 2, sides 2 x 20 each; coarse: bottom 16 x 2, sides 2 x 11 each.
+        let fine = s.iter().filter(|&&d| d == 0.05).count();
+        assert_eq!(fine, 24 * 2 + 2 * 2 * 20);
+        assert_eq!(s.len() - fine, 16 * 2 + 2 * 2 * 11);
+        assert_tiles_ring(min, max, &p, &s, 0.3);
+        // Ratio 3, off the origin: a skin of 3 layers of 0.05 (one coarse cell), then coarse
+        // layers of 0.15 to 0.4: two (the wall 0.45 deep).
+        let (min, max) = ([0.3, -0.15], [1.2, 0.75]);
+        let (p, s) = graded_tank_walls(min, max, [0.05, 0.15], 3, 0.4).unwrap();
+        assert_tiles_ring(min, max, &p, &s, 0.45);
+        let err = |min, max, d, skin, depth| {
+            graded_tank_walls(min, max, d, skin, depth)
+                .unwrap_err()
+                .to_string()
+        };
+        let (min, max) = ([0.0, 0.0], [1.0, 1.0]);
+        assert!(err(min, max, [0.05, 0.1], 3, 0.25).contains("skin's thickness"));
+        assert!(err(min, max, [0.05, 0.1], 2, 0.1).contains("must exceed the fine skin"));
+        assert!(err(min, max, [0.1, 0.05], 2, 0.25).contains("must exceed the fine one"));
+        assert!(err(min, max, [-0.05, 0.1], 2, 0.25).contains("finite and positive"));
+        assert!(err(min, max, [0.05, 0.1], 0, 0.25).contains("at least one layer"));
+        assert!(err(min, [1.05, 1.0], [0.05, 0.1], 2, 0.25).contains("the inside's width"));
     }
 }

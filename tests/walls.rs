@@ -122,8 +122,10 @@ fn dam_break_front_starts_to_advance() {
 }
 
 /// The MR dam break with walls of two spacings (a fine skin of two layers, coarse layers behind)
-/// against fine walls throughout: the solver accepts it, it has fewer wall particles, and the
-/// front at T = 0.8 is the same within 3 % (the MR target against the uniform front).
+/// against fine walls throughout, coarse spacing a/8: the solver accepts it (it refuses 2 or 3
+/// fine layers alone, or 2 fine + 1 coarse), it has 504 wall particles instead of 850, and the
+/// front at T = 0.8 is the same within 0.5 % (0.14 % measured; the uniform layout's front is
+/// 0.7 % ahead, walls of 3 coarse layers 1.2 %).
 #[test]
 fn graded_walls_give_the_dam_break_front_of_fine_walls() {
     let unit = dam_break::time_unit();
@@ -137,15 +139,12 @@ fn graded_walls_give_the_dam_break_front_of_fine_walls() {
     };
     let fine = dam_break::case(8, Layout::MultiResolution).unwrap();
     let graded = dam_break::case_with_graded_walls(8).unwrap();
-    let walls = |c: &mrisph::cases::Case| c.particles.wall_count();
-    assert!(
-        walls(&graded) < walls(&fine),
-        "{} graded against {} fine wall particles",
-        walls(&graded),
-        walls(&fine)
+    assert_eq!(
+        (graded.particles.wall_count(), fine.particles.wall_count()),
+        (504, 850)
     );
     let (zf, zg) = (front(&fine), front(&graded));
-    assert!((zg / zf - 1.0).abs() <= 0.03, "Z/a {zg} graded, {zf} fine");
+    assert!((zg / zf - 1.0).abs() <= 0.005, "Z/a {zg} graded, {zf} fine");
 }
 
 fn fluid_block(p: &mut ParticleSet, min: [f64; 2], max: [f64; 2], d: f64) {

@@ -2,7 +2,8 @@
 //! driver steps it (`Solver::suggest_dt` each step, a step the CFL guard refuses retried with
 //! half the step up to three times, a run whose suggested step falls below 1e-3 of the first
 //! stopped as blown up, fluid allowed 5 box sizes beyond the walls), the uniform layout at the
-//! fine spacing against the MR layout in each mode, one after the other in one process. The
+//! fine spacing against the MR layout in each mode (and, with `--graded-walls`, the MR layout
+//! with walls of two spacings in each mode), one after the other in one process. The
 //! measure is the wall time of the whole run and the surge front along the way, so that the MR
 //! runs are compared with the uniform one over the same physical time and the same flow (a
 //! fixed number of steps from rest times the still column, whose PPE is easier than the
@@ -208,8 +209,9 @@ fn against(run: &DamRun, uniform: &DamRun) -> Against {
     }
 }
 
-/// The dam break to `o.t_end` in the uniform layout and the MR layout in each mode; prints a
-/// line as each run ends, then the table, the MR/uniform ratios and the fronts against the
+/// The dam break to `o.t_end` in the uniform layout and the MR layout in each mode (with
+/// `o.graded_walls`, also with walls of two spacings); prints a line as each run ends, then the
+/// table, the MR/uniform ratios (and graded/fine-walled ones) and the fronts against the
 /// experiments; writes JSON when asked. An error when a run failed to start or stopped early
 /// (after printing and writing the others).
 pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
@@ -321,6 +323,24 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
         };
         println!("{}: {ratio}; {front}", c.label);
     }
+    // Graded against fine walls, mode by mode, in the same process (the machine's load moves
+    // both alike).
+    let mut graded_ratios = Vec::new();
+    for g in runs
+        .iter()
+        .filter(|r| r.label.starts_with("dam MR graded "))
+    {
+        let mode = &g.label["dam MR graded ".len()..];
+        let fine = runs.iter().find(|r| r.label == format!("dam MR {mode}"));
+        if let Some(f) = fine.filter(|f| f.stopped.is_none() && g.stopped.is_none()) {
+            let ratio = g.seconds / f.seconds;
+            println!(
+                "{}: wall time {ratio:.3}x the fine-walled MR run's",
+                g.label
+            );
+            graded_ratios.push((g.label.clone(), ratio));
+        }
+    }
     let experiments: Vec<(String, Option<f64>, Option<f64>)> = runs
         .iter()
         .map(|r| {
@@ -349,6 +369,8 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
             "cfl": o.cfl,
             "threads": o.threads,
             "coarse_spacings_per_width": o.n,
+            "modes": o.modes.iter().map(|m| m.name()).collect::<Vec<_>>(),
+            "graded_walls": o.graded_walls,
             "front_sampled_every_T": SAMPLE_EVERY,
             "runs": runs.iter().zip(&experiments).map(|(r, (_, ko, mm))| serde_json::json!({
                 "label": r.label,
@@ -372,6 +394,9 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
             })).chain(failed.iter().map(|(label, e)| serde_json::json!({
                 "label": label, "error": e,
             }))).collect::<Vec<_>>(),
+            "graded_against_fine_walls": graded_ratios.iter().map(|(label, ratio)| {
+                serde_json::json!({ "label": label, "wall_time_ratio": ratio })
+            }).collect::<Vec<_>>(),
             "against_uniform": comparisons.iter().map(|c| serde_json::json!({
                 "label": c.label,
                 "wall_time_ratio": c.ratio,
