@@ -656,8 +656,14 @@ impl WallRows {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::layout::{block, tank_walls};
+    use crate::layout::{block, graded_tank_walls, tank_walls};
     use crate::particles::PeriodicBox;
+
+    /// Adds a block [min, max) of particles of `kind` and spacing `d` to `p`.
+    fn add_block(p: &mut ParticleSet, kind: ParticleKind, min: [f64; 2], max: [f64; 2], d: f64) {
+        let (pos, sp) = block(min, max, d).unwrap();
+        p.add_kind(kind, &pos, &sp).unwrap();
+    }
 
     /// The message with which `p`'s walls are refused.
     fn validation_error(p: &ParticleSet) -> String {
@@ -787,14 +793,10 @@ mod tests {
     fn a_wall_of_two_spacings_has_its_surface_on_the_fluid_side_only() {
         let (d, dc) = (0.05, 0.1);
         let mut p = ParticleSet::new();
-        let (pos, sp) = block([0.0, 0.0], [1.0, 0.4], d).unwrap();
-        p.add(&pos, &sp).unwrap();
-        let (pos, sp) = block([0.0, 0.4], [1.0, 0.6], dc).unwrap();
-        p.add(&pos, &sp).unwrap();
-        let skin = 2.0 * d;
-        let (pos, sp) = tank_walls([0.0, 0.0], [1.0, 0.8], d, 2).unwrap();
-        p.add_kind(ParticleKind::Wall, &pos, &sp).unwrap();
-        let (pos, sp) = tank_walls([-skin, -skin], [1.0 + skin, 0.8], dc, 2).unwrap();
+        add_block(&mut p, ParticleKind::Fluid, [0.0, 0.0], [1.0, 0.4], d);
+        add_block(&mut p, ParticleKind::Fluid, [0.0, 0.4], [1.0, 0.6], dc);
+        // Two fine layers (0.1), then coarse ones to 0.3.
+        let (pos, sp) = graded_tank_walls([0.0, 0.0], [1.0, 0.8], [d, dc], 2, 0.25).unwrap();
         p.add_kind(ParticleKind::Wall, &pos, &sp).unwrap();
         let s = Smoothing::new(p.spacing(), 1.3).unwrap();
         let g = WallGeometry::new(&p, &s).unwrap();
@@ -824,14 +826,10 @@ mod tests {
     fn a_floor_of_two_spacings_side_by_side_has_its_top_rows_for_surface() {
         let (d, dc) = (0.05, 0.1);
         let mut p = ParticleSet::new();
-        let (pos, sp) = block([0.0, 0.0], [1.0, 0.4], d).unwrap();
-        p.add(&pos, &sp).unwrap();
-        let (pos, sp) = block([1.0, 0.0], [2.0, 0.4], dc).unwrap();
-        p.add(&pos, &sp).unwrap();
-        let (pos, sp) = block([-0.4, -0.4], [1.0, 0.0], d).unwrap();
-        p.add_kind(ParticleKind::Wall, &pos, &sp).unwrap();
-        let (pos, sp) = block([1.0, -0.4], [2.4, 0.0], dc).unwrap();
-        p.add_kind(ParticleKind::Wall, &pos, &sp).unwrap();
+        add_block(&mut p, ParticleKind::Fluid, [0.0, 0.0], [1.0, 0.4], d);
+        add_block(&mut p, ParticleKind::Fluid, [1.0, 0.0], [2.0, 0.4], dc);
+        add_block(&mut p, ParticleKind::Wall, [-0.4, -0.4], [1.0, 0.0], d);
+        add_block(&mut p, ParticleKind::Wall, [1.0, -0.4], [2.4, 0.0], dc);
         let s = Smoothing::new(p.spacing(), 1.3).unwrap();
         let g = WallGeometry::new(&p, &s).unwrap();
         for i in (0..p.len()).filter(|&i| !p.is_fluid(i)) {
