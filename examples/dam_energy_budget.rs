@@ -6,7 +6,7 @@
 //! position, spacing, speed before and after, pressure, free-surface flag and how many fluid and
 //! wall particles lie within 2.6 coarse spacings; the flag is the one at the end of the step,
 //! not the one the step's PPE used at the predicted positions). The measurement behind
-//! docs/walls.md, "Why the MR fixed and variable runs blow up".
+//! docs/walls.md, "Why the MR fixed run blows up, and the variable one did".
 //!
 //!     cargo run --release --example dam_energy_budget -- MODE LAYOUT T_END [EVERY [WATCH]]
 //!

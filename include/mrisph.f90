@@ -71,6 +71,8 @@ module mrisph
   integer(c_int), parameter, public :: MRISPH_PARAM_SURFACE_NEGATIVITY = 33
   integer(c_int), parameter, public :: MRISPH_PARAM_PPE_POSITION_FRACTION = 34
   integer(c_int), parameter, public :: MRISPH_PARAM_PPE_POSITION_FRACTION_OTHER = 35
+  integer(c_int), parameter, public :: MRISPH_PARAM_HYPERVISCOSITY_VARIABLE = 36
+  integer(c_int), parameter, public :: MRISPH_PARAM_HYPERVISCOSITY_FIXED = 37
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_MODE = 0
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_LARGE = 1
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_PAIR_MEAN = 2

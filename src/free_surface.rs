@@ -7,10 +7,12 @@
 //!   kernel support is full and about 1 on a flat free surface; a fluid particle below a
 //!   threshold (default 1.75) is a candidate;
 //! - a candidate is on the surface when the place T one smoothing length out along its normal
-//!   n_i = -grad C_i / |grad C_i| (C the kernel sum of every neighbour) has no neighbour within
-//!   0.6 h_i of it ("the umbrella is empty": an interior candidate's neighbours further in the
-//!   fluid lie about 0.3 h from T, a surface particle's neighbours along the surface about
-//!   1.3 h). The second test catches the particles where a free
+//!   n_i = -grad C_i / |grad C_i| (C the kernel sum of every neighbour) has no neighbour j within
+//!   0.6 max(h_i, h_j) of it ("the umbrella is empty": an interior candidate's neighbours
+//!   further in the fluid lie about 0.3 h from T, a surface particle's neighbours along the
+//!   surface about 1.3 h; the larger h of the pair because a fine particle at an interface with
+//!   coarse water, whose div r its own small kernel samples poorly, can have T between coarse
+//!   particles, up to 1.09 of its h from the nearest). The second test catches the particles where a free
 //!   surface meets a wall: the wall above the waterline fills part of their support, so their
 //!   div r is about 1.5, yet the space along their normal is empty.
 //!
@@ -143,7 +145,11 @@ fn first_pass(
         let t = [h[i] * n[0] / len, h[i] * n[1] / len];
         let mut covered = false;
         pairs.visit(i, |nb| {
-            covered |= (nb.dx - t[0]).hypot(nb.dy - t[1]) < UMBRELLA * h[i];
+            // A neighbour covers T within UMBRELLA times the larger h of the pair: every place
+            // inside a lattice of spacing d lies within d / sqrt(2) = 0.54 h of one of its
+            // particles, so inside coarse water T can lie up to 1.09 fine h from the nearest
+            // coarse particle, beyond 0.6 h_i but within 0.6 h_j.
+            covered |= (nb.dx - t[0]).hypot(nb.dy - t[1]) < UMBRELLA * h[i].max(h[nb.j]);
         });
         *flag = !covered;
     });
@@ -263,5 +269,110 @@ mod tests {
                 p.y()[i]
             );
         }
+    }
+
+    /// Water of two spacings in a tank, one band over the other, the fluid particles moved off
+    /// the lattice by up to `jitter` of their spacing per axis (a deterministic xorshift, as a
+    /// flow moves them): the wrongly flagged or missed fluid particles, against the top row of
+    /// the unmoved layout.
+    fn two_bands_moved(fine_on_top: bool, jitter: f64) -> usize {
+        let (fine, coarse) = (0.0125, 0.025);
+        let (lower, upper) = if fine_on_top {
+            (coarse, fine)
+        } else {
+            (fine, coarse)
+        };
+        let mut p = ParticleSet::new();
+        let (pos, sp) = block([0.0, 0.0], [1.0, 0.375], lower).unwrap();
+        p.add(&pos, &sp).unwrap();
+        let (pos, sp) = block([0.0, 0.375], [1.0, 0.5], upper).unwrap();
+        p.add(&pos, &sp).unwrap();
+        let (pos, sp) = tank_walls([0.0, 0.0], [1.0, 0.7], fine, 6).unwrap();
+        p.add_kind(ParticleKind::Wall, &pos, &sp).unwrap();
+        let top: Vec<bool> = (0..p.len()).map(|i| p.y()[i] > 0.5 - upper).collect();
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let shifts: Vec<[f64; 2]> = (0..p.len())
+            .map(|i| {
+                let a = if p.is_fluid(i) {
+                    jitter * p.spacing()[i]
+                } else {
+                    0.0
+                };
+                [a * uniform(), a * uniform()]
+            })
+            .collect();
+        let (x, y) = p.positions_mut();
+        for (i, s) in shifts.iter().enumerate() {
+            x[i] += s[0];
+            y[i] += s[1];
+        }
+        let (flags, div) = flags_of(&p);
+        let wrong: Vec<usize> = (0..p.len())
+            .filter(|&i| p.is_fluid(i) && flags[i] != top[i])
+            .collect();
+        for &i in wrong.iter().take(5) {
+            println!(
+                "particle {i} at ({:.4}, {:.4}), d {}: div r {:.3}, flagged {}",
+                p.x()[i],
+                p.y()[i],
+                p.spacing()[i],
+                div[i],
+                flags[i]
+            );
+        }
+        wrong.len()
+    }
+
+    /// Fine water over coarse water (the standing wave's MR layout) and coarse over fine (the
+    /// dam break's and the tank's), moved off the lattice by up to 0.25 spacings: only the top
+    /// row is on the surface. At the interface a fine particle's own kernel samples the coarse
+    /// lattice poorly (div r falls below the threshold) and its normal can point into the coarse
+    /// water, where the place T falls between coarse particles, further than 0.6 of the fine h
+    /// from any of them (with the umbrella on the particle's own h, the fine-over-coarse layout
+    /// moved by 0.1 spacings had interface particles flagged): the umbrella takes each
+    /// neighbour's reach at the larger h of the pair.
+    #[test]
+    fn two_resolutions_moved_off_the_lattice_are_surface_on_top_only() {
+        for fine_on_top in [true, false] {
+            for jitter in [0.0, 0.1, 0.25] {
+                let wrong = two_bands_moved(fine_on_top, jitter);
+                assert_eq!(wrong, 0, "fine on top {fine_on_top}, moved by {jitter} d");
+            }
+        }
+    }
+
+    /// The MR dam-break column (fine lower quarter, coarse above, walls left and below): the
+    /// free face at x = a crosses the resolution interface, where fine and coarse surface
+    /// particles sit side by side along the surface; with the umbrella on the pair's larger h
+    /// every particle of the right face and of the top row is still flagged, and none inside.
+    #[test]
+    fn a_surface_across_a_resolution_interface_keeps_its_flags() {
+        let case =
+            crate::cases::dam_break::case(20, crate::cases::Layout::MultiResolution).unwrap();
+        let p = &case.particles;
+        let (flags, div) = flags_of(p);
+        let a = crate::cases::dam_break::WIDTH;
+        let mut flagged = 0;
+        for i in (0..p.len()).filter(|&i| p.is_fluid(i)) {
+            let d = p.spacing()[i];
+            let outline = p.x()[i] > a - d || p.y()[i] > 2.0 * a - d;
+            flagged += usize::from(flags[i]);
+            assert_eq!(
+                flags[i],
+                outline,
+                "particle {i} at ({}, {}), d {d}: div r {}",
+                p.x()[i],
+                p.y()[i],
+                div[i]
+            );
+        }
+        // The right face: 20 fine rows and 30 coarse; the top row: 20 coarse, the corner once.
+        assert_eq!(flagged, 20 + 30 + 19);
     }
 }

@@ -98,15 +98,28 @@ fn mr_policy_is_the_table() {
     );
 }
 
-/// The velocity filter acts in the pair-mean modes only: in the fixed mode its coefficient
-/// changes nothing (bitwise), in the hybrid mode it does. (That eps = 0 leaves the velocity
-/// bitwise unchanged is the unit test `filter_with_zero_epsilon_is_the_identity`.)
+/// Each mode's velocity filter is its own parameter (docs/method.md, deviation 3): the fixed
+/// mode (default 0) is bitwise unfiltered whatever the hybrid and variable modes' coefficients
+/// and filtered when its own is set; the variable and hybrid modes change with their own
+/// coefficient and not with the others'. (That eps = 0 leaves the velocity bitwise unchanged is
+/// the unit test `filter_with_zero_epsilon_is_the_identity`.)
 #[test]
 fn velocity_filter_switch() {
-    let run = |mode: MrMode, eps: f64| {
+    let defaults = SolverSettings::default();
+    assert_eq!(
+        [
+            defaults.hyperviscosity_fixed,
+            defaults.hyperviscosity_variable,
+            defaults.hyperviscosity
+        ],
+        [0.0, 0.03, 0.01]
+    );
+    let run = |mode: MrMode, eps: [f64; 3]| {
         let mut s = tg_solver(mode);
         let st = SolverSettings {
-            hyperviscosity: eps,
+            hyperviscosity_fixed: eps[0],
+            hyperviscosity_variable: eps[1],
+            hyperviscosity: eps[2],
             ..*s.settings()
         };
         s.set_settings(st).unwrap();
@@ -115,9 +128,16 @@ fn velocity_filter_switch() {
         }
         snapshot(&s)
     };
-    assert_eq!(run(MrMode::Fixed, 0.01), run(MrMode::Fixed, 0.0));
-    assert_eq!(run(MrMode::Fixed, 0.2), run(MrMode::Fixed, 0.0));
-    assert_ne!(run(MrMode::Hybrid, 0.01), run(MrMode::Hybrid, 0.0));
+    let fixed = run(MrMode::Fixed, [0.0, 0.03, 0.01]);
+    assert_eq!(run(MrMode::Fixed, [0.0, 0.2, 0.2]), fixed);
+    assert_eq!(run(MrMode::Fixed, [0.0, 0.0, 0.0]), fixed);
+    assert_ne!(run(MrMode::Fixed, [0.05, 0.03, 0.01]), fixed);
+    let variable = run(MrMode::Variable, [0.0, 0.03, 0.01]);
+    assert_eq!(run(MrMode::Variable, [0.2, 0.03, 0.2]), variable);
+    assert_ne!(run(MrMode::Variable, [0.0, 0.01, 0.01]), variable);
+    let hybrid = run(MrMode::Hybrid, [0.0, 0.03, 0.01]);
+    assert_eq!(run(MrMode::Hybrid, [0.2, 0.2, 0.01]), hybrid);
+    assert_ne!(run(MrMode::Hybrid, [0.0, 0.03, 0.0]), hybrid);
 }
 
 /// The kernel-gradient source is far less accurate than the high-order one (docs/method.md,

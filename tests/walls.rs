@@ -15,19 +15,21 @@ fn run_to(solver: &mut Solver, t: f64, dt: f64) {
     }
 }
 
-/// Channel flow from rest (Re = 10, 16 fine spacings across): velocity rel L2 against the
+/// Channel flow from rest (Re = 10, 16 fine spacings across, 32 in the variable mode): velocity rel L2 against the
 /// series solution at t = 0.1, 0.3 and 0.8 H^2/nu and against the steady profile at the end,
-/// in the fixed and hybrid modes on the multi-resolution layout and on the uniform one. The
-/// bounds are the benchmark's (2e-2 transient, 1e-2 steady, 1e-3 U_max wall-normal RMS). The
-/// variable mode does not hold on the multi-resolution channel (docs/walls.md).
+/// in every mode on the multi-resolution layout and on the uniform one. The bounds are the
+/// benchmark's (2e-2 transient, 1e-2 steady, 1e-3 U_max wall-normal RMS). The variable-mode
+/// runs have the benchmark's 32 spacings: their velocity filter (eps = 0.03, docs/method.md,
+/// deviation 3) acts on the no-slip shear next to the walls, and at 16 spacings their steady
+/// errors are 2.0e-2 (MR) and 1.3e-2 (uniform; the MR run's 8.1e-3 at 32).
 #[test]
 fn channel_flow_matches_the_series_solution() {
-    let n = 16;
-    for (layout, mode) in [
-        (Layout::MultiResolution, MrMode::Fixed),
-        (Layout::MultiResolution, MrMode::Hybrid),
-        (Layout::Uniform, MrMode::Hybrid),
-        (Layout::Uniform, MrMode::Variable),
+    for (layout, mode, n) in [
+        (Layout::MultiResolution, MrMode::Fixed, 16),
+        (Layout::MultiResolution, MrMode::Variable, 32),
+        (Layout::MultiResolution, MrMode::Hybrid, 16),
+        (Layout::Uniform, MrMode::Hybrid, 16),
+        (Layout::Uniform, MrMode::Variable, 32),
     ] {
         let case = poiseuille::case(n, layout).unwrap();
         let mut s = case.solver(mode, 2).unwrap();
@@ -61,6 +63,7 @@ fn still_tank_stays_hydrostatic() {
         (Layout::Uniform, MrMode::Hybrid),
         (Layout::MultiResolution, MrMode::Hybrid),
         (Layout::MultiResolution, MrMode::Fixed),
+        (Layout::MultiResolution, MrMode::Variable),
     ] {
         let case = tank::case(10, layout).unwrap();
         let mut s = case.solver(mode, 2).unwrap();
@@ -332,10 +335,39 @@ fn version_2_checkpoints_are_still_read() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The checkpoint's (code u32, value f64) pair of a parameter.
+fn parameter_pair(code: u32, value: f64) -> Vec<u8> {
+    let mut b = code.to_le_bytes().to_vec();
+    b.extend_from_slice(&value.to_le_bytes());
+    b
+}
+
+/// A checkpoint payload without the parameters from `first` (stored with `value`) to the last
+/// of the table, which are stored in code order after their count: the payload of a file
+/// written before those parameters existed, and where the count was.
+fn without_parameters_from(payload: &[u8], first: u32, value: f64) -> (Vec<u8>, usize) {
+    let total = mrisph::step::PARAMETERS.len();
+    let at = payload
+        .windows(12)
+        .position(|w| w == parameter_pair(first, value).as_slice())
+        .expect("the first removed parameter is stored");
+    let count_at = at - first as usize * 12 - 8;
+    assert_eq!(
+        &payload[count_at..count_at + 8],
+        &(total as u64).to_le_bytes()
+    );
+    let end = count_at + 8 + total * 12;
+    let mut old = payload[..count_at].to_vec();
+    old.extend_from_slice(&(first as u64).to_le_bytes());
+    old.extend_from_slice(&payload[count_at + 8..at]);
+    old.extend_from_slice(&payload[end..]);
+    (old, count_at)
+}
+
 /// A version-3 checkpoint (before the energy budget) is still read: the same state, the budget
 /// counting from the load, the PPE positions of the study (PPE_POSITION_FRACTION 1). The file
-/// is made from a current one by removing parameters 34 and 35 and the budget's 32 bytes
-/// before the thread count.
+/// is made from a current one by removing parameters 34 and later (the PPE position fractions,
+/// the per-mode filters) and the budget's 32 bytes before the thread count.
 #[test]
 fn version_3_checkpoints_are_still_read() {
     let (dir, s, payload) = saved_taylor_green("v3", |s| {
@@ -344,27 +376,10 @@ fn version_3_checkpoints_are_still_read() {
         s.step(0.01).unwrap();
     });
     assert!(s.stats().energy.total() != 0.0, "a step changes the energy");
-    let threads_at = payload.len() - 8;
-    // A version-3 file has neither the budget nor parameters 34 and 35 (the PPE position
-    // fractions): the (code u32, value f64) pairs are stored in code order after their count.
-    let pair = |code: u32, value: f64| {
-        let mut b = code.to_le_bytes().to_vec();
-        b.extend_from_slice(&value.to_le_bytes());
-        b
-    };
-    let first = pair(34, 0.6);
-    let at = payload
-        .windows(12)
-        .position(|w| w == first.as_slice())
-        .expect("parameter 34 stored");
-    assert_eq!(&payload[at + 12..at + 24], pair(35, 1.0).as_slice());
-    let count_at = at - 34 * 12 - 8;
-    assert_eq!(&payload[count_at..count_at + 8], &36u64.to_le_bytes());
-    let mut v3_payload = payload[..count_at].to_vec();
-    v3_payload.extend_from_slice(&34u64.to_le_bytes());
-    v3_payload.extend_from_slice(&payload[count_at + 8..at]);
-    v3_payload.extend_from_slice(&payload[at + 24..threads_at - 32]);
-    v3_payload.extend_from_slice(&payload[threads_at..]);
+    let (trimmed, _) = without_parameters_from(&payload, 34, 0.6);
+    let threads_at = trimmed.len() - 8;
+    let mut v3_payload = trimmed[..threads_at - 32].to_vec();
+    v3_payload.extend_from_slice(&trimmed[threads_at..]);
     let v3 = dir.join("v3.ckpt");
     write_checkpoint_file(&v3, 3, &v3_payload);
     let loaded = mrisph::io::checkpoint::load(&v3).unwrap();
@@ -373,6 +388,42 @@ fn version_3_checkpoints_are_still_read() {
     assert_eq!(loaded.stats().energy, mrisph::EnergyBudget::default());
     // Computed before the PPE position fraction existed: it continues with the study's 1.
     assert_eq!(loaded.settings().ppe_position_fraction, 1.0);
+    // and before the per-mode filters: the variable mode keeps the file's HYPERVISCOSITY.
+    assert_eq!(
+        loaded.settings().hyperviscosity_variable,
+        loaded.settings().hyperviscosity
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A version-4 checkpoint written before each mode had its own velocity filter (parameters 36
+/// and 37 absent, HYPERVISCOSITY then the filter of both pair-mean modes) continues a
+/// variable-mode run with the filter it was computed with: the file's HYPERVISCOSITY, not the
+/// variable mode's new default; the fixed mode keeps no filter, as then.
+#[test]
+fn checkpoints_before_the_per_mode_filter_keep_the_variable_modes_filter() {
+    assert_eq!(
+        mrisph::step::parameter(36).map(|p| p.name),
+        Some("HYPERVISCOSITY_VARIABLE")
+    );
+    let (dir, s, payload) = saved_taylor_green("filter", |s| {
+        s.set_mode(MrMode::Variable);
+        s.set_parameter(20, 0.02).unwrap();
+        s.step(0.01).unwrap();
+    });
+    assert_eq!(s.settings().hyperviscosity_variable, 0.03, "the default");
+    let (old, _) = without_parameters_from(&payload, 36, 0.03);
+    let path = dir.join("before.ckpt");
+    write_checkpoint_file(&path, 4, &old);
+    let loaded = mrisph::io::checkpoint::load(&path).unwrap();
+    assert_eq!(loaded.settings().hyperviscosity_variable, 0.02);
+    assert_eq!(loaded.settings().hyperviscosity, 0.02);
+    assert_eq!(loaded.settings().hyperviscosity_fixed, 0.0);
+    assert_eq!(loaded.mode(), MrMode::Variable);
+    assert_eq!(state_bits(&loaded), state_bits(&s));
+    // A current file keeps its own value.
+    let current = mrisph::io::checkpoint::load(&dir.join("current.ckpt")).unwrap();
+    assert_eq!(current.settings().hyperviscosity_variable, 0.03);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

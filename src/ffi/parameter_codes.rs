@@ -77,9 +77,10 @@ pub const MRISPH_PARAM_SEPARATION_COEFFICIENT: c_int = 18;
 /// Parameter: beta of the close-pair separation (default 0.9; accepted [0, 1]).
 pub const MRISPH_PARAM_SEPARATION_THRESHOLD: c_int = 19;
 
-/// Parameter: epsilon of the scale-selective velocity filter of the pair-mean modes (variable,
-/// hybrid), u <- u - epsilon L(L u) / L_ii^2 after each correction, clipped to the velocity's range
-/// over the stencil (0 turns it off) (default 0.01; accepted [0, 0.5]).
+/// Parameter: epsilon of the scale-selective velocity filter in the hybrid mode, u <- u - epsilon
+/// L(L u) / L_ii^2 after each correction, clipped to the velocity's range over the stencil (0 turns
+/// it off; the variable and fixed modes have their own: MRISPH_PARAM_HYPERVISCOSITY_VARIABLE,
+/// MRISPH_PARAM_HYPERVISCOSITY_FIXED) (default 0.01; accepted [0, 0.5]).
 pub const MRISPH_PARAM_HYPERVISCOSITY: c_int = 20;
 
 /// Parameter: anti-clumping weight R of the shifting concentration gradient (default 0.2; accepted
@@ -158,6 +159,18 @@ pub const MRISPH_PARAM_PPE_POSITION_FRACTION: c_int = 34;
 /// variable mode; default 1, the study's: below 1 the multi-resolution standing wave turned noisy
 /// and the variable-mode Taylor-Green vortex blew up (default 1; accepted [0.5, 1]).
 pub const MRISPH_PARAM_PPE_POSITION_FRACTION_OTHER: c_int = 35;
+
+/// Parameter: epsilon of the velocity filter (MRISPH_PARAM_HYPERVISCOSITY) in the variable mode:
+/// its pair-mean source amplifies particle-scale modes at resolution interfaces faster than 0.01
+/// damps them (with 0.01 the still tank's velocity grew 0.9 % per step; 0.03 also keeps the
+/// full-resolution Taylor-Green interface error at the hybrid mode's); 0.01 is the study's
+/// comparison with the hybrid mode (default 0.03; accepted [0, 0.5]).
+pub const MRISPH_PARAM_HYPERVISCOSITY_VARIABLE: c_int = 36;
+
+/// Parameter: epsilon of the velocity filter (MRISPH_PARAM_HYPERVISCOSITY) in the fixed mode, whose
+/// projection on h_large does not amplify on a periodic lattice (0: no filter); 0.05 keeps the
+/// multi-resolution standing wave's period to the end of its run (default 0; accepted [0, 0.5]).
+pub const MRISPH_PARAM_HYPERVISCOSITY_FIXED: c_int = 37;
 
 /// Smoothing-length choice: as the MR mode's table says.
 pub const MRISPH_SMOOTHING_MODE: c_int = 0;

@@ -116,7 +116,8 @@ pub struct MrisphStats {
     pub energy_prediction: f64,
     /// The change caused by the projection (pressure gradient).
     pub energy_projection: f64,
-    /// The change caused by the velocity filter of the pair-mean modes.
+    /// The change caused by the velocity filter (0 where it does not run: the fixed mode by
+    /// default).
     pub energy_filter: f64,
     /// The change caused by shifting (the Taylor correction of velocity, and with walls the
     /// clearance's removal of approach speeds).

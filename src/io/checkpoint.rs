@@ -15,7 +15,10 @@
 //! it counts from the load) and version 2 files (before wall particles: every particle fluid,
 //! periodic along both axes or none) are still read, with `PPE_POSITION_FRACTION` = 1, the
 //! value they were computed with (the close-pair separation, which now acts in every mode,
-//! does change a fixed- or variable-mode run continued from such a file).
+//! does change a fixed- or variable-mode run continued from such a file). A file without
+//! `HYPERVISCOSITY_VARIABLE` (written when `HYPERVISCOSITY` was the velocity filter of both
+//! pair-mean modes) gives the variable mode the file's `HYPERVISCOSITY`. (A build older than
+//! these parameters refuses a current file: "unknown parameter code 36".)
 
 use std::path::Path;
 
@@ -341,6 +344,16 @@ fn read_settings(r: &mut Reader<'_>, version: u32) -> std::result::Result<Solver
             .ok_or_else(|| format!("unknown parameter code {code}"))?;
         p.check(value).map_err(|e| e.to_string())?;
         (p.set)(&mut settings, value);
+    }
+    let variable_filter = PARAMETERS
+        .iter()
+        .find(|p| p.name == "HYPERVISCOSITY_VARIABLE")
+        .map(|p| p.code as u32);
+    if variable_filter.is_some_and(|code| !seen.contains(&code)) {
+        // Written when HYPERVISCOSITY was the filter of both pair-mean modes (and the fixed
+        // mode had none, the default of its own coefficient): a variable-mode run continues
+        // with the filter it was computed with.
+        settings.hyperviscosity_variable = settings.hyperviscosity;
     }
     settings.validate().map_err(|e| e.to_string())?;
     Ok(settings)

@@ -83,7 +83,7 @@ pub struct EnergyBudget {
     /// Projection: the pressure gradient (u* -> u^{n+1} before the filter), with the walls'
     /// no-approach guard.
     pub projection: f64,
-    /// The velocity filter of the pair-mean modes (0 where it does not run).
+    /// The velocity filter (0 where it does not run: the fixed mode by default).
     pub filter: f64,
     /// Shifting: the Taylor correction of the carried velocity (u' = u + grad u . dr at the
     /// default first order), with the wall clearance's removal of approach speeds.
@@ -175,12 +175,14 @@ pub(crate) struct StepInput<'a> {
     pub free_surface: bool,
     /// theta: the PPE lives at r^n + theta dt u* (the setting that applies to this set).
     pub ppe_position_fraction: f64,
+    /// epsilon of the velocity filter in this mode (0: off).
+    pub filter_epsilon: f64,
 }
 
 #[cfg(test)]
 impl<'a> StepInput<'a> {
     /// The input of the phases' unit tests: no walls, no free surface, the study's PPE
-    /// positions.
+    /// positions, the hybrid mode's velocity filter where the derivatives use the pair mean.
     pub(crate) fn without_walls(
         particles: &'a ParticleSet,
         smoothing: &'a Smoothing,
@@ -200,6 +202,12 @@ impl<'a> StepInput<'a> {
             wall_acceleration: &[],
             free_surface: false,
             ppe_position_fraction: 1.0,
+            // The hybrid mode's filter wherever the derivatives use the pair mean.
+            filter_epsilon: if rules.derivative == SmoothingRule::PairMean {
+                settings.hyperviscosity
+            } else {
+                0.0
+            },
         }
     }
 }
@@ -774,6 +782,11 @@ impl Solver {
                 self.settings.ppe_position_fraction_other
             } else {
                 self.settings.ppe_position_fraction
+            },
+            filter_epsilon: match self.mode {
+                MrMode::Fixed => self.settings.hyperviscosity_fixed,
+                MrMode::Variable => self.settings.hyperviscosity_variable,
+                MrMode::Hybrid => self.settings.hyperviscosity,
             },
         };
         let w = &mut self.work;

@@ -317,8 +317,8 @@ pub(crate) struct Corrected {
     pub energy_before_filter: f64,
 }
 
-/// The correction u^{n+1} = u* - dt/rho0 grad p^{n+1} (with the velocity filter in the
-/// pair-mean modes) and r^{n+1} = r^n + dt u^{n+1} of the fluid particles; wall particles
+/// The correction u^{n+1} = u* - dt/rho0 grad p^{n+1} (with the velocity filter of the mode,
+/// `StepInput::filter_epsilon`) and r^{n+1} = r^n + dt u^{n+1} of the fluid particles; wall particles
 /// keep their prescribed velocity `[u, v]` and end at r^n + dt u_w.
 pub(crate) fn correct(
     input: &StepInput<'_>,
@@ -396,12 +396,12 @@ pub(crate) fn correct(
         }
     }
     let energy_before_filter = kinetic_energy(input, &flight.u_new, &flight.v_new);
-    if s.hyperviscosity > 0.0 && input.rules.derivative == SmoothingRule::PairMean {
+    if input.filter_epsilon > 0.0 {
         for velocity in [&mut flight.u_new, &mut flight.v_new] {
             velocity_filter(
                 &work.derivative,
                 work.ppe.diagonal(),
-                s.hyperviscosity,
+                input.filter_epsilon,
                 velocity,
                 [&mut work.lap, &mut work.lap_lap, &mut work.filter_range],
                 input.fluid,

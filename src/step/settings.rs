@@ -90,9 +90,13 @@ pub struct SolverSettings {
     pub source_rule: Option<SmoothingRule>,
     /// Particle shifting.
     pub shifting: ShiftingSettings,
-    /// epsilon of the scale-selective velocity filter of the pair-mean modes (see
-    /// docs/method.md, deviations; 0: off).
+    /// epsilon of the scale-selective velocity filter in the hybrid mode (docs/method.md,
+    /// deviation 3; 0: off).
     pub hyperviscosity: f64,
+    /// epsilon of the velocity filter in the variable mode (default 0.03).
+    pub hyperviscosity_variable: f64,
+    /// epsilon of the velocity filter in the fixed mode (default 0: off).
+    pub hyperviscosity_fixed: f64,
     /// The differential operators (smoothing ratio, weight, condition limit).
     pub operators: OperatorSettings,
     /// Largest CFL number dt |u*| / d a step may have.
@@ -487,7 +491,7 @@ fn flag(on: bool) -> f64 {
 }
 
 /// Every setting of a solver, in code order. Codes are stable: new settings get new codes.
-pub static PARAMETERS: [Parameter; 36] = [
+pub static PARAMETERS: [Parameter; 38] = [
     Parameter {
         name: "DENSITY",
         code: 0,
@@ -701,9 +705,10 @@ pub static PARAMETERS: [Parameter; 36] = [
         code: 20,
         kind: closed(0.0, 0.5),
         default: 0.01,
-        doc: "epsilon of the scale-selective velocity filter of the pair-mean modes (variable, \
-              hybrid), u <- u - epsilon L(L u) / L_ii^2 after each correction, clipped to the velocity's \
-              range over the stencil (0 turns it off)",
+        doc: "epsilon of the scale-selective velocity filter in the hybrid mode, \
+              u <- u - epsilon L(L u) / L_ii^2 after each correction, clipped to the velocity's \
+              range over the stencil (0 turns it off; the variable and fixed modes have their \
+              own: MRISPH_PARAM_HYPERVISCOSITY_VARIABLE, MRISPH_PARAM_HYPERVISCOSITY_FIXED)",
         get: |s| s.hyperviscosity,
         set: |s, v| s.hyperviscosity = v,
     },
@@ -882,6 +887,30 @@ pub static PARAMETERS: [Parameter; 36] = [
         get: |s| s.ppe_position_fraction_other,
         set: |s, v| s.ppe_position_fraction_other = v,
     },
+    Parameter {
+        name: "HYPERVISCOSITY_VARIABLE",
+        code: 36,
+        kind: closed(0.0, 0.5),
+        default: 0.03,
+        doc: "epsilon of the velocity filter (MRISPH_PARAM_HYPERVISCOSITY) in the variable mode: \
+              its pair-mean source amplifies particle-scale modes at resolution interfaces \
+              faster than 0.01 damps them (with 0.01 the still tank's velocity grew 0.9 % per \
+              step; 0.03 also keeps the full-resolution Taylor-Green interface error at the \
+              hybrid mode's); 0.01 is the study's comparison with the hybrid mode",
+        get: |s| s.hyperviscosity_variable,
+        set: |s, v| s.hyperviscosity_variable = v,
+    },
+    Parameter {
+        name: "HYPERVISCOSITY_FIXED",
+        code: 37,
+        kind: closed(0.0, 0.5),
+        default: 0.0,
+        doc: "epsilon of the velocity filter (MRISPH_PARAM_HYPERVISCOSITY) in the fixed mode, \
+              whose projection on h_large does not amplify on a periodic lattice (0: no filter); \
+              0.05 keeps the multi-resolution standing wave's period to the end of its run",
+        get: |s| s.hyperviscosity_fixed,
+        set: |s, v| s.hyperviscosity_fixed = v,
+    },
 ];
 
 impl Default for SolverSettings {
@@ -909,6 +938,8 @@ impl Default for SolverSettings {
                 global_speed: false,
             },
             hyperviscosity: 0.0,
+            hyperviscosity_variable: 0.0,
+            hyperviscosity_fixed: 0.0,
             operators: OperatorSettings::default(),
             max_cfl: 0.0,
             max_fallback_fraction: 0.0,
