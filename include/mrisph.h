@@ -411,7 +411,9 @@
 /**
  * Parameter: epsilon of the velocity filter (MRISPH_PARAM_HYPERVISCOSITY) in the fixed mode, whose
  * projection on h_large does not amplify on a periodic lattice (0: no filter); 0.05 keeps the
- * multi-resolution standing wave's period to the end of its run (default 0; accepted [0, 0.5]).
+ * multi-resolution standing wave's period to the end of its run and carries the multi-resolution
+ * dam break to T = 8, but raises the multi-resolution channel's steady error from 3.8e-4 to 4.5e-2
+ * (default 0; accepted [0, 0.5]).
  */
 #define MRISPH_PARAM_HYPERVISCOSITY_FIXED 37
 
