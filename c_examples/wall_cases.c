@@ -13,9 +13,12 @@
  *               the flagged particles) and against rho g (H - y), max |u| / sqrt(gH), surface
  *               height drift, misplaced flags, particles in a wall.
  *   wave        standing wave, tank L = 1 m wide, depth L/2, eta = 0.02 L cos(pi x / L) from
- *               rest, 4 linear periods; MR: fine band within L/8 of the surface. Periods from
- *               the elevation at the left wall against linear theory, amplitude of the third
- *               period over the first.
+ *               rest, 4 linear periods; MR: fine band within L/8 of the surface. From the
+ *               elevation at the left wall: the period of the first mode fitted by least
+ *               squares (with its harmonic and the free second mode, see fit_elevation) and
+ *               the intervals between down-crossings, against linear theory (a fit that
+ *               leaves a residual above 0.1 A is reported as no standing wave); amplitude of
+ *               the third interval over the first.
  *   dam         dam break, column a = 1 m wide and 2a high at the left wall of a tank 4a wide,
  *               to T = t sqrt(2g/a) = 8 (or the first refused step, or a suggested step below
  *               1e-3 of the first: blown up); MR: the column's lower quarter fine. Surge front
@@ -32,6 +35,7 @@
  *                 N a multiple of 80), else the set-up stops with the library's message
  *   --t-end T     end time in the case's unit (H^2/nu, sqrt(H/g), linear periods, T)
  *   --threads N   worker threads (default 2)
+ *   --wave-amplitude A  the standing wave's amplitude over L (default 0.02; at most 0.05)
  *   --out DIR     output directory (default output/wall_cases)
  *   --set C=V     set parameter code C (an MRISPH_PARAM_* value) to V in every run; repeatable
  *
@@ -68,7 +72,7 @@ static const Run RUNS[4] = {{"uniform", 1, MRISPH_MR_HYBRID},
 typedef struct {
     const char *out;
     size_t threads;
-    double t_end;
+    double t_end, wave_amplitude;
     int n;
     FILE *summary;
     int first_entry, failures;
@@ -394,14 +398,127 @@ static void tank(Options *o, const Run *r) {
     free_state(&st);
 }
 
+/* ---- the standing wave's elevation fit ---------------------------------------------------- */
+
+/* Linear-theory angular frequency of sloshing mode m in a tank of width l and depth h. */
+static double sloshing_frequency(int m, double l, double h) {
+    double k = m * PI / l;
+    return sqrt(G * k * tanh(k * h));
+}
+
+/* Least squares of eta = c0 + e^(-gamma t) (c1 cos wt + c2 sin wt) + c3 cos 2wt + c4 sin 2wt
+ * + c5 cos w2 t + c6 sin w2 t (w2 = ratio w: the free second mode, ratio the linear ratio of its
+ * frequency to the first mode's) over the finite samples; returns the sum of squared residuals
+ * (HUGE_VAL when the normal equations are not positive definite or the residual is not a
+ * number) and the coefficients in c. */
+static double wave_least_squares(const double *ts, const double *eta, size_t m, double w,
+                                 double gamma, double ratio, double c[7]) {
+    double a[7][7] = {{0}}, b[7] = {0}, ee = 0;
+    for (size_t i = 0; i < m; ++i) {
+        if (!isfinite(eta[i])) continue;
+        double t = ts[i], e = exp(-gamma * t), s1 = sin(w * t), c1 = cos(w * t);
+        double col[7] = {1, e * c1, e * s1, c1 * c1 - s1 * s1, 2 * s1 * c1, cos(ratio * w * t),
+                         sin(ratio * w * t)};
+        for (int r = 0; r < 7; ++r) {
+            b[r] += col[r] * eta[i];
+            for (int q = 0; q <= r; ++q) a[r][q] += col[r] * col[q];
+        }
+        ee += eta[i] * eta[i];
+    }
+    /* Cholesky of the normal matrix (lower triangle), then the two triangular solves. */
+    for (int j = 0; j < 7; ++j) {
+        for (int k = 0; k < j; ++k) a[j][j] -= a[j][k] * a[j][k];
+        if (!(a[j][j] > 0)) return HUGE_VAL;
+        a[j][j] = sqrt(a[j][j]);
+        for (int r = j + 1; r < 7; ++r) {
+            for (int k = 0; k < j; ++k) a[r][j] -= a[r][k] * a[j][k];
+            a[r][j] /= a[j][j];
+        }
+    }
+    double y[7];
+    for (int r = 0; r < 7; ++r) {
+        y[r] = b[r];
+        for (int k = 0; k < r; ++k) y[r] -= a[r][k] * y[k];
+        y[r] /= a[r][r];
+    }
+    for (int r = 6; r >= 0; --r) {
+        c[r] = y[r];
+        for (int k = r + 1; k < 7; ++k) c[r] -= a[k][r] * c[k];
+        c[r] /= a[r][r];
+    }
+    /* |eta - A c|^2 = |eta|^2 - c . (A^T eta); round-off can take it a little below 0. */
+    double cb = 0;
+    for (int r = 0; r < 7; ++r) cb += c[r] * b[r];
+    if (isnan(ee - cb)) return HUGE_VAL;
+    return ee - cb > 0 ? ee - cb : 0;
+}
+
+/* The decay rate in [0, 1] 1/s that minimises the residual at frequency w (golden section). */
+static double wave_best_gamma(const double *ts, const double *eta, size_t m, double w, double ratio,
+                              double *gamma) {
+    const double r = 0.5 * (sqrt(5.0) - 1);
+    double lo = 0, hi = 1, x1 = hi - r * (hi - lo), x2 = lo + r * (hi - lo), c[7];
+    double f1 = wave_least_squares(ts, eta, m, w, x1, ratio, c);
+    double f2 = wave_least_squares(ts, eta, m, w, x2, ratio, c);
+    for (int k = 0; k < 30; ++k) {
+        if (f1 <= f2) hi = x2, x2 = x1, f2 = f1, x1 = hi - r * (hi - lo), f1 = wave_least_squares(ts, eta, m, w, x1, ratio, c);
+        else lo = x1, x1 = x2, f1 = f2, x2 = lo + r * (hi - lo), f2 = wave_least_squares(ts, eta, m, w, x2, ratio, c);
+    }
+    *gamma = f1 <= f2 ? x1 : x2;
+    return f1 <= f2 ? f1 : f2;
+}
+
+/* Fits the elevation record (the model of wave_least_squares; mrisph::cases::wave::fit_elevation
+ * is the same fit) for the tank of width l and depth h: the first mode's frequency within 10 %
+ * of linear theory (a grid of 201, then golden section), the decay rate for each. Writes the
+ * period, the first mode's amplitude, the free second mode's and the harmonic's amplitudes,
+ * the residual's RMS and the decay rate into fit; returns 0, or 1 when the finite samples are
+ * fewer than 20, span less than a linear period or leave a gap longer than an eighth of it,
+ * when the best frequency lies at an end of the search range, or when no fit exists. */
+static int fit_elevation(const double *ts, const double *eta, size_t m, double l, double h,
+                         double fit[6]) {
+    double w_lin = sloshing_frequency(1, l, h), period = 2 * PI / w_lin;
+    double ratio = sloshing_frequency(2, l, h) / w_lin;
+    size_t valid = 0;
+    double first = NAN, last = NAN, gap = 0;
+    for (size_t i = 0; i < m; ++i)
+        if (isfinite(eta[i])) {
+            if (valid && ts[i] - last > gap) gap = ts[i] - last;
+            valid++, last = ts[i], first = isnan(first) ? ts[i] : first;
+        }
+    if (valid < 20 || !(last - first >= period) || gap > period / 8) return 1;
+    double lo = 0.9 * w_lin, hi = 1.1 * w_lin, step = (hi - lo) / 200, best = HUGE_VAL, w0 = w_lin, gamma;
+    for (int k = 0; k <= 200; ++k) {
+        double w = lo + k * step, f = wave_best_gamma(ts, eta, m, w, ratio, &gamma);
+        if (f < best) best = f, w0 = w;
+    }
+    if (!(best < HUGE_VAL)) return 1;
+    const double r = 0.5 * (sqrt(5.0) - 1);
+    double a = w0 - step > lo ? w0 - step : lo, b = w0 + step < hi ? w0 + step : hi;
+    double x1 = b - r * (b - a), x2 = a + r * (b - a);
+    double f1 = wave_best_gamma(ts, eta, m, x1, ratio, &gamma), f2 = wave_best_gamma(ts, eta, m, x2, ratio, &gamma);
+    for (int k = 0; k < 40; ++k) {
+        if (f1 <= f2) b = x2, x2 = x1, f2 = f1, x1 = b - r * (b - a), f1 = wave_best_gamma(ts, eta, m, x1, ratio, &gamma);
+        else a = x1, x1 = x2, f1 = f2, x2 = a + r * (b - a), f2 = wave_best_gamma(ts, eta, m, x2, ratio, &gamma);
+    }
+    double w = f1 <= f2 ? x1 : x2, c[7];
+    if (w - lo < step || hi - w < step) return 1;
+    wave_best_gamma(ts, eta, m, w, ratio, &gamma);
+    double sum = wave_least_squares(ts, eta, m, w, gamma, ratio, c);
+    if (!(sum < HUGE_VAL)) return 1;
+    fit[0] = 2 * PI / w, fit[1] = hypot(c[1], c[2]), fit[2] = hypot(c[5], c[6]), fit[3] = hypot(c[3], c[4]);
+    fit[4] = sqrt(sum / (double)valid), fit[5] = gamma;
+    return 0;
+}
+
 /* ---- standing wave --------------------------------------------------------------------- */
 
 static void wave(Options *o, const Run *r) {
-    const double l = 1.0, h = 0.5, a = 0.02, df = 1.0 / (o->n ? o->n : 80);
+    const double l = 1.0, h = 0.5, a = o->wave_amplitude * l, df = 1.0 / (o->n ? o->n : 80);
     double dc = r->uniform ? df : 2 * df, start = now();
     double omega = sqrt(G * (PI / l) * tanh(PI * h / l)), period = 2 * PI / omega;
     double t_end = (o->t_end > 0 ? o->t_end : 4.0) * period, dt = 0.05 * sqrt(df / G);
-    char stem[64], json[1024] = "\"message\": \"no figures\"";
+    char stem[64], json[2048] = "\"message\": \"no figures\"";
     snprintf(stem, sizeof stem, "wave_%s", r->name);
     /* The columns are stretched to the initial surface through the solver's positions. */
     MrisphSolver *s = water_in_tank(o, r, l, h - l / 8, h, dc, df, l, h + 0.3 * l, df);
@@ -455,14 +572,33 @@ static void wave(Options *o, const Run *r) {
                  (cross[c + 1] - cross[c]) / period);
         snprintf(amps + strlen(amps), sizeof amps - strlen(amps), "%s%.5f", c ? ", " : "", amp[c] / a);
     }
-    double ratio = nc >= 4 ? amp[2] / amp[0] : NAN;
+    double ratio = nc >= 4 ? amp[2] / amp[0] : NAN, fit[6] = {NAN, NAN, NAN, NAN, NAN, NAN};
+    int fitted = !fit_elevation(ts, eta, m, l, h, fit);
+    /* A record that is no standing wave (a run that went wrong) still gets a fit, with a
+     * residual of the order of A; above 0.1 A it is reported as no standing wave. */
+    int standing = fitted && fit[4] <= 0.1 * a;
+    char fitted_text[256];
+    if (fitted)
+        snprintf(fitted_text, sizeof fitted_text,
+                 "%s %.4f (amplitude / A %.3f, decay rate %.4f 1/s, free second mode %.1e m, "
+                 "harmonic %.1e m, residual %.1e m = %.3f A)",
+                 standing ? "fitted period / linear" : "no standing wave: fitted period / linear",
+                 fit[0] / period, fit[1] / a, fit[5], fit[2], fit[3], fit[4], fit[4] / a);
+    else
+        snprintf(fitted_text, sizeof fitted_text, "no fitted period (record too short or sparse, "
+                                                  "or no first mode within 10 %% of linear theory)");
     if (st.n) pictures(o, stem, &st, RHO * G * (h + a));
-    printf("  %-24s periods / linear [%s], amplitudes / A [%s], third / first %.3f\n", stem,
-           periods, amps, ratio);
+    printf("  %-24s %s; down-crossing intervals / linear [%s], amplitudes / A [%s], third / first %.3f\n",
+           stem, fitted_text, periods, amps, ratio);
     snprintf(json, sizeof json,
-             "\"linear_period\": %.6f, \"period_ratios\": [%s], \"amplitude_over_a\": [%s], "
+             "\"amplitude\": %.4f, \"linear_period\": %.6f, \"standing_wave\": %s, "
+             "\"fitted_period_ratio\": %.5f, \"fitted_amplitude_over_a\": %.4f, "
+             "\"decay_rate\": %.5f, \"second_mode_amplitude\": %.3e, \"harmonic_amplitude\": %.3e, "
+             "\"fit_residual_rms\": %.3e, \"period_ratios\": [%s], \"amplitude_over_a\": [%s], "
              "\"third_over_first\": %.4f",
-             period, periods, amps, isfinite(ratio) ? ratio : -1.0);
+             a, period, standing ? "true" : "false", fitted ? fit[0] / period : -1.0,
+             fitted ? fit[1] / a : -1.0, fitted ? fit[5] : -1.0, fitted ? fit[2] : -1.0,
+             fitted ? fit[3] : -1.0, fitted ? fit[4] : -1.0, periods, amps, isfinite(ratio) ? ratio : -1.0);
     entry(o, "wave", r, json, now() - start, failed);
     if (csv) fclose(csv);
     free(ts), free(eta);
@@ -479,17 +615,29 @@ static const double KO[9][2] = {{0, 1.0},       {0.381, 1.111}, {0.769, 1.252},
 static const double MM[5][2] = {{0.832, 1.217}, {1.219, 1.474}, {1.997, 2.292},
                                 {2.547, 2.995}, {3.345, 4.134}};
 
-/* The front of the fluid connected to the column along the floor (gaps > 2 d end it). */
+/* The front of the fluid connected to the column along the floor, as mrisph::cases::dam_break::front
+ * (the tests' and mrisph-bench's): the fluid particles with centres below 2 d, in order of x from
+ * the left wall; a gap between neighbouring centres wider than 2 max(d_i, d_j) ends it (what lies
+ * beyond is spray); the front is the last particle's centre plus d/2. */
+static int by_x(const void *a, const void *b) {
+    double xa = ((const double *)a)[0], xb = ((const double *)b)[0];
+    return (xa > xb) - (xa < xb);
+}
+
 static double front(const State *st) {
-    double x = 0;
-    for (int grown = 1; grown;) {
-        grown = 0;
-        for (size_t i = 0; i < st->n; ++i) {
-            double xi = st->pos[2 * i], d = st->d[i];
-            if (fluid(st, i) && st->pos[2 * i + 1] < 2 * d && xi - 0.5 * d <= x + 1.5 * d && xi + 0.5 * d > x)
-                x = xi + 0.5 * d, grown = 1;
-        }
+    double *floor = malloc(2 * st->n * sizeof(double)), x = NAN;
+    size_t m = 0;
+    if (!floor) return NAN;
+    for (size_t i = 0; i < st->n; ++i)
+        if (fluid(st, i) && st->pos[2 * i + 1] < 2 * st->d[i]) floor[2 * m] = st->pos[2 * i], floor[2 * m + 1] = st->d[i], m++;
+    qsort(floor, m, 2 * sizeof(double), by_x);
+    if (m) x = floor[0] + 0.5 * floor[1];
+    for (size_t k = 1; k < m; ++k) {
+        double gap = floor[2 * k] - floor[2 * k - 2], d = floor[2 * k + 1] > floor[2 * k - 1] ? floor[2 * k + 1] : floor[2 * k - 1];
+        if (gap > 2 * d) break;
+        x = floor[2 * k] + 0.5 * floor[2 * k + 1];
     }
+    free(floor);
     return x;
 }
 
@@ -603,7 +751,7 @@ static int selected(const char *list, const Run *r) {
 }
 
 int main(int argc, char **argv) {
-    Options o = {"output/wall_cases", 2, 0.0, 0, NULL, 1, 0, 0, {0}, {0}};
+    Options o = {"output/wall_cases", 2, 0.0, 0.02, 0, NULL, 1, 0, 0, {0}, {0}};
     const char *which = "all", *runs = "all";
     for (int i = 1; i < argc; ++i) {
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -612,6 +760,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--n") && v) o.n = atoi(v), ++i;
         else if (!strcmp(argv[i], "--t-end") && v) o.t_end = atof(v), ++i;
         else if (!strcmp(argv[i], "--threads") && v) o.threads = (size_t)atoi(v), ++i;
+        else if (!strcmp(argv[i], "--wave-amplitude") && v) o.wave_amplitude = atof(v), ++i;
         else if (!strcmp(argv[i], "--out") && v) o.out = v, ++i;
         else if (!strcmp(argv[i], "--set") && v && o.n_sets < 16 &&
                  sscanf(v, "%d=%lf", &o.set_codes[o.n_sets], &o.set_values[o.n_sets]) == 2)
@@ -623,6 +772,10 @@ int main(int argc, char **argv) {
     }
     if (o.n < 0 || (o.n && o.n % 8) || o.threads < 1) {
         fprintf(stderr, "wall_cases: --n must be a positive multiple of 8 and --threads >= 1\n");
+        return 2;
+    }
+    if (!(o.wave_amplitude > 0 && o.wave_amplitude <= 0.05)) {
+        fprintf(stderr, "wall_cases: --wave-amplitude must be in (0, 0.05] (a fraction of L)\n");
         return 2;
     }
     char path[512];

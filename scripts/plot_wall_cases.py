@@ -3,10 +3,12 @@ c_examples/wall_cases.c writes (bash scripts/wall-cases.sh), for docs/walls.md.
 
 Usage: python3 scripts/plot_wall_cases.py [OUTDIR [IMGDIR]]   (defaults output/wall_cases, docs/img)
 Needs matplotlib. Writes IMGDIR/poiseuille_profiles.png, wave_elevation.png, dam_front.png and
-dam_probe.png from the runs present, and, when Python's vtk module is there, dam_frames.png
-(six frames of the uniform dam break from its VTK series, the tank and the jet above it).
+dam_probe.png from the runs present, prints the MR dam fronts against the uniform one, and,
+when Python's vtk module is there, writes dam_frames.png (six frames of the uniform dam break
+from its VTK series, the tank and the jet above it).
 """
 import csv
+import json
 import os
 import sys
 
@@ -28,6 +30,15 @@ def rows(out, name):
         return None
     with open(path) as f:
         return [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+
+
+def summary_entries(out, case):
+    """The summary.json entries of a case by run name (empty without a summary)."""
+    path = os.path.join(out, "summary.json")
+    if not os.path.exists(path):
+        return {}
+    with open(path) as f:
+        return {e["run"]: e for e in json.load(f)["runs"] if e["case"] == case}
 
 
 def poiseuille(out, img):
@@ -56,19 +67,28 @@ def poiseuille(out, img):
 def wave(out, img):
     fig, ax = plt.subplots(figsize=(9, 4))
     linear = None
+    entries = summary_entries(out, "wave")
+    amplitude = 0.02
     for run in RUNS:
         data = rows(out, f"wave_{run}.csv")
         if not data:
             continue
-        ax.plot([r["t"] for r in data], [r["eta"] for r in data], STYLE[run], label=run, lw=1)
+        label = run
+        e = entries.get(run, {})
+        amplitude = e.get("amplitude", amplitude)
+        # A record that is no standing wave (a failed run) leaves a residual of order A: the
+        # driver's "standing_wave" (residual at most 0.1 A).
+        if e.get("standing_wave", e.get("fit_residual_rms", 1) <= 0.1 * amplitude):
+            label += f" (fitted period {e['fitted_period_ratio']:.4f} T_lin)"
+        ax.plot([r["t"] for r in data], [r["eta"] for r in data], STYLE[run], label=label, lw=1)
         linear = data
     if linear:
         ax.plot([r["t"] for r in linear], [r["eta_linear"] for r in linear], color="0.6", lw=3,
                 alpha=0.5, label="linear theory")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("elevation at the left wall (m)")
-    ax.set_ylim(-0.04, 0.04)  # a failing run leaves the frame
-    ax.set_title("Standing wave, A = 0.02 L, depth L/2")
+    ax.set_ylim(-2 * amplitude, 2 * amplitude)  # a failing run leaves the frame
+    ax.set_title(f"Standing wave, A = {amplitude:g} L, depth L/2")
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(os.path.join(img, "wave_elevation.png"), dpi=90)
@@ -101,6 +121,39 @@ def dam(out, img):
     ax2.legend(fontsize=8)
     fig2.tight_layout()
     fig2.savefig(os.path.join(img, "dam_probe.png"), dpi=90)
+
+
+def interpolate(series, t):
+    """Linear interpolation of [(T, Z)] at t (None outside the series)."""
+    for (t0, z0), (t1, z1) in zip(series, series[1:]):
+        if t0 <= t <= t1:
+            return z0 + (z1 - z0) * (t - t0) / (t1 - t0) if t1 > t0 else z0
+    return None
+
+
+def dam_fronts_against_uniform(out):
+    """Prints each MR run's front against the uniform run's (signed %, at T = 0.5, 1, ..., 3,
+    and the worst of every 0.01 in 0.5 <= T <= 3), the comparison docs/walls.md reports."""
+    uniform = rows(out, "dam_uniform.csv")
+    if not uniform:
+        return
+    u = [(r["T"], r["Z_over_a"]) for r in uniform]
+    for run in RUNS[1:]:
+        data = rows(out, f"dam_{run}.csv")
+        if not data:
+            continue
+        m = [(r["T"], r["Z_over_a"]) for r in data]
+
+        def diff(t):
+            zm, zu = interpolate(m, t), interpolate(u, t)
+            return None if zm is None or zu is None else 100 * (zm / zu - 1)
+
+        coarse = [diff(0.5 * k) for k in range(1, 7)]
+        fine = [d for d in (diff(0.5 + 0.01 * k) for k in range(251)) if d is not None]
+        shown = ", ".join("—" if d is None else f"{d:+.1f}" for d in coarse)
+        worst = max((abs(d) for d in fine), default=float("nan"))
+        print(f"dam {run}: front against uniform at T = 0.5 ... 3: {shown} %; "
+              f"worst every 0.01 T: {worst:.1f} %")
 
 
 def dam_frames(out, img):
@@ -159,6 +212,7 @@ def main():
     poiseuille(out, img)
     wave(out, img)
     dam(out, img)
+    dam_fronts_against_uniform(out)
     dam_frames(out, img)
     print(f"plots written to {img}")
 

@@ -337,8 +337,171 @@ pub mod wave {
 
     /// Linear-theory period 2 pi / omega, omega^2 = g k tanh(k h), k = pi / L.
     pub fn linear_period() -> f64 {
-        let k = PI / LENGTH;
-        2.0 * PI / (G * k * (k * DEPTH).tanh()).sqrt()
+        2.0 * PI / linear_frequency(1)
+    }
+
+    /// Linear-theory angular frequency of the tank's sloshing mode `mode` (k = mode pi / L).
+    pub fn linear_frequency(mode: u32) -> f64 {
+        let k = f64::from(mode) * PI / LENGTH;
+        (G * k * (k * DEPTH).tanh()).sqrt()
+    }
+
+    /// The first mode's oscillation fitted to an elevation record ([`fit_elevation`]).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct ElevationFit {
+        /// Period 2 pi / omega of the first mode (s).
+        pub period: f64,
+        /// The first mode's amplitude at t = 0 (m).
+        pub amplitude: f64,
+        /// Decay rate gamma of the first mode's amplitude (1/s).
+        pub decay_rate: f64,
+        /// Amplitude of the free second mode (m).
+        pub second_mode: f64,
+        /// Amplitude of the first mode's bound harmonic at 2 omega (m).
+        pub harmonic: f64,
+        /// Root mean square of the record's departure from the fit (m).
+        pub residual_rms: f64,
+    }
+
+    /// The columns of the model at time t for the first mode's frequency `omega` and decay
+    /// rate `gamma`: a constant, the damped first mode, its harmonic at 2 omega and the free
+    /// second mode at `ratio` omega.
+    fn model_columns(t: f64, omega: f64, gamma: f64, ratio: f64) -> [f64; 7] {
+        let (s1, c1) = (omega * t).sin_cos();
+        let (s2, c2) = (ratio * omega * t).sin_cos();
+        let envelope = (-gamma * t).exp();
+        [
+            1.0,
+            envelope * c1,
+            envelope * s1,
+            c1 * c1 - s1 * s1,
+            2.0 * s1 * c1,
+            c2,
+            s2,
+        ]
+    }
+
+    /// Linear least squares of the model's columns at (omega, gamma): the coefficients and
+    /// the sum of squared residuals (None when the normal equations are not positive definite
+    /// or the residual is not a number).
+    fn least_squares(
+        series: &[(f64, f64)],
+        omega: f64,
+        gamma: f64,
+        ratio: f64,
+    ) -> Option<([f64; 7], f64)> {
+        let mut normal = nalgebra::SMatrix::<f64, 7, 7>::zeros();
+        let mut rhs = nalgebra::SVector::<f64, 7>::zeros();
+        let mut sum_eta2 = 0.0;
+        for &(t, eta) in series {
+            let c = nalgebra::SVector::<f64, 7>::from(model_columns(t, omega, gamma, ratio));
+            normal += c * c.transpose();
+            rhs += c * eta;
+            sum_eta2 += eta * eta;
+        }
+        let coefficients = normal.cholesky()?.solve(&rhs);
+        // |eta - A c|^2 = |eta|^2 - c . (A^T eta) at the least-squares solution (round-off
+        // can take it a little below 0).
+        let residual = sum_eta2 - coefficients.dot(&rhs);
+        if residual.is_nan() {
+            return None;
+        }
+        Some((coefficients.into(), residual.max(0.0)))
+    }
+
+    /// Golden-section minimum of `f` on [lo, hi] after `iterations` steps: (x, f(x)).
+    fn golden_minimum(
+        mut f: impl FnMut(f64) -> f64,
+        lo: f64,
+        hi: f64,
+        iterations: usize,
+    ) -> (f64, f64) {
+        let r = 0.5 * (5f64.sqrt() - 1.0);
+        let (mut a, mut b) = (lo, hi);
+        let (mut x1, mut x2) = (b - r * (b - a), a + r * (b - a));
+        let (mut f1, mut f2) = (f(x1), f(x2));
+        for _ in 0..iterations {
+            if f1 <= f2 {
+                (b, x2, f2) = (x2, x1, f1);
+                x1 = b - r * (b - a);
+                f1 = f(x1);
+            } else {
+                (a, x1, f1) = (x1, x2, f2);
+                x2 = a + r * (b - a);
+                f2 = f(x2);
+            }
+        }
+        if f1 <= f2 {
+            (x1, f1)
+        } else {
+            (x2, f2)
+        }
+    }
+
+    /// Fits an elevation record (t, eta) at a side wall with
+    ///
+    /// ```text
+    /// eta = c0 + e^(-gamma t) (c1 cos omega t + c2 sin omega t) + c3 cos 2 omega t
+    ///       + c4 sin 2 omega t + c5 cos omega_2 t + c6 sin omega_2 t
+    /// ```
+    ///
+    /// with omega_2 = omega (omega_2 / omega_1 of linear theory): the first mode, slowly
+    /// damped, the harmonic it binds at second order (not damped in the model: letting it decay
+    /// changes the period by about 5e-6 of itself), and the free second mode that a start from
+    /// rest with a cosine surface excites at second order (docs/walls.md, "Standing wave").
+    /// omega is searched within 10 % of linear theory (a grid of 201, then golden section) and
+    /// gamma in [0, 1] 1/s (a growing record gets gamma = 0) by least squares. None when the
+    /// record's finite samples are fewer than 20, span less than one linear period or leave a
+    /// gap longer than an eighth of it, or when the best omega lies at an end of the search
+    /// range (no first mode within 10 % of linear theory). A record that is no standing wave
+    /// still gets a fit; its `residual_rms` is then of the order of the amplitude.
+    pub fn fit_elevation(series: &[(f64, f64)]) -> Option<ElevationFit> {
+        let valid: Vec<(f64, f64)> = series.iter().copied().filter(|s| s.1.is_finite()).collect();
+        let span = valid.last()?.0 - valid.first()?.0;
+        let gap = valid
+            .windows(2)
+            .map(|w| w[1].0 - w[0].0)
+            .fold(0.0, f64::max);
+        let period = linear_period();
+        if valid.len() < 20 || span < period || gap > period / 8.0 {
+            return None;
+        }
+        let ratio = linear_frequency(2) / linear_frequency(1);
+        // The best gamma for a given omega, and its sum of squared residuals.
+        let residual = |omega: f64, gamma: f64| {
+            least_squares(&valid, omega, gamma, ratio).map_or(f64::INFINITY, |(_, r)| r)
+        };
+        let best_gamma = |omega: f64| golden_minimum(|g| residual(omega, g), 0.0, 1.0, 30);
+        let omega_lin = linear_frequency(1);
+        let (lo, hi) = (0.9 * omega_lin, 1.1 * omega_lin);
+        let grid = 200;
+        let step = (hi - lo) / grid as f64;
+        let (start, best) = (0..=grid)
+            .map(|k| lo + k as f64 * step)
+            .map(|omega| (omega, best_gamma(omega).1))
+            .min_by(|a, b| a.1.total_cmp(&b.1))?;
+        if !best.is_finite() {
+            return None;
+        }
+        let (omega, _) = golden_minimum(
+            |w| best_gamma(w).1,
+            (start - step).max(lo),
+            (start + step).min(hi),
+            40,
+        );
+        if omega - lo < step || hi - omega < step {
+            return None;
+        }
+        let (gamma, sum) = best_gamma(omega);
+        let (c, _) = least_squares(&valid, omega, gamma, ratio)?;
+        Some(ElevationFit {
+            period: 2.0 * PI / omega,
+            amplitude: c[1].hypot(c[2]),
+            decay_rate: gamma,
+            second_mode: c[5].hypot(c[6]),
+            harmonic: c[3].hypot(c[4]),
+            residual_rms: (sum / valid.len() as f64).sqrt(),
+        })
     }
 
     /// The wave of amplitude `a` (m) with `n` coarse spacings over L: uniform, or a fine band
@@ -545,5 +708,65 @@ pub mod dam_break {
         } else {
             sum / n as f64
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fit recovers the first mode's period, amplitude and decay and the second mode's
+    /// amplitude from a synthetic record built with the model's own terms plus a
+    /// deterministic noise of 1e-4 m (the size of a particle record's scatter), where the
+    /// down-crossing intervals of the same record spread by more than 0.3 % around the period.
+    #[test]
+    fn the_elevation_fit_recovers_a_synthetic_wave() {
+        let omega = 2.0 * PI / (1.015 * wave::linear_period());
+        let omega_2 = omega * wave::linear_frequency(2) / wave::linear_frequency(1);
+        let mut state = 12345u64;
+        let mut noise = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2e-4 * 3f64.sqrt()
+        };
+        let series: Vec<(f64, f64)> = (0..2400)
+            .map(|k| {
+                let t = k as f64 * 2e-3;
+                let eta = -6e-3
+                    + 0.02 * (-0.03 * t).exp() * (omega * t).cos()
+                    + 4e-4 * (2.0 * omega * t + 0.3).cos()
+                    + 6.5e-4 * (omega_2 * t + 2.0).cos();
+                (t, eta + noise())
+            })
+            .collect();
+        let fit = wave::fit_elevation(&series).unwrap();
+        let period = 2.0 * PI / omega;
+        assert!((fit.period / period - 1.0).abs() < 2e-4, "{fit:?}");
+        assert!((fit.amplitude - 0.02).abs() < 2e-4, "{fit:?}");
+        assert!((fit.decay_rate - 0.03).abs() < 5e-3, "{fit:?}");
+        assert!((fit.second_mode - 6.5e-4).abs() < 5e-5, "{fit:?}");
+        assert!((fit.harmonic - 4e-4).abs() < 5e-5, "{fit:?}");
+        assert!((fit.residual_rms - 1e-4).abs() < 1e-5, "{fit:?}");
+        let (intervals, _) = wave::periods_and_amplitudes(&series);
+        let spread = intervals
+            .iter()
+            .map(|p| (p / period - 1.0).abs())
+            .fold(0.0, f64::max);
+        assert!(spread > 3e-3, "{intervals:?}");
+        // Less than a period, a record with a gap of more than an eighth of a period, or a
+        // wave 20 % slower than linear theory: no fit.
+        assert!(wave::fit_elevation(&series[..500]).is_none());
+        let gapped: Vec<(f64, f64)> = series
+            .iter()
+            .copied()
+            .filter(|s| !(1.0..1.2).contains(&s.0))
+            .collect();
+        assert!(wave::fit_elevation(&gapped).is_none());
+        let slow: Vec<(f64, f64)> = series
+            .iter()
+            .map(|&(t, _)| (t, 0.02 * (0.8 * omega * t).cos()))
+            .collect();
+        assert!(wave::fit_elevation(&slow).is_none());
     }
 }

@@ -2,7 +2,7 @@
 //! against the series solution, the still tank, the standing wave's period, and the checks of
 //! wall layouts.
 
-use mrisph::cases::{dam_break, poiseuille, tank, wave, Layout, G};
+use mrisph::cases::{dam_break, poiseuille, tank, wave, Case, Layout, G};
 use mrisph::{MrMode, ParticleKind, ParticleSet, PeriodicBox, Solver};
 
 /// Runs `solver` with steps of `dt` up to time `t` (the last step shortened to land on it).
@@ -81,20 +81,44 @@ fn still_tank_stays_hydrostatic() {
     }
 }
 
+/// The elevation at the left wall (t, eta) of a standing wave in the hybrid mode, from rest
+/// over `periods` linear periods with dt = `dt_scale` sqrt(d_fine / g); `after_step` sees the
+/// solver after each step.
+fn wave_record(
+    case: &Case,
+    dt_scale: f64,
+    periods: f64,
+    mut after_step: impl FnMut(&Solver),
+) -> Vec<(f64, f64)> {
+    let mut s = case.solver(MrMode::Hybrid, 2).unwrap();
+    let dt = dt_scale * (case.d_fine / G).sqrt();
+    let mut series = vec![(0.0, wave::elevation_at_wall(&s, case.d_fine))];
+    while s.time() < periods * wave::linear_period() {
+        s.step(dt).unwrap();
+        series.push((s.time(), wave::elevation_at_wall(&s, case.d_fine)));
+        after_step(&s);
+    }
+    series
+}
+
 /// A standing wave (A = 0.02 L, 40 spacings over L, uniform, hybrid) oscillates with the
-/// linear period within 2 % over its first period (measured 1.1 % at this size, 0.2 % at 80
-/// spacings: the rest is the finite amplitude and the resolution).
+/// linear period: the first mode's period fitted to the elevation at the wall over 1.8 periods
+/// (`wave::fit_elevation`, which separates it from the free second mode that the start from
+/// rest excites) within 2.5 % (measured 2.0 % at this size; the excess is first order in the
+/// spacing: 1.04 % at 80 spacings, where the benchmark's bound is 2 %), and the first interval
+/// between down-crossings within 2 % as before (measured 1.2 %: the free second mode shifts the
+/// crossings).
 #[test]
 fn standing_wave_keeps_the_linear_period() {
     let case = wave::case(40, Layout::Uniform, 0.02).unwrap();
-    let mut s = case.solver(MrMode::Hybrid, 2).unwrap();
-    let dt = 0.1 * (case.d_fine / G).sqrt();
     let period = wave::linear_period();
-    let mut series = vec![(0.0, wave::elevation_at_wall(&s, case.d_fine))];
-    while s.time() < 1.8 * period {
-        s.step(dt).unwrap();
-        series.push((s.time(), wave::elevation_at_wall(&s, case.d_fine)));
-    }
+    let series = wave_record(&case, 0.1, 1.8, |_| ());
+    let fit = wave::fit_elevation(&series).expect("a record of 1.8 periods");
+    let ratio = fit.period / period;
+    assert!(
+        (ratio - 1.0).abs() <= 2.5e-2,
+        "fitted period ratio {ratio}: {fit:?}"
+    );
     let (periods, amplitudes) = wave::periods_and_amplitudes(&series);
     assert!(!periods.is_empty(), "no full period in {series:?}");
     let ratio = periods[0] / period;
@@ -102,6 +126,34 @@ fn standing_wave_keeps_the_linear_period() {
     // Half peak-to-peak over the period against the initial 0.02 m: the first-order time
     // integration damps about exp(-pi omega dt) a period (0.92 at this dt).
     assert!(amplitudes[0] > 0.8 * 0.02, "amplitude {amplitudes:?}");
+    // The free second mode is second order in A: (pi A / L) A = 1.3e-3 m sets its scale
+    // (measured 6.5e-4 m at 80 spacings, 1.7e-4 m with A = 0.01 L).
+    assert!(fit.second_mode < 1.3e-3, "{fit:?}");
+}
+
+/// The MR standing wave (the benchmark's layout: L/40 below a fine band of L/80 within L/8 of
+/// the surface, hybrid mode, the driver's dt = 0.05 sqrt(d_fine / g)) over 1.8 periods: the
+/// first mode's fitted period within the benchmark's 2 % (measured 1.75 %; 1.71 % over the
+/// driver's 4 periods), with no interface particle flagged (the fine band's lowest rows lie
+/// more than 8 fine spacings below the surface).
+#[test]
+fn mr_standing_wave_keeps_the_linear_period() {
+    let case = wave::case(40, Layout::MultiResolution, 0.02).unwrap();
+    let period = wave::linear_period();
+    let mut deep_flags = 0;
+    let series = wave_record(&case, 0.05, 1.8, |s| {
+        let p = s.particles();
+        deep_flags += (0..p.len())
+            .filter(|&i| s.free_surface()[i] && p.y()[i] < wave::DEPTH - 8.0 * case.d_fine)
+            .count();
+    });
+    assert_eq!(deep_flags, 0);
+    let fit = wave::fit_elevation(&series).expect("a record of 1.8 periods");
+    let ratio = fit.period / period;
+    assert!(
+        (ratio - 1.0).abs() <= 2e-2,
+        "fitted period ratio {ratio}: {fit:?}"
+    );
 }
 
 /// The first steps of the dam break: the front leaves the column and advances along the floor

@@ -21,6 +21,10 @@ use crate::report::write_json;
 
 /// The surge front is compared with the uniform run's at T = 0.5, 1.0, ... up to the end.
 const SAMPLE_EVERY: f64 = 0.5;
+/// The dense comparison of the fronts: every DENSE_EVERY in T between the first and the last
+/// common sample (where a thin tip's last particles part from the front and join it again,
+/// the fronts can differ more between the samples than at them).
+const DENSE_EVERY: f64 = 0.01;
 
 /// The experiments are compared within 0.5 <= T <= 3 (the issue's window).
 const COMPARED: (f64, f64) = (0.5, 3.0);
@@ -187,12 +191,14 @@ fn worst_against(series: &[(f64, f64)], data: &[(f64, f64)]) -> Option<f64> {
 }
 
 /// An MR run against the uniform one: the wall-time ratio (when both reached the end) and the
-/// largest |front difference| (signed) at the samples both reached, with how many.
+/// largest |front difference| (signed) at the samples both reached, with how many, and every
+/// DENSE_EVERY between them.
 struct Against {
     label: String,
     ratio: Option<f64>,
     worst: Option<f64>,
     samples: usize,
+    worst_dense: Option<f64>,
 }
 
 fn against(run: &DamRun, uniform: &DamRun) -> Against {
@@ -200,12 +206,24 @@ fn against(run: &DamRun, uniform: &DamRun) -> Against {
     let worst = (0..samples)
         .map(|k| run.fronts[k] / uniform.fronts[k] - 1.0)
         .max_by(|a, b| a.abs().total_cmp(&b.abs()));
+    let last = samples as f64 * SAMPLE_EVERY;
+    let dense = ((last - SAMPLE_EVERY) / DENSE_EVERY).round().max(0.0) as usize;
+    let worst_dense = (0..=dense)
+        .map(|k| SAMPLE_EVERY + k as f64 * DENSE_EVERY)
+        .filter_map(|t| {
+            let m = dam_break::interpolate(&run.series, t)?;
+            let u = dam_break::interpolate(&uniform.series, t)?;
+            Some(m / u - 1.0)
+        })
+        .filter(|_| samples > 0)
+        .max_by(|a, b| a.abs().total_cmp(&b.abs()));
     let both_finished = run.stopped.is_none() && uniform.stopped.is_none();
     Against {
         label: run.label.clone(),
         ratio: both_finished.then(|| run.seconds / uniform.seconds),
         worst,
         samples,
+        worst_dense,
     }
 }
 
@@ -313,13 +331,15 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
             "no wall-time ratio (a run stopped early)".to_string(),
             |x| format!("wall time {x:.3}x the uniform fine run's"),
         );
-        let front = match c.worst {
-            Some(w) => format!(
-                "front {:+.1} % from it at worst (T = {SAMPLE_EVERY} to {})",
+        let front = match (c.worst, c.worst_dense) {
+            (Some(w), Some(wd)) => format!(
+                "front {:+.1} % from it at worst (every {SAMPLE_EVERY} in T = {SAMPLE_EVERY} to \
+                 {}), {:+.1} % every {DENSE_EVERY}",
                 100.0 * w,
-                c.samples as f64 * SAMPLE_EVERY
+                c.samples as f64 * SAMPLE_EVERY,
+                100.0 * wd,
             ),
-            None => "no front sample to compare".to_string(),
+            _ => "no front sample to compare".to_string(),
         };
         println!("{}: {ratio}; {front}", c.label);
     }
@@ -402,6 +422,8 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
                 "wall_time_ratio": c.ratio,
                 "worst_front_difference": c.worst,
                 "front_samples": c.samples,
+                "worst_front_difference_dense": c.worst_dense,
+                "dense_every_T": DENSE_EVERY,
             })).collect::<Vec<_>>(),
         });
         write_json(path, &report)?;

@@ -168,9 +168,10 @@ pub const MRISPH_PARAM_PPE_POSITION_FRACTION_OTHER: c_int = 35;
 pub const MRISPH_PARAM_HYPERVISCOSITY_VARIABLE: c_int = 36;
 
 /// Parameter: epsilon of the velocity filter (MRISPH_PARAM_HYPERVISCOSITY) in the fixed mode, whose
-/// projection on h_large does not amplify on a periodic lattice (0: no filter); 0.05 keeps the
-/// multi-resolution standing wave's period to the end of its run and carries the multi-resolution
-/// dam break to T = 8, but raises the multi-resolution channel's steady error from 3.8e-4 to 4.5e-2
+/// projection on h_large does not amplify on a periodic lattice (0: no filter); 0.005 carries the
+/// multi-resolution dam break to T = 8 and keeps the multi-resolution channel's steady error at
+/// 5.4e-3 (3.8e-4 without), the value to set for free-surface flows in this mode; 0.05 also keeps
+/// the multi-resolution standing wave oscillating, but raises the channel's error to 4.5e-2
 /// (default 0; accepted [0, 0.5]).
 pub const MRISPH_PARAM_HYPERVISCOSITY_FIXED: c_int = 37;
 
