@@ -473,7 +473,8 @@ static double wave_best_gamma(const double *ts, const double *eta, size_t m, dou
  * of linear theory (a grid of 201, then golden section), the decay rate for each. Writes the
  * period, the first mode's amplitude, the free second mode's and the harmonic's amplitudes,
  * the residual's RMS and the decay rate into fit; returns 0, or 1 when the finite samples are
- * fewer than 20, span less than a linear period or leave a gap longer than an eighth of it,
+ * fewer than 20, span less than 1.5 linear periods (in one period the first and the second
+ * mode cannot be told apart: their beat lasts 2.1) or leave a gap longer than an eighth of one,
  * when the best frequency lies at an end of the search range, or when no fit exists. */
 static int fit_elevation(const double *ts, const double *eta, size_t m, double l, double h,
                          double fit[6]) {
@@ -486,7 +487,7 @@ static int fit_elevation(const double *ts, const double *eta, size_t m, double l
             if (valid && ts[i] - last > gap) gap = ts[i] - last;
             valid++, last = ts[i], first = isnan(first) ? ts[i] : first;
         }
-    if (valid < 20 || !(last - first >= period) || gap > period / 8) return 1;
+    if (valid < 20 || !(last - first >= 1.5 * period) || gap > period / 8) return 1;
     double lo = 0.9 * w_lin, hi = 1.1 * w_lin, step = (hi - lo) / 200, best = HUGE_VAL, w0 = w_lin, gamma;
     for (int k = 0; k <= 200; ++k) {
         double w = lo + k * step, f = wave_best_gamma(ts, eta, m, w, ratio, &gamma);

@@ -411,10 +411,10 @@
 /**
  * Parameter: epsilon of the velocity filter (MRISPH_PARAM_HYPERVISCOSITY) in the fixed mode, whose
  * projection on h_large does not amplify on a periodic lattice (0: no filter); 0.005 carries the
- * multi-resolution dam break to T = 8 and keeps the multi-resolution channel's steady error at
- * 5.4e-3 (3.8e-4 without), the value to set for free-surface flows in this mode; 0.05 also keeps
- * the multi-resolution standing wave oscillating, but raises the channel's error to 4.5e-2
- * (default 0; accepted [0, 0.5]).
+ * multi-resolution dam break to T = 8 (front 5.6 % from the uniform run's) with the
+ * multi-resolution channel's steady error at 5.4e-3 (3.8e-4 without), but the standing wave still
+ * loses its period; 0.05 keeps it oscillating (period 2.3 % long) but raises the channel's error
+ * to 4.5e-2 (default 0; accepted [0, 0.5]).
  */
 #define MRISPH_PARAM_HYPERVISCOSITY_FIXED 37
 

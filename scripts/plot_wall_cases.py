@@ -78,7 +78,7 @@ def wave(out, img):
         amplitude = e.get("amplitude", amplitude)
         # A record that is no standing wave (a failed run) leaves a residual of order A: the
         # driver's "standing_wave" (residual at most 0.1 A).
-        if e.get("standing_wave", e.get("fit_residual_rms", 1) <= 0.1 * amplitude):
+        if e.get("standing_wave") and e.get("fitted_period_ratio", -1) > 0:
             label += f" (fitted period {e['fitted_period_ratio']:.4f} T_lin)"
         ax.plot([r["t"] for r in data], [r["eta"] for r in data], STYLE[run], label=label, lw=1)
         linear = data

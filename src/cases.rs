@@ -445,15 +445,16 @@ pub mod wave {
     ///       + c4 sin 2 omega t + c5 cos omega_2 t + c6 sin omega_2 t
     /// ```
     ///
-    /// with omega_2 = omega (omega_2 / omega_1 of linear theory): the first mode, slowly
-    /// damped, the harmonic it binds at second order (not damped in the model: letting it decay
-    /// changes the period by about 5e-6 of itself), and the free second mode that a start from
-    /// rest with a cosine surface excites at second order (docs/walls.md, "Standing wave").
-    /// omega is searched within 10 % of linear theory (a grid of 201, then golden section) and
-    /// gamma in [0, 1] 1/s (a growing record gets gamma = 0) by least squares. None when the
-    /// record's finite samples are fewer than 20, span less than one linear period or leave a
-    /// gap longer than an eighth of it, or when the best omega lies at an end of the search
-    /// range (no first mode within 10 % of linear theory). A record that is no standing wave
+    /// with omega_2 = r omega, r = omega_2 / omega_1 of linear theory (1.474 here): the first
+    /// mode, slowly damped, the harmonic it binds at second order (not damped in the model:
+    /// letting it decay changes the period by about 5e-6 of itself), and the free second mode
+    /// that a start from rest with a cosine surface excites at second order (docs/walls.md,
+    /// "Standing wave"). omega is searched within 10 % of linear theory (a grid of 201, then
+    /// golden section) and gamma in [0, 1] 1/s (a growing record gets gamma = 0) by least
+    /// squares. None when the record's finite samples are fewer than 20, span less than 1.5
+    /// linear periods (in one period the first and the second mode cannot be told apart: their
+    /// beat lasts 2.1) or leave a gap longer than an eighth of one, or when the best omega lies
+    /// at an end of the search range (no first mode within 10 % of linear theory). A record that is no standing wave
     /// still gets a fit; its `residual_rms` is then of the order of the amplitude.
     pub fn fit_elevation(series: &[(f64, f64)]) -> Option<ElevationFit> {
         let valid: Vec<(f64, f64)> = series.iter().copied().filter(|s| s.1.is_finite()).collect();
@@ -463,7 +464,7 @@ pub mod wave {
             .map(|w| w[1].0 - w[0].0)
             .fold(0.0, f64::max);
         let period = linear_period();
-        if valid.len() < 20 || span < period || gap > period / 8.0 {
+        if valid.len() < 20 || span.is_nan() || span < 1.5 * period || gap > period / 8.0 {
             return None;
         }
         let ratio = linear_frequency(2) / linear_frequency(1);
@@ -754,9 +755,10 @@ mod tests {
             .map(|p| (p / period - 1.0).abs())
             .fold(0.0, f64::max);
         assert!(spread > 3e-3, "{intervals:?}");
-        // Less than a period, a record with a gap of more than an eighth of a period, or a
+        // Less than 1.5 periods, a record with a gap of more than an eighth of a period, or a
         // wave 20 % slower than linear theory: no fit.
-        assert!(wave::fit_elevation(&series[..500]).is_none());
+        assert!(wave::fit_elevation(&series[..850]).is_none());
+        assert!(wave::fit_elevation(&series[..950]).is_some());
         let gapped: Vec<(f64, f64)> = series
             .iter()
             .copied()

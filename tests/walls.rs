@@ -119,6 +119,8 @@ fn standing_wave_keeps_the_linear_period() {
         (ratio - 1.0).abs() <= 2.5e-2,
         "fitted period ratio {ratio}: {fit:?}"
     );
+    // A standing wave by the driver's test: the fit's residual at most 0.1 A (measured 0.0014 A).
+    assert!(fit.residual_rms <= 0.1 * 0.02, "{fit:?}");
     let (periods, amplitudes) = wave::periods_and_amplitudes(&series);
     assert!(!periods.is_empty(), "no full period in {series:?}");
     let ratio = periods[0] / period;
@@ -154,6 +156,8 @@ fn mr_standing_wave_keeps_the_linear_period() {
         (ratio - 1.0).abs() <= 2e-2,
         "fitted period ratio {ratio}: {fit:?}"
     );
+    // A standing wave by the driver's test: the fit's residual at most 0.1 A (measured 0.0022 A).
+    assert!(fit.residual_rms <= 0.1 * 0.02, "{fit:?}");
 }
 
 /// The first steps of the dam break: the front leaves the column and advances along the floor
