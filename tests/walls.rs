@@ -101,6 +101,22 @@ fn wave_record(
     series
 }
 
+/// The fit of an elevation record of an A = 0.02 L wave: a standing wave by the driver's test
+/// (residual at most 0.1 A) whose fitted period is within `bound` of linear theory.
+fn fitted_standing_wave(series: &[(f64, f64)], bound: f64) -> wave::ElevationFit {
+    let fit = wave::fit_elevation(series).expect("a record of at least 1.5 periods");
+    let ratio = fit.period / wave::linear_period();
+    assert!(
+        (ratio - 1.0).abs() <= bound,
+        "fitted period ratio {ratio}: {fit:?}"
+    );
+    assert!(
+        fit.residual_rms <= 0.1 * 0.02,
+        "not a standing wave: {fit:?}"
+    );
+    fit
+}
+
 /// A standing wave (A = 0.02 L, 40 spacings over L, uniform, hybrid) oscillates with the
 /// linear period: the first mode's period fitted to the elevation at the wall over 1.8 periods
 /// (`wave::fit_elevation`, which separates it from the free second mode that the start from
@@ -113,14 +129,8 @@ fn standing_wave_keeps_the_linear_period() {
     let case = wave::case(40, Layout::Uniform, 0.02).unwrap();
     let period = wave::linear_period();
     let series = wave_record(&case, 0.1, 1.8, |_| ());
-    let fit = wave::fit_elevation(&series).expect("a record of 1.8 periods");
-    let ratio = fit.period / period;
-    assert!(
-        (ratio - 1.0).abs() <= 2.5e-2,
-        "fitted period ratio {ratio}: {fit:?}"
-    );
-    // A standing wave by the driver's test: the fit's residual at most 0.1 A (measured 0.0014 A).
-    assert!(fit.residual_rms <= 0.1 * 0.02, "{fit:?}");
+    // Fitted residual measured 0.0014 A.
+    let fit = fitted_standing_wave(&series, 2.5e-2);
     let (periods, amplitudes) = wave::periods_and_amplitudes(&series);
     assert!(!periods.is_empty(), "no full period in {series:?}");
     let ratio = periods[0] / period;
@@ -141,7 +151,6 @@ fn standing_wave_keeps_the_linear_period() {
 #[test]
 fn mr_standing_wave_keeps_the_linear_period() {
     let case = wave::case(40, Layout::MultiResolution, 0.02).unwrap();
-    let period = wave::linear_period();
     let mut deep_flags = 0;
     let series = wave_record(&case, 0.05, 1.8, |s| {
         let p = s.particles();
@@ -150,14 +159,8 @@ fn mr_standing_wave_keeps_the_linear_period() {
             .count();
     });
     assert_eq!(deep_flags, 0);
-    let fit = wave::fit_elevation(&series).expect("a record of 1.8 periods");
-    let ratio = fit.period / period;
-    assert!(
-        (ratio - 1.0).abs() <= 2e-2,
-        "fitted period ratio {ratio}: {fit:?}"
-    );
-    // A standing wave by the driver's test: the fit's residual at most 0.1 A (measured 0.0022 A).
-    assert!(fit.residual_rms <= 0.1 * 0.02, "{fit:?}");
+    // Fitted residual measured 0.0022 A.
+    fitted_standing_wave(&series, 2e-2);
 }
 
 /// The first steps of the dam break: the front leaves the column and advances along the floor

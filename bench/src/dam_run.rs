@@ -206,17 +206,20 @@ fn against(run: &DamRun, uniform: &DamRun) -> Against {
     let worst = (0..samples)
         .map(|k| run.fronts[k] / uniform.fronts[k] - 1.0)
         .max_by(|a, b| a.abs().total_cmp(&b.abs()));
-    let last = samples as f64 * SAMPLE_EVERY;
-    let dense = ((last - SAMPLE_EVERY) / DENSE_EVERY).round().max(0.0) as usize;
-    let worst_dense = (0..=dense)
-        .map(|k| SAMPLE_EVERY + k as f64 * DENSE_EVERY)
-        .filter_map(|t| {
-            let m = dam_break::interpolate(&run.series, t)?;
-            let u = dam_break::interpolate(&uniform.series, t)?;
-            Some(m / u - 1.0)
-        })
-        .filter(|_| samples > 0)
-        .max_by(|a, b| a.abs().total_cmp(&b.abs()));
+    // Every DENSE_EVERY from the first common sample to the last (none without one).
+    let worst_dense = if samples == 0 {
+        None
+    } else {
+        let steps = ((samples - 1) as f64 * SAMPLE_EVERY / DENSE_EVERY).round() as usize;
+        (0..=steps)
+            .map(|k| SAMPLE_EVERY + k as f64 * DENSE_EVERY)
+            .filter_map(|t| {
+                let m = dam_break::interpolate(&run.series, t)?;
+                let u = dam_break::interpolate(&uniform.series, t)?;
+                Some(m / u - 1.0)
+            })
+            .max_by(|a, b| a.abs().total_cmp(&b.abs()))
+    };
     let both_finished = run.stopped.is_none() && uniform.stopped.is_none();
     Against {
         label: run.label.clone(),
