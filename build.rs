@@ -9,11 +9,19 @@ fn main() {
     println!("cargo::rerun-if-changed=cbindgen.toml");
     println!("cargo::rerun-if-env-changed=MRISPH_UPDATE_HEADER");
 
-    // A soname on the shared library, so that programs linked against libmrisph.so record
-    // libmrisph.so.<major> and keep working across compatible updates.
+    // The soname names the ABI version: for 0.x releases the minor version is the ABI version
+    // (libmrisph.so.0.MINOR), from 1.0 on the major version (libmrisph.so.MAJOR). Programs
+    // linked against libmrisph.so record it, so a library with another ABI is never loaded in
+    // its place. src/ffi/mod.rs's MRISPH_ABI_VERSION follows the same rule (a unit test checks).
     if std::env::var("CARGO_CFG_TARGET_OS").as_deref() == Ok("linux") {
         let major = std::env::var("CARGO_PKG_VERSION_MAJOR").expect("CARGO_PKG_VERSION_MAJOR");
-        println!("cargo::rustc-cdylib-link-arg=-Wl,-soname,libmrisph.so.{major}");
+        let minor = std::env::var("CARGO_PKG_VERSION_MINOR").expect("CARGO_PKG_VERSION_MINOR");
+        let soname = if major == "0" {
+            format!("libmrisph.so.0.{minor}")
+        } else {
+            format!("libmrisph.so.{major}")
+        };
+        println!("cargo::rustc-cdylib-link-arg=-Wl,-soname,{soname}");
     }
 
     let crate_dir = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("CARGO_MANIFEST_DIR"));

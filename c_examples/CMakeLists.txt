@@ -12,7 +12,7 @@
 cmake_minimum_required(VERSION 3.16)
 project(mrisph_examples C)
 # scripts/test-all.sh sets it: there a missing optional part is an error, not a skipped test.
-option(MRISPH_REQUIRE_ALL "fail when the C++ or Fortran compiler or Python's VTK is missing" OFF)
+option(MRISPH_REQUIRE_ALL "fail when the C++ or Fortran compiler, Python's VTK or valgrind is missing" OFF)
 function(mrisph_optional_missing what)
   if(MRISPH_REQUIRE_ALL)
     message(FATAL_ERROR "mrisph: ${what} (MRISPH_REQUIRE_ALL is ON)")
@@ -52,12 +52,23 @@ set(MRISPH_TARGET_DIR "${MRISPH_ROOT}/target" CACHE PATH "cargo target directory
 set(MRISPH_LIBRARY "${MRISPH_TARGET_DIR}/release/${CMAKE_SHARED_LIBRARY_PREFIX}mrisph${CMAKE_SHARED_LIBRARY_SUFFIX}")
 find_program(CARGO cargo REQUIRED)
 
-# The library carries the soname libmrisph.so.0; the link beside it lets the drivers find it.
+# The library's soname names its ABI version (README, "Versions and ABI"): for 0.x
+# libmrisph.so.0.MINOR, from 1.0 on libmrisph.so.MAJOR. The link beside the library lets the
+# drivers find it.
+file(STRINGS "${MRISPH_ROOT}/Cargo.toml" mrisph_version_line REGEX "^version = " LIMIT_COUNT 1)
+string(REGEX REPLACE "^version = \"([0-9]+)\\.([0-9]+)\\..*" "\\1;\\2" mrisph_version_parts "${mrisph_version_line}")
+list(GET mrisph_version_parts 0 MRISPH_VERSION_MAJOR)
+list(GET mrisph_version_parts 1 MRISPH_VERSION_MINOR)
+if(MRISPH_VERSION_MAJOR EQUAL 0)
+  set(MRISPH_SONAME "${CMAKE_SHARED_LIBRARY_PREFIX}mrisph${CMAKE_SHARED_LIBRARY_SUFFIX}.0.${MRISPH_VERSION_MINOR}")
+else()
+  set(MRISPH_SONAME "${CMAKE_SHARED_LIBRARY_PREFIX}mrisph${CMAKE_SHARED_LIBRARY_SUFFIX}.${MRISPH_VERSION_MAJOR}")
+endif()
 add_custom_target(mrisph_cargo ALL
   COMMAND "${CARGO}" build --release --locked --lib --manifest-path "${MRISPH_ROOT}/Cargo.toml"
           --target-dir "${MRISPH_TARGET_DIR}"
   COMMAND "${CMAKE_COMMAND}" -E create_symlink "${CMAKE_SHARED_LIBRARY_PREFIX}mrisph${CMAKE_SHARED_LIBRARY_SUFFIX}"
-          "${MRISPH_TARGET_DIR}/release/${CMAKE_SHARED_LIBRARY_PREFIX}mrisph${CMAKE_SHARED_LIBRARY_SUFFIX}.0"
+          "${MRISPH_TARGET_DIR}/release/${MRISPH_SONAME}"
   BYPRODUCTS "${MRISPH_LIBRARY}"
   WORKING_DIRECTORY "${MRISPH_ROOT}"
   COMMENT "Building libmrisph with cargo (release)"
@@ -66,7 +77,7 @@ add_custom_target(mrisph_cargo ALL
 add_library(mrisph SHARED IMPORTED GLOBAL)
 set_target_properties(mrisph PROPERTIES
   IMPORTED_LOCATION "${MRISPH_LIBRARY}"
-  IMPORTED_SONAME "${CMAKE_SHARED_LIBRARY_PREFIX}mrisph${CMAKE_SHARED_LIBRARY_SUFFIX}.0"
+  IMPORTED_SONAME "${MRISPH_SONAME}"
   INTERFACE_INCLUDE_DIRECTORIES "${MRISPH_ROOT}/include")
 add_dependencies(mrisph mrisph_cargo)
 
@@ -178,21 +189,42 @@ add_test(NAME taylor_green_images
 set_tests_properties(taylor_green_images PROPERTIES FIXTURES_REQUIRED taylor_green_output)
 endif()
 
-# The hostile-input suite: random call sequences with hostile arguments against every function.
+# The hostile-input suite: random call sequences with hostile arguments against every function
+# of mrisph.h. Its table of functions and of each one's documented statuses is generated from
+# the header at build time (hostile_table.py), which also checks that the library exports
+# exactly the header's functions; a function without a call case in hostile.c fails the build.
 # Plain, under AddressSanitizer + UndefinedBehaviorSanitizer (leak detection on), and under
 # valgrind (definite leaks and memory errors fail the test).
-mrisph_c_driver(hostile)
-add_test(NAME hostile COMMAND hostile 100000 1 "${CMAKE_CURRENT_BINARY_DIR}")
-add_executable(hostile_asan hostile.c)
-target_link_libraries(hostile_asan PRIVATE mrisph m)
-target_compile_options(hostile_asan PRIVATE ${STRICT_C_FLAGS} -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
-target_link_options(hostile_asan PRIVATE -fsanitize=address,undefined)
-add_test(NAME hostile_asan COMMAND hostile_asan 30000 2 "${CMAKE_CURRENT_BINARY_DIR}")
-set_tests_properties(hostile_asan PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1")
-find_program(VALGRIND valgrind)
-if(VALGRIND)
-  add_test(NAME hostile_valgrind
-    COMMAND "${VALGRIND}" --error-exitcode=1 --max-threads=4000 --leak-check=full --errors-for-leak-kinds=definite
-            --show-leak-kinds=definite -q "$<TARGET_FILE:hostile>" 5000 3 "${CMAKE_CURRENT_BINARY_DIR}")
-  set_tests_properties(hostile_valgrind PROPERTIES TIMEOUT 600)
+if(Python3_Interpreter_FOUND)
+  set(MRISPH_HOSTILE_TABLE "${CMAKE_CURRENT_BINARY_DIR}/hostile_table.h")
+  add_custom_command(OUTPUT "${MRISPH_HOSTILE_TABLE}"
+    COMMAND "${Python3_EXECUTABLE}" "${CMAKE_CURRENT_SOURCE_DIR}/hostile_table.py"
+            "${MRISPH_ROOT}/include/mrisph.h" "${MRISPH_HOSTILE_TABLE}"
+            --library "${MRISPH_LIBRARY}" --nm "${CMAKE_NM}"
+    DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/hostile_table.py" "${MRISPH_ROOT}/include/mrisph.h" "${MRISPH_LIBRARY}" mrisph_cargo
+    COMMENT "Generating the hostile suite's table of functions and statuses from mrisph.h")
+  add_custom_target(hostile_table DEPENDS "${MRISPH_HOSTILE_TABLE}")
+  mrisph_c_driver(hostile)
+  target_include_directories(hostile PRIVATE "${CMAKE_CURRENT_BINARY_DIR}")
+  add_dependencies(hostile hostile_table)
+  add_test(NAME hostile COMMAND hostile 100000 1 "${CMAKE_CURRENT_BINARY_DIR}")
+  add_executable(hostile_asan hostile.c)
+  target_include_directories(hostile_asan PRIVATE "${CMAKE_CURRENT_BINARY_DIR}")
+  add_dependencies(hostile_asan hostile_table)
+  target_link_libraries(hostile_asan PRIVATE mrisph m)
+  target_compile_options(hostile_asan PRIVATE ${STRICT_C_FLAGS} -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(hostile_asan PRIVATE -fsanitize=address,undefined)
+  add_test(NAME hostile_asan COMMAND hostile_asan 30000 2 "${CMAKE_CURRENT_BINARY_DIR}")
+  set_tests_properties(hostile_asan PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1")
+  find_program(VALGRIND valgrind)
+  if(VALGRIND)
+    add_test(NAME hostile_valgrind
+      COMMAND "${VALGRIND}" --error-exitcode=1 --max-threads=4000 --leak-check=full --errors-for-leak-kinds=definite
+              --show-leak-kinds=definite -q "$<TARGET_FILE:hostile>" 5000 3 "${CMAKE_CURRENT_BINARY_DIR}")
+    set_tests_properties(hostile_valgrind PROPERTIES TIMEOUT 600)
+  else()
+    mrisph_optional_missing("no valgrind: the hostile suite's valgrind run is skipped")
+  endif()
+else()
+  mrisph_optional_missing("no Python 3: the hostile suite (its table is generated from mrisph.h) is skipped")
 endif()

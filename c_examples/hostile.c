@@ -4,9 +4,17 @@
  * wrong-kind handles; zero, short, long and huge lengths; NaN, infinite, negative, denormal and
  * huge numbers; unknown mode, order, field, parameter and colour codes; bad and odd paths;
  * particle sets that are empty, single, coincident, outside the periodic box or too small for
- * it. Every call must return a documented status and never MRISPH_ERROR_INTERNAL; the program
- * must not crash, hang or leak (ctest runs it plain, under -fsanitize=address,undefined and under
- * valgrind).
+ * it. Every call must return MRISPH_OK or a status that its own "Errors:" paragraph in mrisph.h
+ * lists, never MRISPH_ERROR_INTERNAL; the program must not crash, hang or leak (ctest runs it
+ * plain, under -fsanitize=address,undefined and under valgrind).
+ *
+ * The list of functions and of each one's documented statuses is not written here: CMake
+ * generates hostile_table.h from mrisph.h at build time (hostile_table.py), with one enumerator
+ * CALL_<function> per function of the header. one_call() switches over that enum with one case
+ * per function and no default, so with -Wall -Werror a function added to the header without a
+ * case here fails the build; a function never called in a run of 1,000 calls or more fails it.
+ * To cover a new function, add `case CALL_<name>: status = <name>(<hostile arguments>); break;`
+ * (leave `status` alone for a function that returns no status).
  *
  * Buffers are always at least as long as any length the library may accept for them, so every
  * out-of-range access would be the library's fault; lengths that do not match are rejected
@@ -23,11 +31,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "hostile_table.h"
 #include "mrisph.h"
 
 #define BUF 4096 /* doubles per buffer: more than any accepted length below */
-#define LAST_STATUS MRISPH_ERROR_UNSUPPORTED
-#define FUNCTIONS 41
 
 static uint64_t rng_state;
 static uint64_t next(void) {
@@ -146,24 +153,45 @@ static void log_sink(int level, const char *message, void *user) {
     if (!message) abort();
 }
 
-static long histogram[LAST_STATUS + 1];
-static long calls_per_function[FUNCTIONS];
+static long histogram[HOSTILE_LAST_STATUS + 1];
+static long calls_per_function[HOSTILE_FUNCTIONS];
 
-static void count(int status, int function) {
-    if (status < 0 || status > LAST_STATUS) {
-        fprintf(stderr, "function %d returned an undocumented status %d\n", function, status);
+/* Fails the suite unless `status` is MRISPH_OK or one that the function's header entry lists
+ * (MRISPH_ERROR_INTERNAL never is); a failure must leave a message. */
+static void count(int status, enum hostile_function f) {
+    const char *name = hostile_function_name[f];
+    if (status == MRISPH_ERROR_INTERNAL) {
+        fprintf(stderr, "%s: internal error: %s\n", name, mrisph_last_error_message());
         exit(1);
     }
-    if (status == MRISPH_ERROR_INTERNAL) {
-        fprintf(stderr, "function %d: internal error: %s\n", function, mrisph_last_error_message());
+    if (status < 0 || status > HOSTILE_LAST_STATUS || !((hostile_documented[f] >> status) & 1)) {
+        fprintf(stderr, "%s returned %s (%d), which its header entry does not list: %s\n", name,
+                mrisph_status_name(status), status, mrisph_last_error_message());
         exit(1);
     }
     if (strlen(mrisph_last_error_message()) == 0) exit(1);
     histogram[status]++;
 }
 
-static void one_call(void) {
-    int f = (int)pick(FUNCTIONS);
+/* Small bounds and spacings for the lattice makers: hostile, but never more than a few thousand
+ * particles when accepted. */
+static double pool_bound(void) {
+    static const double v[] = {0.0, 0.5, 1.0, -1.0, 0.3};
+    size_t k = pick(sizeof v / sizeof v[0] + 2);
+    mix(600 + k);
+    if (k == sizeof v / sizeof v[0]) return NAN;
+    if (k == sizeof v / sizeof v[0] + 1) return INFINITY;
+    return v[k];
+}
+static double pool_spacing(void) {
+    static const double v[] = {0.1, 0.05, 0.25, 0.0, -0.1, 1e-310, 0.3};
+    size_t k = pick(sizeof v / sizeof v[0] + 1);
+    mix(700 + k);
+    if (k == sizeof v / sizeof v[0]) return NAN;
+    return v[k];
+}
+
+static void one_call(enum hostile_function f) {
     shape = 14695981039346656037ULL;
     mix((uint64_t)f);
     calls_per_function[f]++;
@@ -172,21 +200,28 @@ static void one_call(void) {
     double value = 0;
     int a = 0, b = 0, c = 0;
     MrisphStats stats;
+    /* Usually the right size, sometimes one the library must refuse. */
+    stats.size = pick(4) ? sizeof stats : pick(2) ? 0 : sizeof stats - 8;
+    /* One case per enumerator and no default: -Wswitch (in -Wall) makes a missing one an error. */
     switch (f) {
-    case 0: mrisph_version(pick(2) ? &a : NULL, pick(2) ? &b : NULL, pick(2) ? &c : NULL); break;
-    case 1: if (!mrisph_last_error_message()) exit(1); break;
-    case 2: if (!mrisph_status_name(pool_int())) exit(1); break;
-    case 3: case 4: case 5: {
+    case CALL_mrisph_version: mrisph_version(pick(2) ? &a : NULL, pick(2) ? &b : NULL, pick(2) ? &c : NULL); break;
+    case CALL_mrisph_library_abi_version:
+        if (mrisph_library_abi_version() != MRISPH_ABI_VERSION) exit(1);
+        break;
+    case CALL_mrisph_check_abi: status = mrisph_check_abi(pick(2) ? MRISPH_ABI_VERSION : pool_int()); break;
+    case CALL_mrisph_last_error_message: if (!mrisph_last_error_message()) exit(1); break;
+    case CALL_mrisph_status_name: if (!mrisph_status_name(pool_int())) exit(1); break;
+    case CALL_mrisph_gradient: case CALL_mrisph_laplacian: case CALL_mrisph_hessian: {
         MrisphParticles *p = pool_handle((void **)particles);
         size_t len = pool_size(n), out_len = pool_size(n);
         int (*fn)(const MrisphParticles *, int, int, const double *, size_t, double *, size_t) =
-            f == 3 ? mrisph_gradient : f == 4 ? mrisph_laplacian : mrisph_hessian;
+            f == CALL_mrisph_gradient ? mrisph_gradient : f == CALL_mrisph_laplacian ? mrisph_laplacian : mrisph_hessian;
         status = fn(p, pool_int(), pick(3) ? (int)pick(2) : pool_int(), pool_buffer(), len, pool_buffer(), out_len);
         break;
     }
-    case 6: status = mrisph_stencil_fallbacks(pool_handle((void **)particles), pool_int(), pick(2) ? &out_n : NULL, pick(2) ? &out_n : NULL); break;
-    case 7: status = mrisph_solver_write_vtk(pool_handle((void **)solvers), pool_path(".vtp")); break;
-    case 8: {
+    case CALL_mrisph_stencil_fallbacks: status = mrisph_stencil_fallbacks(pool_handle((void **)particles), pool_int(), pick(2) ? &out_n : NULL, pick(2) ? &out_n : NULL); break;
+    case CALL_mrisph_solver_write_vtk: status = mrisph_solver_write_vtk(pool_handle((void **)solvers), pool_path(".vtp")); break;
+    case CALL_mrisph_vtk_series_create: {
         size_t k = pick(HANDLES);
         mrisph_vtk_series_destroy(series[k]); /* keep the pointer: later calls see a destroyed handle */
         MrisphVtkSeries *fresh = (MrisphVtkSeries *)garbage_word;
@@ -195,10 +230,10 @@ static void one_call(void) {
         else if (fresh != NULL && fresh != (MrisphVtkSeries *)garbage_word) exit(1);
         break;
     }
-    case 9: status = mrisph_vtk_series_write(pool_handle((void **)series), pool_handle((void **)solvers)); break;
-    case 10: status = mrisph_vtk_series_len(pool_handle((void **)series), pick(2) ? &out_n : NULL); break;
-    case 11: mrisph_vtk_series_destroy(pool_handle((void **)series)); break;
-    case 12: {
+    case CALL_mrisph_vtk_series_write: status = mrisph_vtk_series_write(pool_handle((void **)series), pool_handle((void **)solvers)); break;
+    case CALL_mrisph_vtk_series_len: status = mrisph_vtk_series_len(pool_handle((void **)series), pick(2) ? &out_n : NULL); break;
+    case CALL_mrisph_vtk_series_destroy: mrisph_vtk_series_destroy(pool_handle((void **)series)); break;
+    case CALL_mrisph_write_png: {
         MrisphPanel panels[3];
         for (int k = 0; k < 3; ++k) {
             size_t pn = pool_size(n);
@@ -212,7 +247,7 @@ static void one_call(void) {
                                   pick(3) ? "label" : NULL, (uint32_t)pool_int());
         break;
     }
-    case 13: {
+    case CALL_mrisph_particles_create: {
         size_t k = pick(HANDLES);
         mrisph_particles_destroy(particles[k]); /* pointer kept: now a destroyed handle */
         MrisphParticles *fresh = NULL;
@@ -223,22 +258,22 @@ static void one_call(void) {
         }
         break;
     }
-    case 14: mrisph_particles_destroy(pool_handle((void **)particles)); break;
-    case 15: {
+    case CALL_mrisph_particles_destroy: mrisph_particles_destroy(pool_handle((void **)particles)); break;
+    case CALL_mrisph_particles_add: {
         size_t len = pool_size(n);
         if (len > BUF / 2 && len < SIZE_MAX / 8) len = BUF / 2;
         status = mrisph_particles_add(pool_handle((void **)particles), len, pool_buffer(), pool_buffer());
         break;
     }
-    case 16: status = mrisph_particles_set_periodic(pool_handle((void **)particles), pool_double(), pool_double(), pool_double(), pool_double()); break;
-    case 17: status = mrisph_particles_len(pool_handle((void **)particles), pick(4) ? &out_n : NULL); break;
-    case 18: status = mrisph_particles_get_positions(pool_handle((void **)particles), pool_buffer(), pool_size(n)); break;
-    case 19: status = mrisph_particles_get_spacing(pool_handle((void **)particles), pool_buffer(), pool_size(n)); break;
-    case 20: status = mrisph_particles_set_smoothing_ratio(pool_handle((void **)particles), pool_double()); break;
-    case 21: status = mrisph_particles_set_taylor_weight(pool_handle((void **)particles), pool_int()); break;
-    case 22: status = mrisph_particles_set_max_condition(pool_handle((void **)particles), pool_double()); break;
-    case 23: status = mrisph_particles_set_threads(pool_handle((void **)particles), pool_threads()); break;
-    case 24: {
+    case CALL_mrisph_particles_set_periodic: status = mrisph_particles_set_periodic(pool_handle((void **)particles), pool_double(), pool_double(), pool_double(), pool_double()); break;
+    case CALL_mrisph_particles_len: status = mrisph_particles_len(pool_handle((void **)particles), pick(4) ? &out_n : NULL); break;
+    case CALL_mrisph_particles_get_positions: status = mrisph_particles_get_positions(pool_handle((void **)particles), pool_buffer(), pool_size(n)); break;
+    case CALL_mrisph_particles_get_spacing: status = mrisph_particles_get_spacing(pool_handle((void **)particles), pool_buffer(), pool_size(n)); break;
+    case CALL_mrisph_particles_set_smoothing_ratio: status = mrisph_particles_set_smoothing_ratio(pool_handle((void **)particles), pool_double()); break;
+    case CALL_mrisph_particles_set_taylor_weight: status = mrisph_particles_set_taylor_weight(pool_handle((void **)particles), pool_int()); break;
+    case CALL_mrisph_particles_set_max_condition: status = mrisph_particles_set_max_condition(pool_handle((void **)particles), pool_double()); break;
+    case CALL_mrisph_particles_set_threads: status = mrisph_particles_set_threads(pool_handle((void **)particles), pool_threads()); break;
+    case CALL_mrisph_solver_create: {
         size_t k = pick(HANDLES);
         mrisph_solver_destroy(solvers[k]);
         MrisphSolver *fresh = (MrisphSolver *)garbage_word;
@@ -247,26 +282,51 @@ static void one_call(void) {
         else if (fresh != NULL && fresh != (MrisphSolver *)garbage_word) exit(1);
         break;
     }
-    case 25: mrisph_solver_destroy(pool_handle((void **)solvers)); break;
-    case 26: status = mrisph_solver_set_mr_mode(pool_handle((void **)solvers), pool_int()); break;
-    case 27: status = mrisph_solver_set_threads(pool_handle((void **)solvers), pool_threads()); break;
-    case 28: status = mrisph_solver_set_parameter(pool_handle((void **)solvers), pool_int(), pool_double()); break;
-    case 29: status = mrisph_solver_get_parameter(pool_handle((void **)solvers), pool_int(), pick(4) ? &value : NULL); break;
-    case 30: status = mrisph_solver_field_len(pool_handle((void **)solvers), pool_int(), pick(4) ? &out_n : NULL); break;
-    case 31: status = mrisph_solver_get_field(pool_handle((void **)solvers), pick(2) ? (int)pick(6) : pool_int(), pool_buffer(), pool_size(n)); break;
-    case 32: status = mrisph_solver_set_field(pool_handle((void **)solvers), pick(2) ? (int)pick(6) : pool_int(), pool_buffer(), pool_size(n)); break;
-    case 33: status = mrisph_solver_step(pool_handle((void **)solvers), pick(2) ? 1e-3 : pool_double()); break;
-    case 34: status = mrisph_solver_set_log_callback(pool_handle((void **)solvers), pick(2) ? log_sink : NULL, NULL, pool_int()); break;
-    case 35: status = mrisph_solver_time(pool_handle((void **)solvers), pick(4) ? &value : NULL); break;
-    case 36: status = mrisph_solver_get_stats(pool_handle((void **)solvers), pick(4) ? &stats : NULL); break;
-    case 37: status = mrisph_solver_save(pool_handle((void **)solvers), pool_path(".ckpt")); break;
-    case 38: status = mrisph_solver_set_int_parameter(pool_handle((void **)solvers), pool_int(), pool_int()); break;
-    case 39: {
+    case CALL_mrisph_solver_destroy: mrisph_solver_destroy(pool_handle((void **)solvers)); break;
+    case CALL_mrisph_solver_set_mr_mode: status = mrisph_solver_set_mr_mode(pool_handle((void **)solvers), pool_int()); break;
+    case CALL_mrisph_solver_set_threads: status = mrisph_solver_set_threads(pool_handle((void **)solvers), pool_threads()); break;
+    case CALL_mrisph_solver_set_parameter: status = mrisph_solver_set_parameter(pool_handle((void **)solvers), pool_int(), pool_double()); break;
+    case CALL_mrisph_solver_get_parameter: status = mrisph_solver_get_parameter(pool_handle((void **)solvers), pool_int(), pick(4) ? &value : NULL); break;
+    case CALL_mrisph_solver_field_len: status = mrisph_solver_field_len(pool_handle((void **)solvers), pool_int(), pick(4) ? &out_n : NULL); break;
+    case CALL_mrisph_solver_get_field: status = mrisph_solver_get_field(pool_handle((void **)solvers), pick(2) ? (int)pick(6) : pool_int(), pool_buffer(), pool_size(n)); break;
+    case CALL_mrisph_solver_set_field: status = mrisph_solver_set_field(pool_handle((void **)solvers), pick(2) ? (int)pick(6) : pool_int(), pool_buffer(), pool_size(n)); break;
+    case CALL_mrisph_solver_step: status = mrisph_solver_step(pool_handle((void **)solvers), pick(2) ? 1e-3 : pool_double()); break;
+    case CALL_mrisph_solver_set_log_callback: status = mrisph_solver_set_log_callback(pool_handle((void **)solvers), pick(2) ? log_sink : NULL, NULL, pool_int()); break;
+    case CALL_mrisph_solver_time: status = mrisph_solver_time(pool_handle((void **)solvers), pick(4) ? &value : NULL); break;
+    case CALL_mrisph_solver_get_stats: status = mrisph_solver_get_stats(pool_handle((void **)solvers), pick(4) ? &stats : NULL); break;
+    case CALL_mrisph_solver_save: status = mrisph_solver_save(pool_handle((void **)solvers), pool_path(".ckpt")); break;
+    case CALL_mrisph_solver_set_int_parameter: status = mrisph_solver_set_int_parameter(pool_handle((void **)solvers), pool_int(), pool_int()); break;
+    case CALL_mrisph_solver_get_int_parameter: {
         int code = 0;
         status = mrisph_solver_get_int_parameter(pool_handle((void **)solvers), pool_int(), pick(4) ? &code : NULL);
         break;
     }
-    default: {
+    case CALL_mrisph_particles_add_kind: {
+        size_t len = pool_size(n);
+        if (len > BUF / 2 && len < SIZE_MAX / 8) len = BUF / 2;
+        status = mrisph_particles_add_kind(pool_handle((void **)particles), pick(3) ? (int)pick(2) : pool_int(), len,
+                                           pool_buffer(), pool_buffer());
+        break;
+    }
+    case CALL_mrisph_particles_add_block:
+        status = mrisph_particles_add_block(pool_handle((void **)particles), pick(3) ? (int)pick(2) : pool_int(),
+                                            pool_bound(), pool_bound(), pool_bound(), pool_bound(), pool_spacing());
+        break;
+    case CALL_mrisph_particles_add_tank_walls: {
+        static const size_t layers[] = {0, 1, 4, 7, SIZE_MAX};
+        status = mrisph_particles_add_tank_walls(pool_handle((void **)particles), pool_bound(), pool_bound(), pool_bound(),
+                                                 pool_bound(), pool_spacing(), layers[pick(5)]);
+        break;
+    }
+    case CALL_mrisph_particles_set_periodic_axes:
+        status = mrisph_particles_set_periodic_axes(pool_handle((void **)particles), pick(3) ? (int)pick(2) : pool_int(),
+                                                    pick(3) ? (int)pick(2) : pool_int(), pool_double(), pool_double(),
+                                                    pool_double(), pool_double());
+        break;
+    case CALL_mrisph_solver_suggest_dt:
+        status = mrisph_solver_suggest_dt(pool_handle((void **)solvers), pool_double(), pick(4) ? &value : NULL);
+        break;
+    case CALL_mrisph_solver_load: {
         /* Load, sometimes from a damaged copy of a checkpoint. */
         size_t k = pick(HANDLES);
         mrisph_solver_destroy(solvers[k]);
@@ -296,7 +356,52 @@ static void one_call(void) {
     }
     mix((uint64_t)status);
     record_shape();
+    if (!hostile_returns_status[f] && status != MRISPH_OK) exit(1);
     count(status, f);
+}
+
+/* A destroyed handle stays refused after new handles of every kind are created (handle values
+ * are never reused, so the allocator handing the memory out again cannot revive it). */
+static int check_stale_handles(void) {
+    MrisphParticles *p = NULL, *fresh_p = NULL;
+    MrisphSolver *s = NULL, *fresh_s = NULL;
+    MrisphVtkSeries *v = NULL, *fresh_v = NULL;
+    char pvd[4096];
+    size_t count_out = 0;
+    double t = 0;
+    snprintf(pvd, sizeof pvd, "%s/hostile_stale.pvd", dir);
+    if (mrisph_particles_create(&p) || mrisph_particles_add(p, 100, lattice_pos, lattice_d) ||
+        mrisph_solver_create(p, &s) || mrisph_vtk_series_create(pvd, &v))
+        return 1;
+    mrisph_particles_destroy(p);
+    mrisph_solver_destroy(s);
+    mrisph_vtk_series_destroy(v);
+    for (int k = 0; k < 100; ++k) {
+        mrisph_particles_destroy(fresh_p);
+        mrisph_solver_destroy(fresh_s);
+        mrisph_vtk_series_destroy(fresh_v);
+        if (mrisph_particles_create(&fresh_p) || mrisph_particles_add(fresh_p, 100, lattice_pos, lattice_d) ||
+            mrisph_solver_create(fresh_p, &fresh_s) || mrisph_vtk_series_create(pvd, &fresh_v))
+            return 1;
+        if (fresh_p == p || (void *)fresh_s == (void *)s || (void *)fresh_v == (void *)v) {
+            fprintf(stderr, "a destroyed handle value was given out again\n");
+            return 1;
+        }
+        if (mrisph_particles_len(p, &count_out) != MRISPH_ERROR_INVALID_HANDLE ||
+            mrisph_solver_time(s, &t) != MRISPH_ERROR_INVALID_HANDLE ||
+            mrisph_vtk_series_len(v, &count_out) != MRISPH_ERROR_INVALID_HANDLE) {
+            fprintf(stderr, "a destroyed handle was accepted after new creations\n");
+            return 1;
+        }
+        if (!strstr(mrisph_last_error_message(), "destroyed")) {
+            fprintf(stderr, "unclear message for a destroyed handle: %s\n", mrisph_last_error_message());
+            return 1;
+        }
+    }
+    mrisph_particles_destroy(fresh_p);
+    mrisph_solver_destroy(fresh_s);
+    mrisph_vtk_series_destroy(fresh_v);
+    return 0;
 }
 
 int main(int argc, char **argv) {
@@ -323,22 +428,24 @@ int main(int argc, char **argv) {
     mrisph_particles_set_periodic(particles[3], 0, 0, 1, 1);
     mrisph_particles_add(particles[4], 100, lattice_pos, lattice_d);
     for (int k = 0; k < 4; ++k) mrisph_solver_create(particles[k], &solvers[k]);
+    if (check_stale_handles()) return 1;
     for (long k = 0; k < calls; ++k) {
         if (k % 500 == 0) fill_buffers();
-        one_call();
+        one_call((enum hostile_function)pick(HOSTILE_FUNCTIONS));
     }
     for (int k = 0; k < HANDLES; ++k) {
         mrisph_particles_destroy(particles[k]);
         mrisph_solver_destroy(solvers[k]);
         mrisph_vtk_series_destroy(series[k]);
     }
-    printf("hostile: %ld calls to %d functions, %zu distinct argument shapes\nstatuses:", calls, FUNCTIONS, shape_count);
-    for (int s = 0; s <= LAST_STATUS; ++s)
+    printf("hostile: %ld calls to the %d functions of mrisph.h, %zu distinct argument shapes\nstatuses:", calls,
+           HOSTILE_FUNCTIONS, shape_count);
+    for (int s = 0; s <= HOSTILE_LAST_STATUS; ++s)
         if (histogram[s]) printf(" %s %ld,", mrisph_status_name(s), histogram[s]);
     printf("\n");
-    for (int f = 0; f < FUNCTIONS; ++f)
+    for (int f = 0; f < HOSTILE_FUNCTIONS; ++f)
         if (!calls_per_function[f] && calls >= 1000) {
-            fprintf(stderr, "function %d never called\n", f);
+            fprintf(stderr, "%s never called\n", hostile_function_name[f]);
             return 1;
         }
     return 0;

@@ -286,6 +286,7 @@ static int run_mode(ModeRun *run, const Options *o, size_t n, const double *pos0
     }
     run->wall_seconds = now() - start;
     mrisph_vtk_series_destroy(series);
+    run->stats.size = sizeof run->stats;
     CHECK(mrisph_solver_get_stats(s, &run->stats));
     CHECK(mrisph_solver_time(s, &run->time_reached));
     run->steps = (size_t)run->stats.steps;

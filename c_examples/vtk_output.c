@@ -109,6 +109,7 @@ int main(int argc, char **argv) {
                         "must end in .pvd");
     if (series != NULL) bad = 1;
     MrisphStats stats;
+    stats.size = sizeof stats;
     CHECK(mrisph_solver_get_stats(s, &stats));
     printf("output time %.4f s over %llu steps\n", stats.time_output, (unsigned long long)stats.steps);
     if (!(stats.time_output > 0)) bad = 1;

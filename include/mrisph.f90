@@ -11,8 +11,9 @@ module mrisph
   implicit none
 
   integer(c_int), parameter, public :: MRISPH_VERSION_MAJOR = 0
-  integer(c_int), parameter, public :: MRISPH_VERSION_MINOR = 2
+  integer(c_int), parameter, public :: MRISPH_VERSION_MINOR = 3
   integer(c_int), parameter, public :: MRISPH_VERSION_PATCH = 0
+  integer(c_int), parameter, public :: MRISPH_ABI_VERSION = 3
   integer(c_int), parameter, public :: MRISPH_OK = 0
   integer(c_int), parameter, public :: MRISPH_ERROR_NULL_POINTER = 1
   integer(c_int), parameter, public :: MRISPH_ERROR_INVALID_ARGUMENT = 2
@@ -28,6 +29,7 @@ module mrisph
   integer(c_int), parameter, public :: MRISPH_ERROR_CHECKPOINT = 12
   integer(c_int), parameter, public :: MRISPH_ERROR_UNSUPPORTED = 13
   integer(c_int), parameter, public :: MRISPH_ERROR_LEFT_DOMAIN = 14
+  integer(c_int), parameter, public :: MRISPH_ERROR_ABI_MISMATCH = 15
   integer(c_int), parameter, public :: MRISPH_KIND_FLUID = 0
   integer(c_int), parameter, public :: MRISPH_KIND_WALL = 1
   integer(c_int), parameter, public :: MRISPH_MR_FIXED = 0
@@ -100,8 +102,10 @@ module mrisph
   integer(c_int), parameter, public :: MRISPH_COLOUR_MAP_DIVERGING = 0
   integer(c_int), parameter, public :: MRISPH_COLOUR_MAP_SEQUENTIAL = 1
 
-  !> Statistics of a solver (MrisphStats); unsigned 64-bit counts are read as c_int64_t.
+  !> Statistics of a solver (MrisphStats); set size = c_sizeof(stats) before
+  !> mrisph_solver_get_stats; unsigned 64-bit counts are read as c_int64_t.
   type, bind(c), public :: mrisph_stats
+    integer(c_size_t) :: size
     integer(c_int64_t) :: steps
     integer(c_int64_t) :: failed_steps
     real(c_double) :: time_prediction
@@ -142,6 +146,17 @@ module mrisph
       integer(c_int), intent(out) :: minor
       integer(c_int), intent(out) :: patch
     end subroutine mrisph_version
+
+    function mrisph_library_abi_version() bind(c, name='mrisph_library_abi_version')
+      import
+      integer(c_int) :: mrisph_library_abi_version
+    end function mrisph_library_abi_version
+
+    function mrisph_check_abi(header_abi_version) bind(c, name='mrisph_check_abi')
+      import
+      integer(c_int) :: mrisph_check_abi
+      integer(c_int), value :: header_abi_version
+    end function mrisph_check_abi
 
     function mrisph_last_error_message() bind(c, name='mrisph_last_error_message')
       import
@@ -447,7 +462,7 @@ module mrisph
       import
       integer(c_int) :: mrisph_solver_get_stats
       type(c_ptr), value :: s
-      type(mrisph_stats), intent(out) :: out
+      type(mrisph_stats), intent(inout) :: out
     end function mrisph_solver_get_stats
 
     function mrisph_solver_write_vtk(s, path) bind(c, name='mrisph_solver_write_vtk')

@@ -7,13 +7,28 @@
  *
  * Conventions
  * - Every function returns an int status: MRISPH_OK (0) or an MRISPH_ERROR_* code, except the
- *   destroy functions (which accept NULL), mrisph_version, mrisph_last_error_message and
- *   mrisph_status_name. After a failure, mrisph_last_error_message() says why, in words.
- * - Handles are created through an out-parameter, which is set to NULL first.
+ *   destroy functions (which accept NULL), mrisph_version, mrisph_library_abi_version,
+ *   mrisph_last_error_message and mrisph_status_name. After a failure,
+ *   mrisph_last_error_message() says why, in words.
+ * - Handles are created through an out-parameter, which is set to NULL first. A handle is an
+ *   opaque value, never dereferenced by the caller; handle values are never reused, so after a
+ *   destroy the caller's copy dangles and every function refuses it
+ *   (MRISPH_ERROR_INVALID_HANDLE), whatever is created later.
+ * - Structs that may grow in later versions (MrisphStats) carry their size: their first member
+ *   `size` is set by the caller to sizeof the struct before the call; a size the library does
+ *   not know is refused with MRISPH_ERROR_BUFFER_SIZE and the struct is left untouched.
  * - Every buffer comes with its length in elements (size_t); lengths are checked exactly.
  * - Enumerated inputs (modes, orders, weights) are int constants defined below; unknown values
  *   are rejected with MRISPH_ERROR_INVALID_ARGUMENT.
  * - A call that fails leaves the handle as it was.
+ *
+ * Versions and ABI
+ * - MRISPH_VERSION_MAJOR/MINOR/PATCH give the header's version, MRISPH_VERSION_GE(major, minor,
+ *   patch) compares it at compile time, mrisph_version() gives the loaded library's.
+ * - MRISPH_ABI_VERSION is the ABI version: for 0.x the minor version, from 1.0 on the major
+ *   version. The soname follows it (libmrisph.so.0.MINOR, from 1.0 on libmrisph.so.MAJOR), so a
+ *   program never loads a library of another ABI through its soname; call
+ *   mrisph_check_abi(MRISPH_ABI_VERSION) at start-up to check the library actually loaded.
  *
  * Thread safety
  * - A handle may be used by one thread at a time; distinct handles are fully independent and may
@@ -35,6 +50,15 @@
 #include <stdint.h>
 
 /**
+ * Nonzero when this header's version (MRISPH_VERSION_MAJOR.MINOR.PATCH) is at least
+ * major.minor.patch; for #if tests at compile time.
+ */
+#define MRISPH_VERSION_GE(major, minor, patch)                                                    \
+  (MRISPH_VERSION_MAJOR > (major) ||                                                             \
+   (MRISPH_VERSION_MAJOR == (major) &&                                                           \
+    (MRISPH_VERSION_MINOR > (minor) || (MRISPH_VERSION_MINOR == (minor) && MRISPH_VERSION_PATCH >= (patch)))))
+
+/**
  * Major version of the library (semantic versioning).
  */
 #define MRISPH_VERSION_MAJOR 0
@@ -42,12 +66,21 @@
 /**
  * Minor version of the library.
  */
-#define MRISPH_VERSION_MINOR 2
+#define MRISPH_VERSION_MINOR 3
 
 /**
  * Patch version of the library.
  */
 #define MRISPH_VERSION_PATCH 0
+
+/**
+ * ABI version of this header: for 0.x releases the minor version, from 1.0 on the major
+ * version. It changes whenever the ABI does (a function, struct layout or meaning changes), and
+ * with it the soname (`libmrisph.so.0.MINOR`, from 1.0 on `libmrisph.so.MAJOR`). Pass it to
+ * `mrisph_check_abi` at start-up to make sure the loaded library is the one the program was
+ * compiled for.
+ */
+#define MRISPH_ABI_VERSION 3
 
 /**
  * Success.
@@ -134,6 +167,12 @@
  * than `MRISPH_PARAM_DOMAIN_MARGIN` of its size); the step was not taken.
  */
 #define MRISPH_ERROR_LEFT_DOMAIN 14
+
+/**
+ * The library loaded at run time has another ABI version than the header the program was
+ * compiled against (`mrisph_check_abi`); the message names both.
+ */
+#define MRISPH_ERROR_ABI_MISMATCH 15
 
 /**
  * Particle kind: fluid (moves with the flow).
@@ -579,8 +618,17 @@ typedef void (*MrisphLogCallback)(int level, const char *message, void *user_dat
 
 /**
  * Statistics of a solver (`mrisph_solver_get_stats`). Times are accumulated wall-clock seconds.
+ *
+ * The struct may grow in later versions, so it carries its size: set `size` to
+ * `sizeof(MrisphStats)` before the call (a layout the library does not know is refused with
+ * MRISPH_ERROR_BUFFER_SIZE).
  */
 typedef struct MrisphStats {
+  /**
+   * Set by the caller to `sizeof(MrisphStats)` before `mrisph_solver_get_stats`; the library
+   * writes the layout of that size.
+   */
+  size_t size;
   /**
    * Successful steps.
    */
@@ -713,6 +761,24 @@ extern "C" {
 void mrisph_version(int *major, int *minor, int *patch);
 
 /**
+ * The ABI version of the library loaded at run time (`MRISPH_ABI_VERSION` of the header it was
+ * built with). Never fails. (Not named mrisph_abi_version: Fortran names are case-blind, and
+ * the Fortran module has the constant MRISPH_ABI_VERSION.)
+ */
+int mrisph_library_abi_version(void);
+
+/**
+ * Checks that the library loaded at run time has the ABI the program was compiled against:
+ * call it as `mrisph_check_abi(MRISPH_ABI_VERSION)` before anything else. A mismatch means the
+ * program would call functions or read structs of another layout; rebuild it against the
+ * loaded library's header (or load the library it was built for).
+ *
+ * Errors: MRISPH_ERROR_ABI_MISMATCH (`header_abi_version` is not this library's ABI version;
+ * the message names both).
+ */
+int mrisph_check_abi(int header_abi_version);
+
+/**
  * The calling thread's last failure in words (a NUL-terminated UTF-8 string owned by mrisph,
  * valid until the next failing call on the same thread; "no error" before any failure).
  * Successful calls leave it unchanged. Never returns NULL.
@@ -739,10 +805,12 @@ const char *mrisph_status_name(int status);
 int mrisph_particles_create(struct MrisphParticles **out);
 
 /**
- * Destroys a particle set. NULL, a pointer that is not a live particle set, and a second
- * destroy of the same handle are no-ops.
+ * Destroys a particle set. Afterwards the handle value is dead: the caller's copy of it dangles,
+ * must not be used again, and is refused by every function (MRISPH_ERROR_INVALID_HANDLE) even
+ * after new handles are created (handle values are never reused). NULL, a dead handle and a
+ * handle of another kind are no-ops.
  *
- * Safety: `p` must be NULL or a live handle from `mrisph_particles_create`, not used afterwards.
+ * Safety: no other thread may be using `p` during the call.
  */
 void mrisph_particles_destroy(struct MrisphParticles *p);
 
@@ -1036,10 +1104,12 @@ int mrisph_stencil_fallbacks(const struct MrisphParticles *p,
 int mrisph_solver_create(const struct MrisphParticles *p, struct MrisphSolver **out);
 
 /**
- * Destroys a solver. NULL, a pointer that is not a live solver, and a second destroy of the
- * same handle are no-ops.
+ * Destroys a solver. Afterwards the handle value is dead: the caller's copy of it dangles, must
+ * not be used again, and is refused by every function (MRISPH_ERROR_INVALID_HANDLE) even after
+ * new handles are created (handle values are never reused). NULL, a dead handle and a handle
+ * of another kind are no-ops.
  *
- * Safety: `s` must be NULL or a live solver handle, not used afterwards.
+ * Safety: no other thread may be using `s` during the call.
  */
 void mrisph_solver_destroy(struct MrisphSolver *s);
 
@@ -1210,11 +1280,15 @@ int mrisph_solver_suggest_dt(const struct MrisphSolver *s, double cfl, double *d
 int mrisph_solver_time(const struct MrisphSolver *s, double *t);
 
 /**
- * Copies the solver's statistics into `*out`.
+ * Copies the solver's statistics into `*out`. Set `out->size` to `sizeof(MrisphStats)` first;
+ * the rest of `*out` is written.
  *
- * Errors: MRISPH_ERROR_NULL_POINTER (`s` or `out`), MRISPH_ERROR_INVALID_HANDLE.
+ * Errors: MRISPH_ERROR_NULL_POINTER (`s` or `out`), MRISPH_ERROR_INVALID_HANDLE,
+ * MRISPH_ERROR_BUFFER_SIZE (`out->size` is not a layout of `MrisphStats` this library knows:
+ * `*out` is left untouched and the message says what to set).
  *
- * Safety: `s` must be NULL or a live solver handle; `out` NULL or writable.
+ * Safety: `s` must be NULL or a live solver handle; `out` NULL or valid for reading its `size`
+ * and writing `out->size` bytes.
  */
 int mrisph_solver_get_stats(const struct MrisphSolver *s, struct MrisphStats *out);
 
@@ -1266,10 +1340,12 @@ int mrisph_vtk_series_write(struct MrisphVtkSeries *series, const struct MrisphS
 int mrisph_vtk_series_len(const struct MrisphVtkSeries *series, size_t *count);
 
 /**
- * Destroys a series handle (the files stay). NULL, a pointer that is not a live series, and a
- * second destroy are no-ops.
+ * Destroys a series handle (the files stay). Afterwards the handle value is dead: the caller's
+ * copy of it dangles, must not be used again, and is refused by every function
+ * (MRISPH_ERROR_INVALID_HANDLE) even after new handles are created (handle values are never
+ * reused). NULL, a dead handle and a handle of another kind are no-ops.
  *
- * Safety: `series` must be NULL or a live series handle, not used afterwards.
+ * Safety: no other thread may be using `series` during the call.
  */
 void mrisph_vtk_series_destroy(struct MrisphVtkSeries *series);
 
@@ -1284,8 +1360,9 @@ void mrisph_vtk_series_destroy(struct MrisphVtkSeries *series);
  *
  * Errors: MRISPH_ERROR_NULL_POINTER (`path`, `panels` or a panel's buffers),
  * MRISPH_ERROR_INVALID_ARGUMENT (no panel, an unknown colour map, min >= max, a size out of
- * range, non-finite values), MRISPH_ERROR_IO (the file cannot be written),
- * MRISPH_ERROR_UNSUPPORTED (the library was built without the `png` feature).
+ * range, non-finite values), MRISPH_ERROR_BUFFER_SIZE (`n_panels` or a panel's `n` larger than
+ * any buffer can be), MRISPH_ERROR_IO (the file cannot be written), MRISPH_ERROR_UNSUPPORTED
+ * (the library was built without the `png` feature).
  *
  * Safety: `path` and `label` must be NULL or NUL-terminated strings; `panels` NULL or
  * `n_panels` readable panels whose buffers hold the lengths they state.

@@ -33,7 +33,7 @@ W("")
 # The structs of the header, field by field (unsigned 64-bit counts are read as c_int64_t;
 # pointers as c_ptr, to be set with c_loc).
 struct_notes = {
-    'MrisphStats': 'Statistics of a solver (MrisphStats); unsigned 64-bit counts are read as c_int64_t.',
+    'MrisphStats': 'Statistics of a solver (MrisphStats); set size = c_sizeof(stats) before\n  !> mrisph_solver_get_stats; unsigned 64-bit counts are read as c_int64_t.',
     'MrisphPanel': 'One panel of a PNG map (MrisphPanel): title (C string), n, then c_loc of the positions\n  !> (2n), spacing (n) and values (n) arrays.',
 }
 field_types = {
@@ -58,7 +58,8 @@ def ftype(ctype,name):
     arrays={'phi','out','positions','spacing','values'}
     if re.match(r'(const )?struct Mrisph(Particles|Solver|VtkSeries) \*\*$',c): return "type(c_ptr), intent(out) :: "+name
     if re.match(r'(const )?struct Mrisph(Particles|Solver|VtkSeries) \*$',c): return "type(c_ptr), value :: "+name
-    if c=='struct MrisphStats *': return "type(mrisph_stats), intent(out) :: "+name
+    # intent(inout): the caller sets the struct's size member before the call.
+    if c=='struct MrisphStats *': return "type(mrisph_stats), intent(inout) :: "+name
     if c=='const struct MrisphPanel *': return "type(mrisph_panel), intent(in) :: "+name+"(*)"
     if c=='MrisphLogCallback': return "type(c_funptr), value :: "+name
     if c=='void *': return "type(c_ptr), value :: "+name

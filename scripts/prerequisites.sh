@@ -1,7 +1,7 @@
 # Prerequisites of the README's two commands, sourced by scripts/test-all.sh and
 # scripts/taylor-green.sh. `require main` needs Rust (cargo) and a C compiler only;
-# `require tests` also needs CMake, a C++ compiler, gfortran, pkg-config and Python 3 with the
-# vtk module (VTK's own readers check the output files). What is missing is installed when this
+# `require tests` also needs CMake, a C++ compiler, gfortran, pkg-config, valgrind and Python 3
+# with the vtk module (VTK's own readers check the output files). What is missing is installed when this
 # user can (Debian packages as root or with passwordless sudo; the vtk wheel with pip, into the
 # user's site when not root); otherwise the function prints exactly what to install and exits
 # with status 1 before anything is built.
@@ -61,6 +61,7 @@ require() {
   command -v c++ >/dev/null 2>&1 || packages+=(g++)
   command -v gfortran >/dev/null 2>&1 || packages+=(gfortran)
   command -v pkg-config >/dev/null 2>&1 || packages+=(pkgconf)
+  command -v valgrind >/dev/null 2>&1 || packages+=(valgrind)
   if ! command -v python3 >/dev/null 2>&1; then
     packages+=(python3 python3-pip)
   elif ! python3 -c "import vtkmodules.vtkIOXML" >/dev/null 2>&1 &&
@@ -83,11 +84,18 @@ require() {
 }
 
 # Builds the library (release) and the C driver c_examples/$1.c into target/main/$1, linked
-# with an rpath to the library (its soname libmrisph.so.0 is a link beside it).
+# with an rpath to the library (its soname, libmrisph.so.0.MINOR for 0.x releases and
+# libmrisph.so.MAJOR from 1.0 on, is a link beside it).
 build_c_driver() {
   cargo build --release --locked --lib
   local lib="$PWD/target/release"
-  ln -sf libmrisph.so "$lib/libmrisph.so.0"
+  local version major minor soname
+  version="$(sed -n 's/^version *= *"\(.*\)"/\1/p' Cargo.toml | head -1)"
+  major="${version%%.*}"
+  minor="${version#*.}"
+  minor="${minor%%.*}"
+  if [ "$major" = 0 ]; then soname="libmrisph.so.0.$minor"; else soname="libmrisph.so.$major"; fi
+  ln -sf libmrisph.so "$lib/$soname"
   mkdir -p target/main
   "${CC:-cc}" -O2 -std=c99 -Wall -Wextra -Iinclude "c_examples/$1.c" -L"$lib" -lmrisph -lm \
     -Wl,-rpath,"$lib" -o "target/main/$1"

@@ -538,4 +538,20 @@ fn status_names() {
         let got = unsafe { CStr::from_ptr(mrisph_status_name(code)) };
         assert_eq!(got.to_str().unwrap(), name);
     }
+    // Every status the header defines has its own name.
+    let mut named = 0;
+    for line in common::header().lines() {
+        let Some(rest) = line.strip_prefix("#define MRISPH_ERROR_") else {
+            continue;
+        };
+        let (suffix, value) = rest.split_once(' ').unwrap();
+        // SAFETY: a static C string.
+        let got = unsafe { CStr::from_ptr(mrisph_status_name(value.trim().parse().unwrap())) };
+        assert_eq!(got.to_str().unwrap(), format!("MRISPH_ERROR_{suffix}"));
+        named += 1;
+    }
+    assert_eq!(
+        named, MRISPH_ERROR_ABI_MISMATCH as usize,
+        "statuses 1..=15 are all defined"
+    );
 }

@@ -118,6 +118,7 @@ fn header_declares_and_documents_every_exported_function() {
     // functions and the two string getters return none).
     let statusless = [
         "mrisph_version",
+        "mrisph_library_abi_version",
         "mrisph_last_error_message",
         "mrisph_status_name",
         "mrisph_particles_destroy",

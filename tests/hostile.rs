@@ -141,7 +141,7 @@ impl World {
     /// handles are live, NULL, destroyed, garbage or of another kind, all of which the ABI must
     /// refuse or handle.
     unsafe fn call(&mut self) -> (&'static str, i32) {
-        let which = self.rng.below(43);
+        let which = self.rng.below(44);
         let (d, i, len) = (self.double(), self.int(), self.len());
         let p = self.particles_handle();
         let s = self.solver_handle();
@@ -311,6 +311,10 @@ impl World {
                 ),
                 29 => {
                     let mut stats = MrisphStats::default();
+                    if i < 0 {
+                        // A layout the library does not know.
+                        stats.size = 8;
+                    }
                     let out = if d > 0.0 {
                         &mut stats as *mut _
                     } else {
@@ -412,6 +416,7 @@ impl World {
                         if d > 0.0 { &mut out_d } else { null_mut() },
                     ),
                 ),
+                42 => ("mrisph_check_abi", mrisph_check_abi(i)),
                 _ => {
                     let path = self.path();
                     let mut h = null_mut();

@@ -39,6 +39,7 @@ program taylor_green_fortran
   call check(mrisph_solver_get_field(solver, MRISPH_FIELD_POSITION, pos, 2 * n), 'get position')
   call check(mrisph_solver_get_field(solver, MRISPH_FIELD_VELOCITY, vel, 2 * n), 'get velocity')
   call check(mrisph_solver_get_field(solver, MRISPH_FIELD_PRESSURE, p, n), 'get pressure')
+  stats%size = c_sizeof(stats)
   call check(mrisph_solver_get_stats(solver, stats), 'mrisph_solver_get_stats')
 
   ! Figures of merit (volume weighted, pressure with its mean removed).

@@ -48,8 +48,9 @@ pub unsafe extern "C" fn mrisph_solver_load(
         // SAFETY: by contract.
         let path = unsafe { c_path(path)? };
         let solver = crate::io::checkpoint::load(&path)?;
+        let handle = handles::publish(Kind::Solver, Box::new(MrisphSolver::new(solver)))?;
         // SAFETY: checked non-null above.
-        unsafe { *out = handles::publish(Kind::Solver, Box::new(MrisphSolver::new(solver))) };
+        unsafe { *out = handle };
         Ok(())
     })
 }

@@ -5,6 +5,16 @@
 //! version/message getters. On failure `mrisph_last_error_message` tells the cause in words.
 //! Panics never cross the boundary: they become `MRISPH_ERROR_INTERNAL`.
 //!
+//! Versions: for 0.x the minor version is the ABI version (from 1.0 on, the major version), and
+//! the shared library's soname changes with it (`libmrisph.so.0.MINOR`, later
+//! `libmrisph.so.MAJOR`; build.rs derives it). A host compares `MRISPH_ABI_VERSION` of the
+//! header it was compiled against with the loaded library through `mrisph_check_abi`.
+//!
+//! Structs that may grow carry their size: their first member is a `size_t size` that the
+//! caller sets to `sizeof` the struct before the call; the library checks it against the
+//! layouts it knows ([`check_struct_size`]) and refuses any other with
+//! `MRISPH_ERROR_BUFFER_SIZE`, leaving the struct untouched.
+//!
 //! The modules follow the order in which a user meets the functions, which is also their order
 //! in the generated header: version and errors (here), particle sets, operators, solver
 //! parameters and solver, output, checkpoints. Each function's doc comment is written as C
@@ -42,9 +52,15 @@ pub use solver::*;
 /// Major version of the library (semantic versioning).
 pub const MRISPH_VERSION_MAJOR: c_int = 0;
 /// Minor version of the library.
-pub const MRISPH_VERSION_MINOR: c_int = 2;
+pub const MRISPH_VERSION_MINOR: c_int = 3;
 /// Patch version of the library.
 pub const MRISPH_VERSION_PATCH: c_int = 0;
+/// ABI version of this header: for 0.x releases the minor version, from 1.0 on the major
+/// version. It changes whenever the ABI does (a function, struct layout or meaning changes), and
+/// with it the soname (`libmrisph.so.0.MINOR`, from 1.0 on `libmrisph.so.MAJOR`). Pass it to
+/// `mrisph_check_abi` at start-up to make sure the loaded library is the one the program was
+/// compiled for.
+pub const MRISPH_ABI_VERSION: c_int = 3;
 
 /// Success.
 pub const MRISPH_OK: c_int = 0;
@@ -87,6 +103,9 @@ pub const MRISPH_ERROR_UNSUPPORTED: c_int = 13;
 /// A fluid particle would leave the domain the walls enclose (beyond their bounding box by more
 /// than `MRISPH_PARAM_DOMAIN_MARGIN` of its size); the step was not taken.
 pub const MRISPH_ERROR_LEFT_DOMAIN: c_int = 14;
+/// The library loaded at run time has another ABI version than the header the program was
+/// compiled against (`mrisph_check_abi`); the message names both.
+pub const MRISPH_ERROR_ABI_MISMATCH: c_int = 15;
 
 /// Particle kind: fluid (moves with the flow).
 pub const MRISPH_KIND_FLUID: c_int = 0;
@@ -247,6 +266,24 @@ pub(crate) fn expect_len(what: &str, given: usize, needed: usize) -> Result<(), 
     Ok(())
 }
 
+/// Checks the `size` member of a growable struct `what` (its first member, set by the caller to
+/// `sizeof` the struct it was compiled with) against the layouts this library knows (`known`,
+/// in bytes; the current one last). Any other value is refused with `MRISPH_ERROR_BUFFER_SIZE`
+/// and a message saying what to set.
+pub(crate) fn check_struct_size(what: &str, given: usize, known: &[usize]) -> Result<(), Failure> {
+    if known.contains(&given) {
+        return Ok(());
+    }
+    let current = known.last().copied().unwrap_or(0);
+    Err(Failure::new(
+        MRISPH_ERROR_BUFFER_SIZE,
+        format!(
+            "{what}.size is {given}, a layout this library (ABI version {MRISPH_ABI_VERSION}) does not know: \
+             set it to sizeof({what}) ({current} bytes here) before the call, and compile against this library's mrisph.h"
+        ),
+    ))
+}
+
 /// Writes through an out-parameter after checking it for NULL.
 ///
 /// Safety: a non-NULL `ptr` must be valid for a write of `T`.
@@ -277,6 +314,38 @@ pub unsafe extern "C" fn mrisph_version(major: *mut c_int, minor: *mut c_int, pa
     }
 }
 
+/// The ABI version of the library loaded at run time (`MRISPH_ABI_VERSION` of the header it was
+/// built with). Never fails. (Not named mrisph_abi_version: Fortran names are case-blind, and
+/// the Fortran module has the constant MRISPH_ABI_VERSION.)
+#[no_mangle]
+pub extern "C" fn mrisph_library_abi_version() -> c_int {
+    MRISPH_ABI_VERSION
+}
+
+/// Checks that the library loaded at run time has the ABI the program was compiled against:
+/// call it as `mrisph_check_abi(MRISPH_ABI_VERSION)` before anything else. A mismatch means the
+/// program would call functions or read structs of another layout; rebuild it against the
+/// loaded library's header (or load the library it was built for).
+///
+/// Errors: MRISPH_ERROR_ABI_MISMATCH (`header_abi_version` is not this library's ABI version;
+/// the message names both).
+#[no_mangle]
+pub extern "C" fn mrisph_check_abi(header_abi_version: c_int) -> c_int {
+    guard("mrisph_check_abi", || {
+        if header_abi_version != MRISPH_ABI_VERSION {
+            return Err(Failure::new(
+                MRISPH_ERROR_ABI_MISMATCH,
+                format!(
+                    "the program was compiled against ABI version {header_abi_version}, but the loaded \
+                     library is mrisph {MRISPH_VERSION_MAJOR}.{MRISPH_VERSION_MINOR}.{MRISPH_VERSION_PATCH} \
+                     with ABI version {MRISPH_ABI_VERSION}: rebuild the program against this library's mrisph.h"
+                ),
+            ));
+        }
+        Ok(())
+    })
+}
+
 /// The calling thread's last failure in words (a NUL-terminated UTF-8 string owned by mrisph,
 /// valid until the next failing call on the same thread; "no error" before any failure).
 /// Successful calls leave it unchanged. Never returns NULL.
@@ -305,6 +374,7 @@ pub extern "C" fn mrisph_status_name(status: c_int) -> *const c_char {
         MRISPH_ERROR_CHECKPOINT => c"MRISPH_ERROR_CHECKPOINT",
         MRISPH_ERROR_UNSUPPORTED => c"MRISPH_ERROR_UNSUPPORTED",
         MRISPH_ERROR_LEFT_DOMAIN => c"MRISPH_ERROR_LEFT_DOMAIN",
+        MRISPH_ERROR_ABI_MISMATCH => c"MRISPH_ERROR_ABI_MISMATCH",
         _ => c"unknown status",
     };
     name.as_ptr()
@@ -328,6 +398,42 @@ mod tests {
             MRISPH_VERSION_PATCH.to_string(),
             env!("CARGO_PKG_VERSION_PATCH")
         );
+    }
+
+    /// The ABI rule: for 0.x the minor version, from 1.0 on the major version; build.rs names
+    /// the soname after the same number.
+    #[test]
+    fn abi_version_follows_the_rule() {
+        let expected = if MRISPH_VERSION_MAJOR == 0 {
+            MRISPH_VERSION_MINOR
+        } else {
+            MRISPH_VERSION_MAJOR
+        };
+        assert_eq!(MRISPH_ABI_VERSION, expected);
+        assert_eq!(mrisph_library_abi_version(), expected);
+        assert_eq!(mrisph_check_abi(MRISPH_ABI_VERSION), MRISPH_OK);
+        assert_eq!(
+            mrisph_check_abi(MRISPH_ABI_VERSION - 1),
+            MRISPH_ERROR_ABI_MISMATCH
+        );
+        // SAFETY: the returned pointer is a valid C string owned by the thread-local.
+        let msg = unsafe { CStr::from_ptr(mrisph_last_error_message()) };
+        let msg = msg.to_str().unwrap();
+        assert!(
+            msg.contains(&format!("ABI version {}", MRISPH_ABI_VERSION - 1))
+                && msg.contains(&format!("ABI version {MRISPH_ABI_VERSION}")),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn unknown_struct_sizes_are_refused() {
+        assert!(check_struct_size("MrisphStats", 48, &[48]).is_ok());
+        let failure = check_struct_size("MrisphStats", 40, &[48]).unwrap_err();
+        assert_eq!(failure.status, MRISPH_ERROR_BUFFER_SIZE);
+        assert!(failure
+            .message
+            .contains("sizeof(MrisphStats) (48 bytes here)"));
     }
 
     #[test]

@@ -96,8 +96,9 @@ pub unsafe extern "C" fn mrisph_vtk_series_create(
         // SAFETY: by contract.
         let path = unsafe { c_path(pvd_path)? };
         let series = VtkSeries::new(&path)?;
+        let handle = handles::publish(Kind::VtkSeries, Box::new(MrisphVtkSeries { series }))?;
         // SAFETY: checked non-null above.
-        unsafe { *out = handles::publish(Kind::VtkSeries, Box::new(MrisphVtkSeries { series })) };
+        unsafe { *out = handle };
         Ok(())
     })
 }
@@ -142,10 +143,12 @@ pub unsafe extern "C" fn mrisph_vtk_series_len(
     })
 }
 
-/// Destroys a series handle (the files stay). NULL, a pointer that is not a live series, and a
-/// second destroy are no-ops.
+/// Destroys a series handle (the files stay). Afterwards the handle value is dead: the caller's
+/// copy of it dangles, must not be used again, and is refused by every function
+/// (MRISPH_ERROR_INVALID_HANDLE) even after new handles are created (handle values are never
+/// reused). NULL, a dead handle and a handle of another kind are no-ops.
 ///
-/// Safety: `series` must be NULL or a live series handle, not used afterwards.
+/// Safety: no other thread may be using `series` during the call.
 #[no_mangle]
 pub unsafe extern "C" fn mrisph_vtk_series_destroy(series: *mut MrisphVtkSeries) {
     // SAFETY: one thread at a time by contract; the registry ignores anything not live.
@@ -162,8 +165,9 @@ pub unsafe extern "C" fn mrisph_vtk_series_destroy(series: *mut MrisphVtkSeries)
 ///
 /// Errors: MRISPH_ERROR_NULL_POINTER (`path`, `panels` or a panel's buffers),
 /// MRISPH_ERROR_INVALID_ARGUMENT (no panel, an unknown colour map, min >= max, a size out of
-/// range, non-finite values), MRISPH_ERROR_IO (the file cannot be written),
-/// MRISPH_ERROR_UNSUPPORTED (the library was built without the `png` feature).
+/// range, non-finite values), MRISPH_ERROR_BUFFER_SIZE (`n_panels` or a panel's `n` larger than
+/// any buffer can be), MRISPH_ERROR_IO (the file cannot be written), MRISPH_ERROR_UNSUPPORTED
+/// (the library was built without the `png` feature).
 ///
 /// Safety: `path` and `label` must be NULL or NUL-terminated strings; `panels` NULL or
 /// `n_panels` readable panels whose buffers hold the lengths they state.

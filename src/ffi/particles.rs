@@ -52,16 +52,19 @@ pub unsafe extern "C" fn mrisph_particles_create(out: *mut *mut MrisphParticles)
             pool: thread_pool(1)?,
             threads: 1,
         });
+        let handle = handles::publish(Kind::Particles, handle)?;
         // SAFETY: checked non-null above.
-        unsafe { *out = handles::publish(Kind::Particles, handle) };
+        unsafe { *out = handle };
         Ok(())
     })
 }
 
-/// Destroys a particle set. NULL, a pointer that is not a live particle set, and a second
-/// destroy of the same handle are no-ops.
+/// Destroys a particle set. Afterwards the handle value is dead: the caller's copy of it dangles,
+/// must not be used again, and is refused by every function (MRISPH_ERROR_INVALID_HANDLE) even
+/// after new handles are created (handle values are never reused). NULL, a dead handle and a
+/// handle of another kind are no-ops.
 ///
-/// Safety: `p` must be NULL or a live handle from `mrisph_particles_create`, not used afterwards.
+/// Safety: no other thread may be using `p` during the call.
 #[no_mangle]
 pub unsafe extern "C" fn mrisph_particles_destroy(p: *mut MrisphParticles) {
     // SAFETY: one thread at a time by contract; the registry ignores anything not live.

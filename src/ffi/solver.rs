@@ -75,9 +75,16 @@ impl MrisphSolver {
 }
 
 /// Statistics of a solver (`mrisph_solver_get_stats`). Times are accumulated wall-clock seconds.
+///
+/// The struct may grow in later versions, so it carries its size: set `size` to
+/// `sizeof(MrisphStats)` before the call (a layout the library does not know is refused with
+/// MRISPH_ERROR_BUFFER_SIZE).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 pub struct MrisphStats {
+    /// Set by the caller to `sizeof(MrisphStats)` before `mrisph_solver_get_stats`; the library
+    /// writes the layout of that size.
+    pub size: usize,
     /// Successful steps.
     pub steps: u64,
     /// Steps that failed and were rolled back.
@@ -124,6 +131,38 @@ pub struct MrisphStats {
     pub energy_shifting: f64,
 }
 
+impl Default for MrisphStats {
+    /// Zero statistics with `size` set to this layout's size, ready for `mrisph_solver_get_stats`.
+    fn default() -> Self {
+        Self {
+            size: std::mem::size_of::<Self>(),
+            steps: 0,
+            failed_steps: 0,
+            time_prediction: 0.0,
+            time_ppe_build: 0.0,
+            time_ppe_solve: 0.0,
+            time_pressure_gradient: 0.0,
+            time_correction: 0.0,
+            time_shifting: 0.0,
+            time_output: 0.0,
+            last_ppe_iterations: 0,
+            last_ppe_residual: 0.0,
+            total_ppe_iterations: 0,
+            max_ppe_residual: 0.0,
+            last_ppe_nonzeros: 0,
+            last_fallbacks: 0,
+            total_fallbacks: 0,
+            energy_prediction: 0.0,
+            energy_projection: 0.0,
+            energy_filter: 0.0,
+            energy_shifting: 0.0,
+        }
+    }
+}
+
+/// The `MrisphStats` layouts this library can write (sizes in bytes): today only the current one.
+const STATS_LAYOUTS: [usize; 1] = [std::mem::size_of::<MrisphStats>()];
+
 /// Safety: `s` must be NULL or a live solver handle.
 pub(crate) unsafe fn solver_ref<'a>(s: *const MrisphSolver) -> Result<&'a MrisphSolver, Failure> {
     // SAFETY: the registry admits only live handles; one thread at a time by contract.
@@ -169,16 +208,19 @@ pub unsafe extern "C" fn mrisph_solver_create(
         };
         solver.set_settings(settings)?;
         solver.set_threads(particles.threads)?;
+        let handle = handles::publish(Kind::Solver, Box::new(MrisphSolver::new(solver)))?;
         // SAFETY: checked non-null above.
-        unsafe { *out = handles::publish(Kind::Solver, Box::new(MrisphSolver::new(solver))) };
+        unsafe { *out = handle };
         Ok(())
     })
 }
 
-/// Destroys a solver. NULL, a pointer that is not a live solver, and a second destroy of the
-/// same handle are no-ops.
+/// Destroys a solver. Afterwards the handle value is dead: the caller's copy of it dangles, must
+/// not be used again, and is refused by every function (MRISPH_ERROR_INVALID_HANDLE) even after
+/// new handles are created (handle values are never reused). NULL, a dead handle and a handle
+/// of another kind are no-ops.
 ///
-/// Safety: `s` must be NULL or a live solver handle, not used afterwards.
+/// Safety: no other thread may be using `s` during the call.
 #[no_mangle]
 pub unsafe extern "C" fn mrisph_solver_destroy(s: *mut MrisphSolver) {
     // SAFETY: one thread at a time by contract; the registry ignores anything not live.
@@ -606,11 +648,15 @@ pub unsafe extern "C" fn mrisph_solver_time(s: *const MrisphSolver, t: *mut f64)
     })
 }
 
-/// Copies the solver's statistics into `*out`.
+/// Copies the solver's statistics into `*out`. Set `out->size` to `sizeof(MrisphStats)` first;
+/// the rest of `*out` is written.
 ///
-/// Errors: MRISPH_ERROR_NULL_POINTER (`s` or `out`), MRISPH_ERROR_INVALID_HANDLE.
+/// Errors: MRISPH_ERROR_NULL_POINTER (`s` or `out`), MRISPH_ERROR_INVALID_HANDLE,
+/// MRISPH_ERROR_BUFFER_SIZE (`out->size` is not a layout of `MrisphStats` this library knows:
+/// `*out` is left untouched and the message says what to set).
 ///
-/// Safety: `s` must be NULL or a live solver handle; `out` NULL or writable.
+/// Safety: `s` must be NULL or a live solver handle; `out` NULL or valid for reading its `size`
+/// and writing `out->size` bytes.
 #[no_mangle]
 pub unsafe extern "C" fn mrisph_solver_get_stats(
     s: *const MrisphSolver,
@@ -619,9 +665,16 @@ pub unsafe extern "C" fn mrisph_solver_get_stats(
     guard("mrisph_solver_get_stats", || {
         // SAFETY: by contract.
         let h = unsafe { solver_ref(s)? };
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        // SAFETY: non-null; by contract its `size` member is readable.
+        let size = unsafe { std::ptr::addr_of!((*out).size).read_unaligned() };
+        super::check_struct_size("MrisphStats", size, &STATS_LAYOUTS)?;
         let st = h.solver.stats();
         let t = st.times;
         let stats = MrisphStats {
+            size,
             steps: st.steps,
             failed_steps: st.failed_steps,
             time_prediction: t.prediction,
