@@ -12,6 +12,22 @@ int main(void) {
                 MRISPH_VERSION_MINOR, MRISPH_VERSION_PATCH, major, minor, patch);
         return 1;
     }
+    /* MRISPH_VERSION_GE compares with the header's version: equal and older versions are
+     * reached, the next patch, minor and major are not. */
+    if (!MRISPH_VERSION_GE(MRISPH_VERSION_MAJOR, MRISPH_VERSION_MINOR, MRISPH_VERSION_PATCH) ||
+        !MRISPH_VERSION_GE(0, 1, 0) || !MRISPH_VERSION_GE(MRISPH_VERSION_MAJOR, 0, 99) ||
+        MRISPH_VERSION_GE(MRISPH_VERSION_MAJOR, MRISPH_VERSION_MINOR, MRISPH_VERSION_PATCH + 1) ||
+        MRISPH_VERSION_GE(MRISPH_VERSION_MAJOR, MRISPH_VERSION_MINOR + 1, 0) ||
+        MRISPH_VERSION_GE(MRISPH_VERSION_MAJOR + 1, 0, 0)) {
+        fprintf(stderr, "MRISPH_VERSION_GE disagrees with %d.%d.%d\n", MRISPH_VERSION_MAJOR,
+                MRISPH_VERSION_MINOR, MRISPH_VERSION_PATCH);
+        return 1;
+    }
+    /* The library loaded has the header's ABI. */
+    if (mrisph_check_abi(MRISPH_ABI_VERSION) != MRISPH_OK || mrisph_library_abi_version() != MRISPH_ABI_VERSION) {
+        fprintf(stderr, "ABI mismatch: %s\n", mrisph_last_error_message());
+        return 1;
+    }
     /* A failing call gives a status and a message. */
     if (mrisph_particles_create(NULL) != MRISPH_ERROR_NULL_POINTER) return 1;
     printf("mrisph %d.%d.%d: %s\n", major, minor, patch, mrisph_last_error_message());

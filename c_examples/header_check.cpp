@@ -11,6 +11,10 @@ int main() {
         std::fprintf(stderr, "version mismatch\n");
         return 1;
     }
+    static_assert(MRISPH_VERSION_GE(MRISPH_VERSION_MAJOR, MRISPH_VERSION_MINOR, MRISPH_VERSION_PATCH) &&
+                      !MRISPH_VERSION_GE(MRISPH_VERSION_MAJOR, MRISPH_VERSION_MINOR + 1, 0),
+                  "MRISPH_VERSION_GE disagrees with the header's version");
+    if (mrisph_check_abi(MRISPH_ABI_VERSION) != MRISPH_OK) return 1;
     MrisphParticles *p = nullptr;
     if (mrisph_particles_create(&p) != MRISPH_OK) return 1;
     size_t n = 1;

@@ -717,7 +717,8 @@ typedef struct MrisphStats {
 
 /**
  * One panel of a PNG map (`mrisph_write_png`): `n` particles with interleaved positions
- * (2n values), spacings (n) and the values to colour (n).
+ * (2n values), spacings (n) and the values to colour (n). An element of an array, so it carries
+ * no size: its layout is fixed within an ABI version.
  */
 typedef struct MrisphPanel {
   /**

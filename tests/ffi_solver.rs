@@ -295,8 +295,26 @@ fn failed_step_is_atomic_through_the_abi() {
             MRISPH_OK
         );
         assert_eq!(mrisph_solver_step(s, 3.75e-3), MRISPH_OK);
+        // A size the library does not know (a layout of another version) is refused and the
+        // struct is left untouched, bit for bit.
+        for size in [0, std::mem::size_of::<MrisphStats>() - 8, 1 << 20] {
+            let mut st = MrisphStats {
+                size,
+                steps: 77,
+                energy_shifting: -3.5,
+                ..MrisphStats::default()
+            };
+            let untouched = st;
+            expect(
+                mrisph_solver_get_stats(s, &mut st),
+                MRISPH_ERROR_BUFFER_SIZE,
+                "set it to sizeof(MrisphStats)",
+            );
+            assert_eq!(format!("{st:?}"), format!("{untouched:?}"));
+        }
         let mut st = MrisphStats::default();
         assert_eq!(mrisph_solver_get_stats(s, &mut st), MRISPH_OK);
+        assert_eq!(st.size, std::mem::size_of::<MrisphStats>());
         assert_eq!((st.steps, st.failed_steps), (2, 1));
         assert!(st.total_ppe_iterations > 0 && st.last_ppe_residual <= 1e-8);
         assert!(st.time_ppe_solve > 0.0 && st.time_prediction > 0.0 && st.time_shifting > 0.0);

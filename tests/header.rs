@@ -177,3 +177,37 @@ fn header_groups_declarations_in_the_order_of_use() {
     assert!(macro_position("MRISPH_OPERATOR_HIGH_ORDER") < macro_position("MRISPH_PARAM_DENSITY"));
     assert!(macro_position("MRISPH_PARAM_DENSITY") < macro_position("MRISPH_FIELD_POSITION"));
 }
+
+/// Structs that may grow carry their size: every struct of the header has `size_t size` as its
+/// first member (the caller sets it to sizeof the struct; the library refuses layouts it does
+/// not know), except MrisphPanel, an array element whose layout is fixed within an ABI version.
+#[test]
+fn growable_structs_carry_their_size_first() {
+    let header = common::header();
+    let mut sized = Vec::new();
+    let mut rest = header.as_str();
+    while let Some(start) = rest.find("typedef struct Mrisph") {
+        let after = &rest[start + "typedef struct ".len()..];
+        let name: String = after.chars().take_while(|c| c.is_alphanumeric()).collect();
+        if !after[name.len()..].starts_with(" {") {
+            // An opaque handle type: no members.
+            rest = after;
+            continue;
+        }
+        let body = &after[after.find('{').unwrap() + 1..after.find('}').unwrap()];
+        let first_member = body
+            .lines()
+            .map(str::trim)
+            .find(|l| !l.is_empty() && !l.starts_with("/**") && !l.starts_with('*'))
+            .unwrap_or_else(|| panic!("{name} has no member"));
+        if name != "MrisphPanel" {
+            assert_eq!(
+                first_member, "size_t size;",
+                "{name} does not carry its size first"
+            );
+            sized.push(name);
+        }
+        rest = &after[after.find('}').unwrap()..];
+    }
+    assert!(sized.contains(&"MrisphStats".to_string()), "{sized:?}");
+}

@@ -14,7 +14,8 @@ pub const MRISPH_COLOUR_MAP_DIVERGING: c_int = 0;
 pub const MRISPH_COLOUR_MAP_SEQUENTIAL: c_int = 1;
 
 /// One panel of a PNG map (`mrisph_write_png`): `n` particles with interleaved positions
-/// (2n values), spacings (n) and the values to colour (n).
+/// (2n values), spacings (n) and the values to colour (n). An element of an array, so it carries
+/// no size: its layout is fixed within an ABI version.
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
 pub struct MrisphPanel {
