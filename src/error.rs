@@ -7,6 +7,7 @@ use std::fmt;
 
 /// Everything that can go wrong in the core library.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum Error {
     /// An argument is out of its documented range (the message says which and why).
     InvalidArgument(String),

@@ -54,12 +54,24 @@ pub fn position_divergence(
     });
 }
 
-/// The umbrella's radius in units of h (module documentation).
+/// The umbrella's radius in units of the larger h of the pair (module documentation).
+///
+/// Set between the two distances it separates, not by a sweep: an interior candidate's
+/// neighbours further in the fluid lie about 0.3 h from T, a surface particle's neighbours
+/// along the surface about 1.3 h. What was measured is the pair's larger h against the
+/// particle's own: at the MR standing wave's resolution interface T lay 0.60 to 0.77 fine h
+/// from the nearest coarse particle, and with 0.6 h_i the MR hybrid wave at L/160 had 1,423
+/// interface flags over 2,140 steps to t = 2.7 s, with 0.6 max(h_i, h_j) none
+/// (`cargo run --release --example wave_surface_flags -- 80 2.7`; docs/method.md, "Free
+/// surfaces" and "Fixed constants"). No other radius was measured.
 const UMBRELLA: f64 = 0.6;
 
 /// Below this div r (half its value in a full support) a particle is on a surface without the
 /// umbrella test: a sparse neighbourhood (a splash, a thin sheet) can place one neighbour near
 /// T while the rest of the support is empty.
+///
+/// Set by that argument (a flat free surface gives about 1), not by a measurement: no other
+/// value was run (docs/method.md, "Fixed constants").
 pub(crate) const SPARSE_DIVERGENCE: f64 = 1.0;
 
 /// A fluid particle that the two tests leave unflagged but that has fewer than this many
@@ -69,6 +81,13 @@ pub(crate) const SPARSE_DIVERGENCE: f64 = 1.0;
 /// the umbrella. Its PPE row would couple it only to walls and to known surface pressures, and
 /// the pressure it got there threw the run-up jet of the dam break out faster and faster
 /// (docs/method.md, "Walls and free surfaces").
+///
+/// Set by one case, the dam break: a 4-particle tip of the run-up sheet against the right
+/// wall took 6e4, 1.8e5, then 4.2e5 Pa in three steps and the sheet's specific energy went
+/// from 55 to 263 J/kg. With 3 such a tip is surface (p = 0), while the still tank keeps
+/// exactly its top row flagged (80 particles uniform, 40 MR) and the uniform and MR hybrid
+/// standing waves their periods and amplitudes to the digits docs/walls.md prints.
+/// No other count was run (docs/method.md, "Fixed constants").
 pub(crate) const MIN_INTERIOR_NEIGHBOURS: usize = 3;
 
 /// Flags the fluid particles whose div r (in `divergence`) is below `threshold` and whose

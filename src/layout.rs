@@ -126,7 +126,7 @@ pub fn tank_walls(
 /// sides must be whole numbers of coarse spacings (the coarse layers tile the ring around the
 /// skin). The parts are two [`tank_walls`] calls, which in the C ABI are two
 /// `mrisph_particles_add_tank_walls` calls: the skin over [min, max), then the coarse layers
-/// over [min[0] - t, min[1] - t] to [max[0] + t, max[1]], t the skin's thickness. The
+/// over `[min[0] - t, min[1] - t]` to `[max[0] + t, max[1]]`, t the skin's thickness. The
 /// wall-surface test is checked for spacing ratios of 2 (docs/method.md, "Walls and free
 /// surfaces").
 pub fn graded_tank_walls(

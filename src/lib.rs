@@ -7,9 +7,24 @@
 //!
 //! The crate is a Rust library and, through [`ffi`], a C ABI (header `include/mrisph.h`).
 //!
-//! **Scope:** two-dimensional flows in periodic or unbounded domains (no walls or free surfaces
-//! yet), on Unix-like systems. `docs/method.md` of the repository gives every formula the code
-//! computes and the module that computes it; the time step is [`step::Solver`] and its phases.
+//! **Scope:** two-dimensional incompressible flows, periodic along either axis or both or
+//! unbounded, bounded by fixed or moving walls (wall particles, [`walls`]) and free surfaces
+//! ([`free_surface`]), on Unix-like systems. `docs/method.md` of the repository gives every
+//! formula the code computes and the module that computes it; the time step is
+//! [`step::Solver`] and its phases.
+//!
+//! **Modules.** The types most programs need are re-exported here (the particle set, the MR
+//! policy, the operators, the solver and its settings and statistics, the error). The public
+//! modules are the rest of the API: [`step`] (the solver, its parameter table and phase
+//! times), [`operators`] and [`neighbours`] (stencils, pair visitors and the cell grid, for
+//! programs that evaluate operators or time the pieces), [`ppe`] (the pressure Poisson
+//! equation and its solvers), [`mr`] (smoothing lengths per pair and operation),
+//! [`free_surface`], [`kernel_sums`] and [`walls`] (surface flags, kernel-sum density, wall
+//! geometry: what [`Solver::walls`] returns), [`layout`] and [`cases`] (the benchmark
+//! layouts and the wall-bounded cases with their reference solutions), [`taylor_green`],
+//! [`io`] (VTK, PNG, checkpoints), [`parallel`] (the thread pool) and [`ffi`] (the C ABI,
+//! the only module with unsafe code). The kernel, the error type's module and the particle
+//! set's module are private; their items are re-exported here.
 //!
 //! Features: `png` (default) enables the PNG maps of [`io::png`] and `mrisph_write_png`;
 //! without it the core builds with no plotting dependency.
@@ -34,19 +49,23 @@
 //! assert!((lap[210] - 4.0).abs() < 1e-9);
 //! ```
 
+#![deny(unsafe_code)]
+#![warn(missing_docs)]
+
 pub mod cases;
-pub mod error;
+mod error;
 pub mod free_surface;
+#[allow(unsafe_code)]
 pub mod ffi;
 pub mod io;
-pub mod kernel;
+mod kernel;
 pub mod kernel_sums;
 pub mod layout;
 pub mod mr;
 pub mod neighbours;
 pub mod operators;
 pub mod parallel;
-pub mod particles;
+mod particles;
 pub mod ppe;
 pub mod step;
 pub mod taylor_green;
@@ -58,5 +77,5 @@ pub use neighbours::{Neighbour, NeighbourList};
 pub use operators::{
     evaluate, Derivative, FallbackReport, OperatorOrder, OperatorSettings, Stencils, TaylorWeight,
 };
-pub use particles::{ParticleKind, ParticleSet, PeriodicBox};
+pub use particles::{ParticleKind, ParticleSet, PeriodicBox, MAX_COORDINATE, SPACING_RANGE};
 pub use step::{EnergyBudget, Solver, SolverSettings, SolverStats};

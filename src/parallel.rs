@@ -24,7 +24,7 @@ pub fn resolve_threads(threads: usize) -> Result<usize> {
     Ok(n)
 }
 
-/// A pool with exactly `threads` (>= 1) worker threads, named mrisph-<k>.
+/// A pool with exactly `threads` (>= 1) worker threads, named `mrisph-<k>`.
 pub fn thread_pool(threads: usize) -> Result<rayon::ThreadPool> {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)

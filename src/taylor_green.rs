@@ -1,6 +1,6 @@
 //! The Taylor-Green vortex (docs/method.md, "Benchmark 2"): exact solution, initial state and figures of merit.
 //!
-//! Periodic [0,1]^2, b = -8 pi^2 nu:
+//! Periodic \[0,1\]^2, b = -8 pi^2 nu:
 //! u = -U e^{bt} cos(2 pi x) sin(2 pi y), v = U e^{bt} sin(2 pi x) cos(2 pi y),
 //! p = -(rho0 U^2 / 4) e^{2bt} (cos(4 pi x) + cos(4 pi y)).
 
@@ -92,6 +92,7 @@ impl TaylorGreen {
 
 /// Volume-weighted error measures of a Taylor-Green state (docs/method.md, "Benchmark 2").
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[non_exhaustive]
 pub struct FiguresOfMerit {
     /// Kinetic energy over its exact value at the same positions.
     pub energy_ratio: f64,

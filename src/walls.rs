@@ -354,7 +354,8 @@ pub fn extend_slip(rows: &WallRows, walls: &WallGeometry, [u, v]: [&mut [f64]; 2
 
 /// How deep inside a wall surface, in units of the larger of the two spacings, a fluid
 /// particle still counts as facing it: one step moves a particle about one spacing at most (the
-/// CFL guard's default, with a shift of at most 0.1 h).
+/// CFL guard's default, with a shift of at most 0.1 h). Derived from those bounds, not
+/// measured (docs/method.md, "Fixed constants").
 const FACING_DEPTH: f64 = 1.25;
 
 /// The most wall surfaces one particle faces at a time (two or three in a corner, each possibly

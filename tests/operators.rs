@@ -64,10 +64,8 @@ fn patch_test_quadratics_are_exact() {
         let n = particles.len();
         let (xs, ys) = (particles.x(), particles.y());
         for weight in [TaylorWeight::Paper, TaylorWeight::OverR] {
-            let settings = OperatorSettings {
-                weight,
-                ..OperatorSettings::default()
-            };
+            let mut settings = OperatorSettings::default();
+            settings.weight = weight;
             for mode in MrMode::ALL {
                 let smoothing = Smoothing::new(particles.spacing(), 1.3).unwrap();
                 let mut st = Stencils::new();
@@ -195,10 +193,8 @@ fn over_r_weight_is_more_accurate() {
     let particles = band_particles(0.01, 0.005);
     let f = TestFunction::DEFAULT;
     let paper = OperatorSettings::default();
-    let over_r = OperatorSettings {
-        weight: TaylorWeight::OverR,
-        ..paper
-    };
+    let mut over_r = paper;
+    over_r.weight = TaylorWeight::OverR;
     for mode in [MrMode::Fixed, MrMode::Variable] {
         let (gp, lp) = benchmark_errors(&particles, &f, mode, OperatorOrder::Second, &paper);
         let (go, lo) = benchmark_errors(&particles, &f, mode, OperatorOrder::Second, &over_r);

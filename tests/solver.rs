@@ -32,11 +32,9 @@ fn failed_step_leaves_state_unchanged_and_can_be_retried() {
     s.step(3.75e-3).unwrap();
     let before = snapshot(&s);
     let good = *s.settings();
-    s.set_settings(SolverSettings {
-        ppe_max_iterations: 1,
-        ..good
-    })
-    .unwrap();
+    let mut one_iteration = good;
+    one_iteration.ppe_max_iterations = 1;
+    s.set_settings(one_iteration).unwrap();
     let err = s.step(3.75e-3).unwrap_err();
     assert!(
         matches!(err, mrisph::Error::PpeNotConverged { iterations: 1, .. }),
@@ -116,12 +114,10 @@ fn velocity_filter_switch() {
     );
     let run = |mode: MrMode, eps: [f64; 3]| {
         let mut s = tg_solver(mode);
-        let st = SolverSettings {
-            hyperviscosity_fixed: eps[0],
-            hyperviscosity_variable: eps[1],
-            hyperviscosity: eps[2],
-            ..*s.settings()
-        };
+        let mut st = *s.settings();
+        st.hyperviscosity_fixed = eps[0];
+        st.hyperviscosity_variable = eps[1];
+        st.hyperviscosity = eps[2];
         s.set_settings(st).unwrap();
         for _ in 0..3 {
             s.step(3.75e-3).unwrap();
@@ -152,10 +148,8 @@ fn kernel_gradient_source_is_the_inaccurate_baseline() {
     for form in [SourceForm::HighOrder, SourceForm::KernelGradient] {
         let mut s = tg.solver(&p).unwrap();
         s.set_mode(MrMode::Variable);
-        let st = SolverSettings {
-            source_form: form,
-            ..*s.settings()
-        };
+        let mut st = *s.settings();
+        st.source_form = form;
         s.set_settings(st).unwrap();
         for _ in 0..3 {
             s.step(1.875e-3).unwrap();
@@ -179,11 +173,9 @@ fn direct_and_iterative_ppe_agree() {
         mrisph::ppe::PpeSolverKind::SparseLu,
     ] {
         let mut s = tg_solver(MrMode::Hybrid);
-        let st = SolverSettings {
-            ppe_solver: solver,
-            ppe_tolerance: 1e-10,
-            ..*s.settings()
-        };
+        let mut st = *s.settings();
+        st.ppe_solver = solver;
+        st.ppe_tolerance = 1e-10;
         s.set_settings(st).unwrap();
         s.step(3.75e-3).unwrap();
         assert!(s.stats().last_ppe_residual < 1e-10);
@@ -206,31 +198,18 @@ fn direct_and_iterative_ppe_agree() {
 fn settings_and_time_step_are_validated() {
     let mut s = tg_solver(MrMode::Fixed);
     let good = *s.settings();
+    let with = |change: fn(&mut SolverSettings)| {
+        let mut bad = good;
+        change(&mut bad);
+        bad
+    };
     for bad in [
-        SolverSettings {
-            density: 0.0,
-            ..good
-        },
-        SolverSettings {
-            viscosity: -1.0,
-            ..good
-        },
-        SolverSettings {
-            ppe_tolerance: 0.0,
-            ..good
-        },
-        SolverSettings {
-            ppe_tolerance: f64::NAN,
-            ..good
-        },
-        SolverSettings {
-            ppe_max_iterations: 0,
-            ..good
-        },
-        SolverSettings {
-            gravity: [f64::INFINITY, 0.0],
-            ..good
-        },
+        with(|b| b.density = 0.0),
+        with(|b| b.viscosity = -1.0),
+        with(|b| b.ppe_tolerance = 0.0),
+        with(|b| b.ppe_tolerance = f64::NAN),
+        with(|b| b.ppe_max_iterations = 0),
+        with(|b| b.gravity = [f64::INFINITY, 0.0]),
     ] {
         assert!(s.set_settings(bad).is_err());
         assert_eq!(*s.settings(), good);
@@ -283,11 +262,9 @@ fn energy_budget_adds_up_and_matches_a_uniform_stream() {
     }
     let (g, u0) = ([2.0, -1.0], [1.0, 0.5]);
     let mut s = tg_solver(MrMode::Fixed);
-    s.set_settings(SolverSettings {
-        gravity: g,
-        ..*s.settings()
-    })
-    .unwrap();
+    let mut with_gravity = *s.settings();
+    with_gravity.gravity = g;
+    s.set_settings(with_gravity).unwrap();
     let n = s.len();
     s.set_velocity(&[u0; 1].repeat(n).concat()).unwrap();
     let e0 = kinetic_energy(&s);

@@ -239,7 +239,7 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
     if !(o.cfl > 0.0 && o.cfl <= 1.0) {
         return Err(format!("--cfl {} must lie in (0, 1]", o.cfl));
     }
-    if o.n % 2 != 0 {
+    if !o.n.is_multiple_of(2) {
         return Err(format!(
             "--n {} must be even (the MR column's coarse part is 1.5 n spacings high)",
             o.n

@@ -222,10 +222,8 @@ pub fn configure(
     solver.set_mode(mode);
     solver.set_threads(threads).map_err(|e| e.to_string())?;
     if let Some(k) = ppe {
-        let settings = mrisph::SolverSettings {
-            ppe_solver: k,
-            ..*solver.settings()
-        };
+        let mut settings = *solver.settings();
+        settings.ppe_solver = k;
         solver.set_settings(settings).map_err(|e| e.to_string())?;
     }
     Ok(())
@@ -254,14 +252,13 @@ pub fn measure(plan: Plan, mut case: Case) -> Result<Measurement, String> {
         let wall = wall.elapsed().as_secs_f64();
         let after = solver.stats();
         let (a, b) = (after.times, before.times);
-        let delta = PhaseTimes {
-            prediction: a.prediction - b.prediction,
-            ppe_build: a.ppe_build - b.ppe_build,
-            ppe_solve: a.ppe_solve - b.ppe_solve,
-            pressure_gradient: a.pressure_gradient - b.pressure_gradient,
-            shifting: a.shifting - b.shifting,
-            output: 0.0,
-        };
+        // The measured steps write no output: its time stays 0.
+        let mut delta = PhaseTimes::default();
+        delta.prediction = a.prediction - b.prediction;
+        delta.ppe_build = a.ppe_build - b.ppe_build;
+        delta.ppe_solve = a.ppe_solve - b.ppe_solve;
+        delta.pressure_gradient = a.pressure_gradient - b.pressure_gradient;
+        delta.shifting = a.shifting - b.shifting;
         let mut row = [0.0; PHASES.len()];
         for (k, (_, f)) in PHASES.iter().enumerate() {
             row[k] = f(&delta) / plan.steps as f64;

@@ -44,7 +44,7 @@ pub struct ColourScale {
     pub min: f64,
     /// Value of the highest colour.
     pub max: f64,
-    /// Label of the colour bar (for example "p [Pa]").
+    /// Label of the colour bar (for example `"p [Pa]"`).
     pub label: String,
 }
 

@@ -45,6 +45,7 @@ pub enum TaylorWeight {
 
 /// Settings of the operators, with documented defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct OperatorSettings {
     /// Ratio k = h / d (default 1.3).
     pub smoothing_ratio: f64,
@@ -81,6 +82,7 @@ impl OperatorSettings {
 
 /// How many particles' stencils fell back to a lower order than requested.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[non_exhaustive]
 pub struct FallbackReport {
     /// Particles on the first-order fallback (second order requested).
     pub first_order: usize,

@@ -1,7 +1,9 @@
 //! Zeroth-order (standard SPH) stencils, docs/method.md, "Zeroth-order operators".
 //!
+//! ```text
 //! gradient:  <grad phi>_i = sum_j V_j phi_ij W'_ij (r_i - r_j) / r
 //! Laplacian: <lap phi>_i  = 2 sum_j V_j (phi_i - phi_j) W'_ij / r  (Morris)
+//! ```
 //! with phi_ij = phi_j - phi_i. The Laplacian weight is stored split evenly on d2/dx2 and d2/dy2
 //! (zero on d2/dxdy) so that c_xx + c_yy is the Morris coefficient.
 

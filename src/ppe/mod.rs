@@ -55,6 +55,7 @@ impl Boundaries<'_> {
 
 /// The linear solver of the PPE.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum PpeSolverKind {
     /// BiCGSTAB with a Jacobi preconditioner, warm-started from the previous pressure.
     BiCgStabJacobi,
@@ -87,6 +88,7 @@ impl PpeSolverKind {
 
 /// Outcome of one PPE solve.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[non_exhaustive]
 pub struct PpeReport {
     /// Krylov iterations (0 for the direct solver).
     pub iterations: usize,

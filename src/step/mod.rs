@@ -8,13 +8,13 @@
 //!
 //! | phase | module | reads | writes |
 //! | --- | --- | --- | --- |
-//! | prediction | [`predict`] | r^n, u^n | u*, r* |
-//! | CFL guard | [`guards`] | u*, d | - |
-//! | projection | [`project`] | r*, u*, p^n | stencils at r*, p^{n+1}, u^{n+1}, r^{n+1} |
-//! | shifting | [`shift`] | r^{n+1}, u^{n+1}, stencils at r* | r^{n+1}, u^{n+1} (shifted, corrected) |
-//! | finiteness guard | [`guards`] | p, u, r | - |
+//! | prediction | `predict.rs` | r^n, u^n | u*, r* |
+//! | CFL guard | `guards.rs` | u*, d | - |
+//! | projection | `project.rs` | r*, u*, p^n | stencils at r*, p^{n+1}, u^{n+1}, r^{n+1} |
+//! | shifting | `shift.rs` | r^{n+1}, u^{n+1}, stencils at r* | r^{n+1}, u^{n+1} (shifted, corrected) |
+//! | finiteness guard | `guards.rs` | p, u, r | - |
 //!
-//! The phases write into an in-flight state ([`InFlight`]); a step is atomic: it commits the
+//! The phases write into an in-flight state (`InFlight`); a step is atomic: it commits the
 //! in-flight state only when every phase succeeded, otherwise it returns an error and the
 //! solver's state is bitwise as before.
 
@@ -45,6 +45,7 @@ pub use shift::{shifting_terms, ShiftingTerms};
 
 /// Accumulated wall time per phase of the step, in seconds.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[non_exhaustive]
 pub struct PhaseTimes {
     /// Prediction: viscous term at r^n, body force, predicted positions.
     pub prediction: f64,
@@ -77,6 +78,7 @@ impl PhaseTimes {
 /// metre of depth) caused by each part of the step, summed over successful steps: the budget of
 /// docs/method.md ("One time step"). The four parts add up to E(u^{n+1}) - E(u^n) of each step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[non_exhaustive]
 pub struct EnergyBudget {
     /// Prediction: the viscous term and the body force (u^n -> u*).
     pub prediction: f64,
@@ -106,6 +108,7 @@ impl EnergyBudget {
 
 /// Statistics a solver keeps.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[non_exhaustive]
 pub struct SolverStats {
     /// Successful steps.
     pub steps: u64,

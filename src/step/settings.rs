@@ -6,6 +6,10 @@
 //! the defaults, the C functions that set and read parameters, the checkpoint and the generated
 //! C constants (`src/ffi/parameter_codes.rs`, then the header and the Fortran module) all work
 //! from this table, so a new setting is one new entry.
+//!
+//! The constants of the free-surface and wall rules that are not settings (`UMBRELLA`,
+//! `SPARSE_DIVERGENCE`, `MIN_INTERIOR_NEIGHBOURS`, `FACING_DEPTH`) are listed with what set
+//! each of them in docs/method.md, "Fixed constants".
 
 use crate::error::{Error, Result};
 use crate::mr::SmoothingRule;
@@ -14,6 +18,7 @@ use crate::ppe::PpeSolverKind;
 
 /// How the PPE source (the density rate of the predicted velocity) is discretised.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum SourceForm {
     /// Drho/Dt = -rho0 <div u*> with the high-order divergence (HS source; default).
     HighOrder,
@@ -24,6 +29,7 @@ pub enum SourceForm {
 
 /// Whether free-surface particles are detected (and given p = 0 in the PPE).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[non_exhaustive]
 pub enum FreeSurface {
     /// Detected when the domain has an axis that is not periodic (default): a set periodic in
     /// both directions has no free surface.
@@ -37,6 +43,7 @@ pub enum FreeSurface {
 
 /// Settings of particle shifting (docs/method.md, "Particle shifting").
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct ShiftingSettings {
     /// A in D_i = A h_i |u_i| dt of the Fickian term (default 2, Skillen et al. 2013); 0 turns
     /// the Fickian term off (the close-pair separation still acts where it applies).
@@ -71,6 +78,7 @@ pub struct ShiftingSettings {
 /// Every setting of a solver. [`SolverSettings::default`] gives the documented defaults of
 /// [`PARAMETERS`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct SolverSettings {
     /// Reference density rho0 in kg/m^3.
     pub density: f64,

@@ -45,6 +45,7 @@ pub(crate) struct ShiftWork {
 
 /// Which terms of the shift [`shifting_terms`] computes besides the concentration gradient.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
 pub struct ShiftingTerms {
     /// The own-scale concentration gradient on the pair mean (h_i + h_j)/2.
     pub own_scale: bool,
