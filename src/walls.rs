@@ -788,8 +788,9 @@ mod tests {
     /// A wall whose layers change spacing through its depth (two layers of the fluid's fine
     /// spacing d, then coarse layers of 2d behind them, as for fluid of both spacings): only
     /// the inner face of the fine skin is a surface, and the wall is deep enough. Where the
-    /// layers meet, the wall's concentration gradient does not vanish (the fine particles of the
-    /// skin's outer corner got a diagonal normal and were refused as a 1.5 d deep surface).
+    /// layers meet, the wall's concentration gradient does not vanish (without the coarse cells
+    /// the fine particles of the skin's outer corner get a diagonal normal and are refused as a
+    /// 1.5 d deep surface).
     #[test]
     fn a_wall_of_two_spacings_has_its_surface_on_the_fluid_side_only() {
         let (d, dc) = (0.05, 0.1);

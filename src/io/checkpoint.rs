@@ -14,8 +14,9 @@
 //! walls at a constant velocity, or fixed, continue bitwise). Version 3 files (no energy budget:
 //! it counts from the load) and version 2 files (before wall particles: every particle fluid,
 //! periodic along both axes or none) are still read, with `PPE_POSITION_FRACTION` = 1, the
-//! value they were computed with (the close-pair separation, which now acts in every mode,
-//! does change a fixed- or variable-mode run continued from such a file). A file without
+//! value they were computed with (a fixed- or variable-mode run continued from such a file
+//! gets the close-pair separation, which acts in every mode, and so departs from the run
+//! that wrote it). A file without
 //! `HYPERVISCOSITY_VARIABLE` (written when `HYPERVISCOSITY` was the velocity filter of both
 //! pair-mean modes) gives the variable mode the file's `HYPERVISCOSITY`. (A build older than
 //! these parameters refuses a current file: "unknown parameter code 36".)
