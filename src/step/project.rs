@@ -411,9 +411,9 @@ pub(crate) fn correct(
     let (x, y) = flight.star.positions_mut();
     let theta = input.ppe_position_fraction;
     if theta == 1.0 {
-        // r^{n+1} = r* + dt (u^{n+1} - u*) = r^n + dt u^{n+1}, in the form the study's runs had
-        // before the fraction existed (the other branch gives the same up to rounding), so that
-        // they stay bitwise the same.
+        // r^{n+1} = r* + dt (u^{n+1} - u*) = r^n + dt u^{n+1}, summed in this order so that
+        // runs at theta = 1 (the default) keep their bits; the other branch gives the same up
+        // to rounding.
         for i in (0..n).filter(|&i| input.is_fluid(i)) {
             x[i] += dt * (flight.u_new[i] - flight.u_star[i]);
             y[i] += dt * (flight.v_new[i] - flight.v_star[i]);
