@@ -354,7 +354,8 @@ pub fn extend_slip(rows: &WallRows, walls: &WallGeometry, [u, v]: [&mut [f64]; 2
 
 /// How deep inside a wall surface, in units of the larger of the two spacings, a fluid
 /// particle still counts as facing it: one step moves a particle about one spacing at most (the
-/// CFL guard's default, with a shift of at most 0.1 h).
+/// CFL guard's default, with a shift of at most 0.1 h). Derived from those bounds, not
+/// measured (docs/method.md, "Fixed constants").
 const FACING_DEPTH: f64 = 1.25;
 
 /// The most wall surfaces one particle faces at a time (two or three in a corner, each possibly
@@ -787,8 +788,9 @@ mod tests {
     /// A wall whose layers change spacing through its depth (two layers of the fluid's fine
     /// spacing d, then coarse layers of 2d behind them, as for fluid of both spacings): only
     /// the inner face of the fine skin is a surface, and the wall is deep enough. Where the
-    /// layers meet, the wall's concentration gradient does not vanish (the fine particles of the
-    /// skin's outer corner got a diagonal normal and were refused as a 1.5 d deep surface).
+    /// layers meet, the wall's concentration gradient does not vanish (without the coarse cells
+    /// the fine particles of the skin's outer corner get a diagonal normal and are refused as a
+    /// 1.5 d deep surface).
     #[test]
     fn a_wall_of_two_spacings_has_its_surface_on_the_fluid_side_only() {
         let (d, dc) = (0.05, 0.1);
