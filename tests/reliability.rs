@@ -132,13 +132,17 @@ fn checkpoint_restart_is_bitwise_and_damage_is_detected() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Two runs with the same inputs give the same bits, with 1, 2 or 3 threads alike.
+/// Two runs with the same inputs give the same bits, with 1, 2 or 3 threads alike: the
+/// Taylor-Green band layout at scale 1 (25,000 particles, so that the Krylov solver's
+/// reductions span seven of their 4,096-row chunks and every parallel loop splits), two steps
+/// each, every field compared bitwise.
 #[test]
 fn results_repeat_across_runs_and_thread_counts() {
     let mut results = Vec::new();
     for threads in [1, 2, 2, 3] {
-        let (s, n) = tg_solver(0.05, 0.025, threads);
-        steps(s, 6);
+        let (s, n) = tg_solver(0.01, 0.005, threads);
+        assert!(n >= 5 * 4096, "{n} particles");
+        steps(s, 2);
         results.push(state(s, n));
         // SAFETY: live handle.
         unsafe { mrisph_solver_destroy(s) };
