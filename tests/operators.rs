@@ -112,9 +112,10 @@ fn patch_test_quadratics_are_exact() {
     println!("patch test: worst relative error {worst:.2e}");
 }
 
-/// The errors of benchmark 1 (docs/method.md, "Benchmark 1") agree with an independent numpy implementation of
-/// the same formulas. The reference values are given to two significant digits, so their own
-/// rounding is up to 2.2 %; 5 % is allowed.
+/// The errors of benchmark 1 (docs/method.md, "Benchmark 1") agree with an independent numpy
+/// implementation of the same formulas. The reference values are given to two significant
+/// digits: each of mrisph's figures rounds to its reference (within half a unit of the second
+/// digit) and lies within 2 % of it (measured: at most 1.9 %, 2.257e-3 against 2.3e-3).
 #[test]
 fn benchmark_errors_match_independent_reference() {
     let particles = band_particles(0.01, 0.005);
@@ -126,21 +127,23 @@ fn benchmark_errors_match_independent_reference() {
         (MrMode::Fixed, OperatorOrder::Zeroth, 1.5e-2, 3.2e-2),
         (MrMode::Variable, OperatorOrder::Zeroth, 2.8e-2, 1.6e-1),
     ];
+    // Half a unit of the reference's second digit.
+    let rounding = |reference: f64| 0.5 * 10f64.powi(reference.log10().floor() as i32 - 1);
     for (mode, order, ref_grad, ref_lap) in reference {
         let (eg, el) = benchmark_errors(&particles, &f, mode, order, &settings);
-        assert!(
-            (eg / ref_grad - 1.0).abs() < 0.05,
-            "{mode:?} {order:?} dG/dx: {eg:e} vs {ref_grad:e}"
-        );
-        assert!(
-            (el / ref_lap - 1.0).abs() < 0.05,
-            "{mode:?} {order:?} lap G: {el:e} vs {ref_lap:e}"
-        );
+        for (what, value, reference) in [("dG/dx", eg, ref_grad), ("lap G", el, ref_lap)] {
+            assert!(
+                (value - reference).abs() <= rounding(reference)
+                    && (value / reference - 1.0).abs() <= 0.02,
+                "{mode:?} {order:?} {what}: {value:e} vs {reference:e}"
+            );
+        }
     }
 }
 
-/// Observed order of convergence >= 1.8 for dG/dx and lap G (high order, band layout) as both
-/// spacings halve, in the fixed and variable modes.
+/// Observed order of convergence >= 1.95 for dG/dx and lap G (high order, band layout) as both
+/// spacings halve, in the fixed and variable modes (measured 1.98 to 2.00, as the README
+/// reports).
 #[test]
 fn high_order_operators_converge_at_second_order() {
     let f = TestFunction::DEFAULT;
@@ -153,13 +156,13 @@ fn high_order_operators_converge_at_second_order() {
         let order_g = (g1 / g2).log2();
         let order_l = (l1 / l2).log2();
         println!("{mode:?}: dG/dx {g1:.3e} -> {g2:.3e} (order {order_g:.2}); lap G {l1:.3e} -> {l2:.3e} (order {order_l:.2})");
-        assert!(order_g >= 1.8, "{mode:?} gradient order {order_g}");
-        assert!(order_l >= 1.8, "{mode:?} Laplacian order {order_l}");
+        assert!(order_g >= 1.95, "{mode:?} gradient order {order_g}");
+        assert!(order_l >= 1.95, "{mode:?} Laplacian order {order_l}");
     }
 }
 
 /// The zeroth-order baseline shows its known failure: the variable-mode Morris Laplacian errs by
-/// more than 10 % in the interface bands, where the high-order one stays below 1 %.
+/// 286 % (relative L2) in the interface bands, where the high-order one stays at 0.70 %.
 #[test]
 fn zeroth_order_fails_at_the_interface() {
     let particles = band_particles(0.01, 0.005);
@@ -185,11 +188,22 @@ fn zeroth_order_fails_at_the_interface() {
     );
     let (ez, _) = relative_errors(&particles, &zeroth.lap, &zeroth.exact_lap, band);
     let (eh, _) = relative_errors(&particles, &high.lap, &high.exact_lap, band);
-    assert!(ez > 0.10, "zeroth-order interface Laplacian error {ez}");
-    assert!(eh < 0.01, "high-order interface Laplacian error {eh}");
+    // The README's table (and c_examples/discretization.c): band L2 2.858 (zeroth) and
+    // 6.957e-3 (high order), measured the same here; bounds 5 % either side of the zeroth
+    // order's and 5 % above the high order's.
+    assert!(
+        (ez / 2.858 - 1.0).abs() <= 0.05,
+        "zeroth-order interface Laplacian error {ez}"
+    );
+    assert!(
+        eh <= 1.05 * 6.957e-3,
+        "high-order interface Laplacian error {eh}"
+    );
 }
 
-/// The weight V_j |W'| / r is more accurate than the paper's weight (docs/method.md: about 15 %).
+/// The weight V_j |W'| / r is more accurate than the paper's weight (docs/method.md): the
+/// relative L2 errors over the square drop by 16.5 % (fixed) and 14.8 % (variable) for dG/dx,
+/// 9.8 % and 13.3 % for lap G; each within 2 percentage points of that.
 #[test]
 fn over_r_weight_is_more_accurate() {
     let particles = band_particles(0.01, 0.005);
@@ -199,12 +213,15 @@ fn over_r_weight_is_more_accurate() {
         weight: TaylorWeight::OverR,
         ..paper
     };
-    for mode in [MrMode::Fixed, MrMode::Variable] {
+    for (mode, gain_g, gain_l) in [
+        (MrMode::Fixed, 0.165, 0.098),
+        (MrMode::Variable, 0.148, 0.133),
+    ] {
         let (gp, lp) = benchmark_errors(&particles, &f, mode, OperatorOrder::Second, &paper);
         let (go, lo) = benchmark_errors(&particles, &f, mode, OperatorOrder::Second, &over_r);
         println!("{mode:?}: paper {gp:.3e}/{lp:.3e}, over r {go:.3e}/{lo:.3e}");
         assert!(
-            go < gp && lo < lp,
+            (1.0 - go / gp - gain_g).abs() <= 0.02 && (1.0 - lo / lp - gain_l).abs() <= 0.02,
             "{mode:?}: over-r {go}/{lo} vs paper {gp}/{lp}"
         );
     }

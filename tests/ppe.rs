@@ -70,14 +70,14 @@ fn every_solver_recovers_a_known_pressure() {
                 "{mode:?} {kind:?}: {report:?}"
             );
             assert!(report.relative_residual <= 1e-10, "{mode:?} {kind:?}");
-            // The error of p is the residual amplified by the condition number of A (about
-            // 1e4 here): well below 1e-5 of the field's size for a 1e-10 residual.
+            // The error of p for a 1e-10 residual: measured 3.3e-13 (sparse LU) to 7.4e-10
+            // (fixed mode, Jacobi) of a field of size 5; bound 2e-9.
             let worst = p
                 .iter()
                 .zip(&exact)
                 .map(|(p, e)| (p - (e - mean)).abs())
                 .fold(0.0, f64::max);
-            assert!(worst < 1e-5, "{mode:?} {kind:?}: largest error {worst:e}");
+            assert!(worst <= 2e-9, "{mode:?} {kind:?}: largest error {worst:e}");
             iterations.push((kind, report.iterations));
         }
         let of = |k: PpeSolverKind| iterations.iter().find(|(q, _)| *q == k).unwrap().1;
@@ -86,9 +86,15 @@ fn every_solver_recovers_a_known_pressure() {
             of(PpeSolverKind::BiCgStabJacobi),
         );
         println!("{mode:?}: iterations AMG {amg}, Jacobi {jacobi}");
-        // From a zero guess at 1e-10: AMG's iterations stay near 10 and Jacobi's grow with the
-        // resolution (about 1/h); at this size Jacobi already needs over three times as many.
-        assert!(amg <= 25, "{mode:?}: AMG needed {amg} iterations");
-        assert!(3 * amg <= jacobi, "{mode:?}: AMG {amg}, Jacobi {jacobi}");
+        // From a zero guess at 1e-10 on these 4,000 jittered particles: AMG measured 16
+        // iterations in both modes (bound 20), Jacobi 104 (hybrid, 6.5 times as many; bound 5)
+        // and 55 (fixed, 3.4 times; bound 3). Jacobi's grow with the resolution (about 1/h),
+        // AMG's do not: docs/performance.md's 7.6x and 4.7x are at 25,000 particles and 1e-8.
+        assert!(amg <= 20, "{mode:?}: AMG needed {amg} iterations");
+        let ratio = if mode == MrMode::Hybrid { 5 } else { 3 };
+        assert!(
+            ratio * amg <= jacobi,
+            "{mode:?}: AMG {amg}, Jacobi {jacobi}"
+        );
     }
 }
