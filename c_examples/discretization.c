@@ -22,12 +22,16 @@
  * fixed and variable mode side by side on one symmetric colour scale), and prints the error
  * table.
  *
- * Exit status: 0 when every high-order relative L2 error over the square is within its bound,
- * 1 when one exceeds it, 2 on a usage or library error. The default bounds are 1.5 times the
- * errors an independent numpy implementation gives on the default case (a = 0.1, b = 0.5,
- * scale 1): fixed 1.37e-2 (dG/dx) and 1.8e-2 (lap G), variable 3.45e-3 and 4.8e-3. They shrink
- * by 4 per doubling of the scale (second-order convergence). With other a or b, give
- * --max-error.
+ * Exit status: 0 when every checked figure is within its bound, 1 when one is not, 2 on a usage,
+ * library or output (CSV or PNG write) error. On the default case (a = 0.1, b = 0.5, scale 1,
+ * no --max-error) every figure of the table, zeroth and high order, L2 and max, over the square
+ * and over the interface bands (32 in all), is checked against its target, the README's table
+ * (which this driver printed), within 1 %: the operators are bitwise the same whatever the
+ * threads, so the margin only covers the C library's exp and the sums' rounding. Otherwise
+ * only the high-order relative L2 errors over the square are bounded: by 1.5 times the errors an
+ * independent numpy implementation gives on the default case (fixed 1.37e-2 for dG/dx and
+ * 1.8e-2 for lap G, variable 3.45e-3 and 4.8e-3), shrunk by 4 per doubling of the scale
+ * (second-order convergence); with other a or b, give --max-error.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
@@ -144,8 +148,24 @@ static int write_csv(const char *dir, const char *name, size_t n, const double *
         if (x < 0 || x > 1 || y < 0 || y > 1) continue;
         fprintf(f, "%.17g,%.17g,%.17g,%.17g,%.17g\n", x, y, d[i], num[i], exact[i]);
     }
-    return fclose(f) == 0 ? 0 : -1;
+    int failed = ferror(f);
+    if (fclose(f) != 0 || failed) {
+        fprintf(stderr, "cannot write %s: %s\n", path, strerror(errno));
+        return -1;
+    }
+    return 0;
 }
+
+/* The README's table for the default case: [order][mode][field] = {L2 square, max square, L2
+ * band, max band}, order zeroth/high, mode fixed/variable, field dG/dx / lap G. */
+static const double TARGETS[2][2][2][4] = {
+    {{{1.497e-02, 1.365e-02, 1.594e-02, 2.590e-02}, {3.157e-02, 2.761e-02, 5.591e-01, 1.053e+00}},
+     {{2.819e-02, 2.917e-02, 4.171e-02, 7.614e-02}, {1.575e-01, 1.404e-01, 2.858e+00, 5.356e+00}}},
+    {{{9.079e-03, 1.608e-02, 3.812e-04, 7.476e-04}, {1.209e-02, 1.394e-02, 6.652e-03, 1.584e-02}},
+     {{2.257e-03, 4.001e-03, 1.613e-04, 2.016e-04}, {3.211e-03, 3.681e-03, 6.957e-03, 2.794e-02}}}};
+
+/* The relative tolerance of the figures against their targets. */
+#define TARGET_TOLERANCE 0.01
 
 static void usage(const char *prog) {
     fprintf(stderr,
@@ -217,6 +237,7 @@ int main(int argc, char **argv) {
 
     /* Bounds for the high-order L2 errors over the square (see the header comment). */
     const double s2 = scale * scale;
+    const int default_case = g.a == 0.1 && g.b == 0.5 && scale == 1.0 && !(max_error > 0);
     const double bound[2][2] = {{1.37e-2 / s2, 1.8e-2 / s2}, {3.45e-3 / s2, 4.8e-3 / s2}};
 
     printf("Discretisation benchmark: %zu particles (d = %g / %g, k = %g), a = %g, b = %g\n", n,
@@ -256,7 +277,22 @@ int main(int argc, char **argv) {
                 Errors all = errors(n, pos, d, num, exact, 0, 2.0 * h_large);
                 Errors band = errors(n, pos, d, num, exact, 1, 2.0 * h_large);
                 char bound_text[32] = "-";
-                if (orders[o] == MRISPH_OPERATOR_HIGH_ORDER) {
+                if (default_case) {
+                    const double *target = TARGETS[o][m][field];
+                    const double got[4] = {all.l2, all.max, band.l2, band.max};
+                    const char *figure[4] = {"L2 square", "max square", "L2 band", "max band"};
+                    int ok = 1;
+                    for (int q = 0; q < 4; ++q) {
+                        if (!(fabs(got[q] / target[q] - 1.0) <= TARGET_TOLERANCE)) {
+                            fprintf(stderr, "%s %s %s %s: %.4e, target %.4e (+-%g %%)\n",
+                                    order_names[o], mode_names[m], field == 0 ? "dG/dx" : "lap G",
+                                    figure[q], got[q], target[q], 100.0 * TARGET_TOLERANCE);
+                            ok = 0;
+                        }
+                    }
+                    snprintf(bound_text, sizeof bound_text, "table %s", ok ? "ok" : "EXCEEDED");
+                    failures += !ok;
+                } else if (orders[o] == MRISPH_OPERATOR_HIGH_ORDER) {
                     double b = max_error > 0 ? max_error : bound[m][field];
                     int ok = all.l2 <= b;
                     snprintf(bound_text, sizeof bound_text, "%.2e %s", b, ok ? "ok" : "EXCEEDED");
@@ -315,8 +351,12 @@ int main(int argc, char **argv) {
     free(num);
     free(exact_dx);
     free(exact_lap);
+    if (fflush(stdout) != 0 || ferror(stdout)) {
+        fprintf(stderr, "cannot write the table to the standard output\n");
+        return 2;
+    }
     if (failures) {
-        fprintf(stderr, "%d high-order error(s) above their bound\n", failures);
+        fprintf(stderr, "%d case(s) with a figure off its bound\n", failures);
         return 1;
     }
     return 0;

@@ -186,6 +186,16 @@ static void progress(const char *mode, size_t k, size_t steps, double t, double 
     }
 }
 
+/* Closes a file written to `path`: 0, or -1 with a message when a write or the close failed. */
+static int close_written(FILE *f, const char *path) {
+    int failed = ferror(f);
+    if (fclose(f) != 0 || failed) {
+        fprintf(stderr, "cannot write %s: %s\n", path, strerror(errno));
+        return -1;
+    }
+    return 0;
+}
+
 static int write_pressure_csv(const char *dir, const char *mode, double t, size_t n,
                               const double *pos, const double *d, const double *p,
                               const double *pe) {
@@ -199,7 +209,7 @@ static int write_pressure_csv(const char *dir, const char *mode, double t, size_
     fprintf(f, "x,y,spacing,p,p_exact\n");
     for (size_t i = 0; i < n; ++i)
         fprintf(f, "%.10g,%.10g,%.10g,%.10g,%.10g\n", wrap(pos[2 * i]), wrap(pos[2 * i + 1]), d[i], p[i], pe[i]);
-    return fclose(f) == 0 ? 0 : -1;
+    return close_written(f, path);
 }
 
 /* Runs one mode; returns 0, or -1 on a library error. */
@@ -400,7 +410,7 @@ static int write_summary(const char *dir, const ModeRun *runs, int count, size_t
                 (unsigned long long)s->last_ppe_nonzeros, (unsigned long long)s->total_fallbacks);
     }
     fprintf(f, "\n  ]\n}\n");
-    return fclose(f) == 0 ? 0 : -1;
+    return close_written(f, path);
 }
 
 /* Pressure and pressure-error maps at each recorded time, one panel per mode. */

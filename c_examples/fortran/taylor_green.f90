@@ -63,14 +63,17 @@ program taylor_green_fortran
   print '(a, i0, a, f8.5, a, f9.6, a, es10.3, a, i0)', 'Fortran Taylor-Green: ', n, &
     ' particles, t = ', t, ' s, Ek ratio ', ek / ek_exact, ', pressure rel L2 ', sqrt(e2 / x2), &
     ', PPE iterations ', stats%total_ppe_iterations
-  if (stats%steps /= steps) stop 'wrong step count'
-  if (abs(ek / ek_exact - 1d0) > 1d-3) stop 'kinetic energy off by more than 0.1 %'
-  if (sqrt(e2 / x2) > 3d-2) stop 'pressure error above 3e-2'
+  ! error stop exits with a failing status (a plain stop with a message exits with 0, which
+  ! ctest would count as a pass). Measured: Ek ratio 0.999242 (bound 0.1 %), pressure rel L2
+  ! 2.147e-2 (bound 3e-2).
+  if (stats%steps /= steps) error stop 'wrong step count'
+  if (abs(ek / ek_exact - 1d0) > 1d-3) error stop 'kinetic energy off by more than 0.1 %'
+  if (sqrt(e2 / x2) > 3d-2) error stop 'pressure error above 3e-2'
 
   ! A wrong mode: a status and a message, and the solver still works.
   status = mrisph_solver_set_mr_mode(solver, 7_c_int)
-  if (status /= MRISPH_ERROR_INVALID_ARGUMENT) stop 'a wrong mode was not rejected'
-  if (index(mrisph_last_error(), 'unknown MR mode 7') == 0) stop 'the message does not name the mode'
+  if (status /= MRISPH_ERROR_INVALID_ARGUMENT) error stop 'a wrong mode was not rejected'
+  if (index(mrisph_last_error(), 'unknown MR mode 7') == 0) error stop 'the message does not name the mode'
   print '(a)', 'wrong mode rejected: ' // mrisph_last_error()
   call check(mrisph_solver_step(solver, dt), 'step after the rejected call')
   call mrisph_solver_destroy(solver)
