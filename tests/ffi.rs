@@ -481,15 +481,17 @@ fn operators_compute_through_the_abi() {
                 ),
                 MRISPH_OK
             );
+            // Exact to round-off: measured 1.3e-14 (gradient), 1.1e-13 (Laplacian) and 1.5e-13
+            // (Hessian) at most, in every mode; bound 1e-12.
             for i in 0..100 {
                 let (x, y) = (pos[2 * i], pos[2 * i + 1]);
-                assert!((g[2 * i] - (2.0 * x + 3.0 * y)).abs() < 1e-10);
-                assert!((g[2 * i + 1] - 3.0 * x).abs() < 1e-10);
-                assert!((l[i] - 2.0).abs() < 1e-9);
+                assert!((g[2 * i] - (2.0 * x + 3.0 * y)).abs() <= 1e-12);
+                assert!((g[2 * i + 1] - 3.0 * x).abs() <= 1e-12);
+                assert!((l[i] - 2.0).abs() <= 1e-12);
                 assert!(
-                    (h[3 * i] - 2.0).abs() < 1e-9
-                        && (h[3 * i + 1] - 3.0).abs() < 1e-9
-                        && h[3 * i + 2].abs() < 1e-9
+                    (h[3 * i] - 2.0).abs() <= 1e-12
+                        && (h[3 * i + 1] - 3.0).abs() <= 1e-12
+                        && h[3 * i + 2].abs() <= 1e-12
                 );
             }
             let (mut f1, mut f0) = (usize::MAX, usize::MAX);
@@ -516,7 +518,8 @@ fn operators_compute_through_the_abi() {
             MRISPH_OK
         );
         let centre = 5 * 10 + 5;
-        assert!((g[2 * centre] - 1.0).abs() < 0.05);
+        // Measured 0.974 (2.6 % low); bound 3 %.
+        assert!((g[2 * centre] - 1.0).abs() <= 0.03, "{}", g[2 * centre]);
         mrisph_particles_destroy(p);
     }
 }

@@ -39,6 +39,7 @@ fn channel_flow_matches_the_series_solution() {
             run_to(&mut s, t * scale, dt);
             let time = s.time();
             let (e, v) = poiseuille::errors(&s, |y| poiseuille::velocity(y, time));
+            println!("MEASURE channel {layout:?} {mode:?} t={t}: e {e:e} v {v:e}");
             assert!(
                 e <= 2e-2,
                 "{layout:?} {mode:?} t = {t} H^2/nu: rel L2 {e:.3e}"
@@ -49,6 +50,7 @@ fn channel_flow_matches_the_series_solution() {
             );
         }
         let (e, _) = poiseuille::errors(&s, poiseuille::steady);
+        println!("MEASURE channel {layout:?} {mode:?} steady: e {e:e}");
         assert!(e <= 1e-2, "{layout:?} {mode:?} steady: rel L2 {e:.3e}");
     }
 }
@@ -73,6 +75,10 @@ fn still_tank_stays_hydrostatic() {
         run_to(&mut s, 20.0 * (tank::DEPTH / G).sqrt(), dt);
         let f = tank::figures(&s, &case.particles);
         let what = format!("{layout:?} {mode:?}: {f:?}");
+        println!(
+            "MEASURE tank {what} drift {:e}",
+            (f.surface_height - start.surface_height).abs() / start.surface_height
+        );
         assert!(f.pressure_error <= 1e-2, "{what}");
         assert!(f.max_speed <= 1e-3, "{what}");
         let drift = (f.surface_height - start.surface_height).abs() / start.surface_height;
@@ -134,6 +140,7 @@ fn standing_wave_keeps_the_linear_period() {
     let (periods, amplitudes) = wave::periods_and_amplitudes(&series);
     assert!(!periods.is_empty(), "no full period in {series:?}");
     let ratio = periods[0] / period;
+    println!("MEASURE wave fit {fit:?} crossing {ratio} amplitudes {amplitudes:?}");
     assert!((ratio - 1.0).abs() <= 2e-2, "period ratio {ratio}");
     // Half peak-to-peak over the period against the initial 0.02 m: the first-order time
     // integration damps about exp(-pi omega dt) a period (0.92 at this dt).
@@ -176,6 +183,7 @@ fn dam_break_front_starts_to_advance() {
     }
     let z = dam_break::front(&s) / dam_break::WIDTH;
     let reference = dam_break::interpolate(&dam_break::KOSHIZUKA_OKA, s.time() / unit).unwrap();
+    println!("MEASURE dam {z} vs {reference}");
     // 15 % at 10 particles over the column width (the first front is a single particle layer).
     assert!(
         (z - reference).abs() <= 0.15 * reference,
@@ -206,6 +214,7 @@ fn graded_walls_give_the_dam_break_front_of_fine_walls() {
         (504, 850)
     );
     let (zf, zg) = (front(&fine), front(&graded));
+    println!("MEASURE graded {zg} {zf} {}", zg / zf - 1.0);
     assert!((zg / zf - 1.0).abs() <= 0.005, "Z/a {zg} graded, {zf} fine");
 }
 
