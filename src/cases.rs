@@ -743,12 +743,15 @@ mod tests {
             .collect();
         let fit = wave::fit_elevation(&series).unwrap();
         let period = 2.0 * PI / omega;
-        assert!((fit.period / period - 1.0).abs() < 2e-4, "{fit:?}");
-        assert!((fit.amplitude - 0.02).abs() < 2e-4, "{fit:?}");
-        assert!((fit.decay_rate - 0.03).abs() < 5e-3, "{fit:?}");
-        assert!((fit.second_mode - 6.5e-4).abs() < 5e-5, "{fit:?}");
-        assert!((fit.harmonic - 4e-4).abs() < 5e-5, "{fit:?}");
-        assert!((fit.residual_rms - 1e-4).abs() < 1e-5, "{fit:?}");
+        // Measured deviations from the record's own terms: period 1.2e-6 relative, amplitude
+        // 6.5e-6 m, decay 5.9e-5 /s, second mode 3.0e-6 m, harmonic 2.7e-6 m, residual 6.6e-7 m
+        // from the noise's 1e-4 m; bounds about three times those.
+        assert!((fit.period / period - 1.0).abs() < 4e-6, "{fit:?}");
+        assert!((fit.amplitude - 0.02).abs() < 2e-5, "{fit:?}");
+        assert!((fit.decay_rate - 0.03).abs() < 2e-4, "{fit:?}");
+        assert!((fit.second_mode - 6.5e-4).abs() < 1e-5, "{fit:?}");
+        assert!((fit.harmonic - 4e-4).abs() < 1e-5, "{fit:?}");
+        assert!((fit.residual_rms - 1e-4).abs() < 2e-6, "{fit:?}");
         let (intervals, _) = wave::periods_and_amplitudes(&series);
         let spread = intervals
             .iter()

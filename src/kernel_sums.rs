@@ -34,7 +34,7 @@ mod tests {
     use crate::particles::PeriodicBox;
 
     /// On a periodic lattice the kernel-sum density is the kernel summed over the infinite
-    /// lattice (an independent sum), about 1 % above rho0 for Wendland C2 at k = 1.3.
+    /// lattice (an independent sum), 1.05 % above rho0 for Wendland C2 at k = 1.3.
     #[test]
     fn lattice_density_is_the_lattice_sum() {
         let (n, d) = (20, 0.05);
@@ -65,9 +65,14 @@ mod tests {
             }
         }
         let expected = 1000.0 * lattice_sum;
-        assert!((expected / 1000.0 - 1.0).abs() < 0.02);
+        // Measured 1.047 % above rho0 (bound: 1.0 to 1.1 %), and the kernel sum equal to the
+        // lattice sum within 1.6e-15 (bound 1e-13).
         assert!(
-            rho.iter().all(|r| (r - expected).abs() < 1e-9 * expected),
+            (0.010..=0.011).contains(&(expected / 1000.0 - 1.0)),
+            "lattice sum {expected}"
+        );
+        assert!(
+            rho.iter().all(|r| (r - expected).abs() <= 1e-13 * expected),
             "density {} vs {expected}",
             rho[0]
         );

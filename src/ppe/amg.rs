@@ -869,6 +869,7 @@ mod tests {
         let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
         let after: Vec<f64> = e.iter().zip(&z).map(|(e, z)| e - z).collect();
         let reduction = norm(&after) / norm(&e);
+        // Measured 0.32 (levels 3,600, 600, 63); bound 0.5.
         assert!(
             reduction < 0.5,
             "one V-cycle reduced the error only to {reduction}"

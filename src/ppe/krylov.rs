@@ -198,7 +198,8 @@ mod tests {
         let mut work = BicgstabWork::default();
         let (outcome, its) = bicgstab(&a, &Identity, &b, &mut x, 1e-10, 1000, &mut work);
         assert_eq!(outcome, Outcome::Converged);
-        assert!(its > 1 && its < 200, "{its} iterations");
+        // Measured 25 iterations; bound 30.
+        assert!(its > 1 && its <= 30, "{its} iterations");
         let mut ax = vec![0.0; n];
         a.apply(&x, &mut ax);
         let r: f64 = ax

@@ -650,6 +650,7 @@ mod tests {
                 amg.sizes()
             );
             assert!(amg.sizes().len() >= 2);
+            // Measured 0.41 (pair mean) and 0.24 (h_large); bound 0.5.
             assert!(reduction < 0.5, "{rule:?}: reduction only {reduction}");
         }
     }

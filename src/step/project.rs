@@ -603,7 +603,8 @@ mod tests {
         let bound = eps * (8.0 * PI * PI / min_diag).powi(2);
         let relative = norm(&change) / norm(&tg);
         println!("Taylor-Green mode: relative change {relative:.3e}, bound {bound:.3e}");
-        assert!(relative <= 1.5 * bound, "{relative} > {bound}");
+        // Measured 3.0e-6 against the bound's 7.5e-6.
+        assert!(relative <= bound, "{relative} > {bound}");
     }
 
     /// The filter creates no new extremum: a single-particle spike filtered with the largest

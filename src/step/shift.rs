@@ -438,10 +438,15 @@ mod tests {
             100.0 * large,
             100.0 * own
         );
-        assert!(own > 5.0 * large, "pair mean {own} vs h_large {large}");
+        // Measured 6.22 % (pair mean) and 0.586 % (h_large), the figures of docs/method.md;
+        // bounds 6.2 +- 0.1 % and 0.59 +- 0.01 %.
         assert!(
-            own > 0.05,
-            "the pair-mean term barely moves interface particles: {own}"
+            (own - 0.062).abs() <= 1e-3,
+            "the pair-mean term's interface shift: {own}"
+        );
+        assert!(
+            (large - 0.0059).abs() <= 1e-4,
+            "the h_large term's interface shift: {large}"
         );
     }
 
