@@ -24,7 +24,8 @@ fn solver(tg: &TaylorGreen, particles: &ParticleSet, mode: MrMode) -> Solver {
 }
 
 /// From the exact state, the first step's pressure matches the exact pressure: relative L2 at
-/// most 3e-2 in every mode (an independent prototype: 1.2e-2 to 1.9e-2).
+/// most 3e-2 in every mode (measured 1.14e-2 fixed, 1.29e-2 variable, 1.98e-2 hybrid; an
+/// independent prototype: 1.2e-2 to 1.9e-2).
 #[test]
 fn first_step_pressure_matches_the_exact_pressure() {
     let tg = TaylorGreen::RE_1E6;
@@ -40,12 +41,19 @@ fn first_step_pressure_matches_the_exact_pressure() {
             f.pressure_error
         );
         assert!(f.pressure_error <= 3e-2, "{mode:?}: {}", f.pressure_error);
-        assert!((f.energy_ratio - 1.0).abs() < 1e-3);
+        // The projection's first-order loss, 2 pi^2 U^2 dt^2 = 6.9e-5 of the energy (deviation
+        // 11 of docs/method.md): measured 6.8e-5 (fixed) to 7.5e-5 (hybrid); bound 2e-4.
+        assert!(
+            (f.energy_ratio - 1.0).abs() <= 2e-4,
+            "{mode:?}: energy ratio {}",
+            f.energy_ratio
+        );
     }
 }
 
-/// A short run to t = 0.2 s keeps E_k / E_k,exact >= 0.99 and the pressure relative L2 <= 3e-2
-/// in every mode (prototype: 0.993 and 1.9e-2 to 2.3e-2 where it was stable).
+/// A short run to t = 0.2 s keeps E_k / E_k,exact >= 0.99, the pressure relative L2 <= 3e-2
+/// and the velocity's <= 1e-2 in every mode (measured 0.9907 to 0.9923, 1.39e-2 to 2.10e-2 and
+/// 4.0e-3 to 5.5e-3; prototype: 0.993 and 1.9e-2 to 2.3e-2 where it was stable).
 #[test]
 fn short_run_keeps_energy_and_pressure() {
     let tg = TaylorGreen::RE_1E6;
@@ -87,7 +95,7 @@ fn short_run_keeps_energy_and_pressure() {
 }
 
 /// At Re = 100 on uniform particles (d = 0.02) the maximum speed decays as e^{-8 pi^2 nu t}
-/// to within 2 % at t = 0.5 s.
+/// to within 2 % at t = 0.5 s (measured 0.80 % below: 0.6679 against 0.6733).
 #[test]
 fn viscous_decay_at_re_100() {
     let tg = TaylorGreen {
