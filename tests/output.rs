@@ -63,6 +63,7 @@ fn pressure_map_png() {
     let mut colours: Vec<[u8; 3]> = (0..w * h).map(|k| pixel(k % w, k / w)).collect();
     colours.sort_unstable();
     colours.dedup();
+    // Measured 340 distinct colours.
     assert!(
         colours.len() > 100,
         "only {} colours: blank?",
@@ -70,7 +71,8 @@ fn pressure_map_png() {
     );
     // Near (0, 0), p = -494 Pa (the first particle's centre): the first panel's lower-left corner
     // is within a few levels of the scale's blue end (59, 76, 192), the second panel's of its
-    // red end (180, 4, 38).
+    // red end (180, 4, 38): measured (61, 78, 192) and (181, 7, 40), at most 3 levels off;
+    // bound 6.
     let (x0, y0, side) = (16, 16 + 28, 200);
     let near = |a: [u8; 3], b: [u8; 3]| a.iter().zip(&b).all(|(x, y)| x.abs_diff(*y) <= 6);
     let blue = pixel(x0 + 3, y0 + side - 4);
