@@ -761,12 +761,13 @@ mod tests {
             let inner_right = x < 1.0 + d && x > 1.0 && y > 0.0 && y < 0.6 - d;
             let corner = (x > -d && x < 0.0 || x > 1.0 && x < 1.0 + d) && y > -d && y < 0.0;
             let n = g.normal(i);
-            // Away from the inner corners and the walls' top ends the normals are exact; within
-            // two spacings of a corner or an end the wall's shape tilts them (by up to 16
-            // degrees here).
+            // Away from the inner corners and the walls' top ends the normals are exact (measured
+            // to the last bit; bound 1e-12); within two spacings of a corner or an end the wall's
+            // shape tilts them (by up to 16 degrees here: 1 - n . n_face measured 0.0385, bound
+            // 0.05).
             let near_corner =
                 (x < 2.0 * d || x > 1.0 - 2.0 * d) && y < 2.0 * d || y > 0.6 - 2.0 * d;
-            let tolerance = if near_corner { 0.05 } else { 1e-6 };
+            let tolerance = if near_corner { 0.05 } else { 1e-12 };
             if inner_bottom {
                 assert!(g.on_surface(i), "bottom ({x}, {y})");
                 assert!(n[1] > 1.0 - tolerance, "bottom normal {n:?} at ({x}, {y})");
@@ -842,7 +843,8 @@ mod tests {
             assert_eq!(g.on_surface(i), top, "wall particle at ({x}, {y})");
             if top && (0.2..=1.8).contains(&x) {
                 let n = g.normal(i);
-                assert!(n[1] > 0.9, "normal {n:?} at ({x}, {y})");
+                // Measured 0.9979 at the joint at least; bound 0.995.
+                assert!(n[1] > 0.995, "normal {n:?} at ({x}, {y})");
             }
         }
     }
@@ -1042,8 +1044,9 @@ mod tests {
         // each (docs/method.md, deviation 9).
         let c = end(corner);
         let expected = (0.5 * d + gap * d) / 2f64.sqrt() - 0.5 * d;
+        // Measured 4.2e-16 d off (round-off); bound 1e-12 d.
         assert!(
-            (c[0] - expected).abs() < 1e-3 * d && (c[1] - expected).abs() < 1e-3 * d,
+            (c[0] - expected).abs() < 1e-12 * d && (c[1] - expected).abs() < 1e-12 * d,
             "{c:?} {expected}"
         );
         assert!(expected > 0.0);
