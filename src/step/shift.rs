@@ -368,8 +368,9 @@ mod tests {
             all,
             &mut g,
         );
+        // Measured 5.6e-14 at most (round-off of terms of order 1/h = 15 /m); bound 1e-12.
         assert!(
-            g.iter().flatten().all(|v| v.abs() < 1e-9),
+            g.iter().flatten().all(|v| v.abs() < 1e-12),
             "lattice gradient and separation not zero"
         );
         // Move particle 210 towards +x: its gradient points to +x (denser there), so the shift
@@ -389,7 +390,8 @@ mod tests {
             &mut g,
         );
         let gi = g[210];
-        assert!(gi[0] > 0.0 && gi[1].abs() < 1e-9);
+        // Measured grad C = (6.05, -1.5e-14) /m; bound 1e-12 across.
+        assert!(gi[0] > 0.0 && gi[1].abs() < 1e-12);
         // On the pair mean (the rule of these pairs) the own-scale term is the main one.
         assert_eq!((gi[0], gi[1]), (gi[2], gi[3]));
         // 0.01 towards a neighbour at 0.05 leaves 0.04 < 0.9 * 0.05: particle 211 pushes back
