@@ -15,57 +15,98 @@ fn run_to(solver: &mut Solver, t: f64, dt: f64) {
     }
 }
 
-/// Channel flow from rest (Re = 10, 16 fine spacings across, 32 in the variable mode): velocity rel L2 against the
-/// series solution at t = 0.1, 0.3 and 0.8 H^2/nu and against the steady profile at the end,
-/// in every mode on the multi-resolution layout and on the uniform one. The bounds are the
-/// benchmark's (2e-2 transient, 1e-2 steady, 1e-3 U_max wall-normal RMS). The variable-mode
-/// runs have the benchmark's 32 spacings: their velocity filter (eps = 0.03, docs/method.md,
-/// deviation 3) acts on the no-slip shear next to the walls, and at 16 spacings their steady
-/// errors are 2.0e-2 (MR) and 1.3e-2 (uniform; the MR run's 8.1e-3 at 32).
+/// Channel flow from rest (Re = 10, 16 fine spacings across, 32 in the variable mode): velocity
+/// rel L2 against the series solution at t = 0.1, 0.3 and 0.8 H^2/nu and against the steady
+/// profile at the end, in every mode on the multi-resolution layout and on the uniform one. The
+/// variable-mode runs have the benchmark's 32 spacings: their velocity filter (eps = 0.03,
+/// docs/method.md, deviation 3) acts on the no-slip shear next to the walls, and at 16 spacings
+/// their steady errors are 2.0e-2 (MR) and 1.3e-2 (uniform; the MR run's 8.0e-3 at 32). Each
+/// error is bounded by twice its measured value (the table below), and never above the
+/// benchmark's targets (2e-2 transient, 1e-2 steady, 1e-3 U_max wall-normal RMS).
 #[test]
 fn channel_flow_matches_the_series_solution() {
-    for (layout, mode, n) in [
-        (Layout::MultiResolution, MrMode::Fixed, 16),
-        (Layout::MultiResolution, MrMode::Variable, 32),
-        (Layout::MultiResolution, MrMode::Hybrid, 16),
-        (Layout::Uniform, MrMode::Hybrid, 16),
-        (Layout::Uniform, MrMode::Variable, 32),
+    // Measured rel L2 at t = 0.1, 0.3, 0.8 H^2/nu and steady, and the largest wall-normal RMS.
+    for (layout, mode, n, measured, normal) in [
+        (
+            Layout::MultiResolution,
+            MrMode::Fixed,
+            16,
+            [7.18e-3, 7.65e-4, 3.24e-5, 3.78e-4],
+            2.03e-5,
+        ),
+        (
+            Layout::MultiResolution,
+            MrMode::Variable,
+            32,
+            [3.22e-3, 5.35e-3, 7.67e-3, 8.02e-3],
+            2.35e-5,
+        ),
+        (
+            Layout::MultiResolution,
+            MrMode::Hybrid,
+            16,
+            [4.62e-3, 4.14e-3, 7.14e-3, 7.49e-3],
+            1.28e-5,
+        ),
+        (
+            Layout::Uniform,
+            MrMode::Hybrid,
+            16,
+            [4.11e-3, 4.40e-3, 4.37e-3, 4.72e-3],
+            1.38e-4,
+        ),
+        (
+            Layout::Uniform,
+            MrMode::Variable,
+            32,
+            [4.45e-3, 5.87e-3, 6.41e-3, 6.75e-3],
+            6.77e-5,
+        ),
     ] {
         let case = poiseuille::case(n, layout).unwrap();
         let mut s = case.solver(mode, 2).unwrap();
         let dt = 0.125 * case.d_fine * case.d_fine / poiseuille::VISCOSITY;
         let scale = poiseuille::HEIGHT.powi(2) / poiseuille::VISCOSITY;
-        for t in [0.1, 0.3, 0.8] {
+        let normal_bound = f64::min(2.0 * normal, 1e-3);
+        for (k, t) in [0.1, 0.3, 0.8].into_iter().enumerate() {
             run_to(&mut s, t * scale, dt);
             let time = s.time();
             let (e, v) = poiseuille::errors(&s, |y| poiseuille::velocity(y, time));
-            println!("MEASURE channel {layout:?} {mode:?} t={t}: e {e:e} v {v:e}");
             assert!(
-                e <= 2e-2,
-                "{layout:?} {mode:?} t = {t} H^2/nu: rel L2 {e:.3e}"
+                e <= f64::min(2.0 * measured[k], 2e-2),
+                "{layout:?} {mode:?} t = {t} H^2/nu: rel L2 {e:.3e} (measured {:.2e})",
+                measured[k]
             );
             assert!(
-                v <= 1e-3,
-                "{layout:?} {mode:?}: wall-normal RMS {v:.3e} U_max"
+                v <= normal_bound,
+                "{layout:?} {mode:?}: wall-normal RMS {v:.3e} U_max (measured {normal:.2e})"
             );
         }
         let (e, _) = poiseuille::errors(&s, poiseuille::steady);
-        println!("MEASURE channel {layout:?} {mode:?} steady: e {e:e}");
-        assert!(e <= 1e-2, "{layout:?} {mode:?} steady: rel L2 {e:.3e}");
+        assert!(
+            e <= f64::min(2.0 * measured[3], 1e-2),
+            "{layout:?} {mode:?} steady: rel L2 {e:.3e} (measured {:.2e})",
+            measured[3]
+        );
     }
 }
 
 /// Still water (10 spacings over the depth, the fine bottom half in the MR layout) stays at
-/// rest to t = 20 sqrt(H/g): hydrostatic pressure below the flagged surface within 1e-2, speeds
-/// below 1e-3 sqrt(gH), the surface height within 0.5 % of the start, the flags on the top
-/// layer only, no particle in a wall.
+/// rest to t = 20 sqrt(H/g): hydrostatic to round-off below the flagged surface, at rest to
+/// round-off, the surface height where it started, the flags on the top layer only, no particle
+/// in a wall. Measured (pressure rel L2, max speed / sqrt(gH), surface drift): uniform hybrid
+/// 1.0e-8, 4.6e-10, 1.0e-11; MR hybrid 1.1e-7, 6.2e-10, 1.3e-10; MR fixed 1.5e-8, 8.5e-10,
+/// 5.5e-10; MR variable 4.1e-8, 4.2e-10, 1.8e-10. The bounds are three times each run's
+/// pressure and speed (the benchmark's targets, 1e-2 and 1e-3, are seven orders above) and
+/// 2e-9 of the drift for all: the step is bitwise the same whatever the threads, so the
+/// margin only covers the rounding's accumulation over the 633 steps under another compiler.
 #[test]
 fn still_tank_stays_hydrostatic() {
-    for (layout, mode) in [
-        (Layout::Uniform, MrMode::Hybrid),
-        (Layout::MultiResolution, MrMode::Hybrid),
-        (Layout::MultiResolution, MrMode::Fixed),
-        (Layout::MultiResolution, MrMode::Variable),
+    for (layout, mode, pressure_bound, speed_bound) in [
+        (Layout::Uniform, MrMode::Hybrid, 3e-8, 1.5e-9),
+        (Layout::MultiResolution, MrMode::Hybrid, 3.3e-7, 2e-9),
+        (Layout::MultiResolution, MrMode::Fixed, 4.5e-8, 2.5e-9),
+        (Layout::MultiResolution, MrMode::Variable, 1.2e-7, 1.3e-9),
     ] {
         let case = tank::case(10, layout).unwrap();
         let mut s = case.solver(mode, 2).unwrap();
@@ -75,14 +116,10 @@ fn still_tank_stays_hydrostatic() {
         run_to(&mut s, 20.0 * (tank::DEPTH / G).sqrt(), dt);
         let f = tank::figures(&s, &case.particles);
         let what = format!("{layout:?} {mode:?}: {f:?}");
-        println!(
-            "MEASURE tank {what} drift {:e}",
-            (f.surface_height - start.surface_height).abs() / start.surface_height
-        );
-        assert!(f.pressure_error <= 1e-2, "{what}");
-        assert!(f.max_speed <= 1e-3, "{what}");
+        assert!(f.pressure_error <= pressure_bound, "{what}");
+        assert!(f.max_speed <= speed_bound, "{what}");
         let drift = (f.surface_height - start.surface_height).abs() / start.surface_height;
-        assert!(drift <= 5e-3, "{what}: drift {drift:.2e}");
+        assert!(drift <= 2e-9, "{what}: drift {drift:.2e}");
         assert_eq!(f.interior_flagged + f.top_missed + f.outside, 0, "{what}");
     }
 }
@@ -135,18 +172,18 @@ fn standing_wave_keeps_the_linear_period() {
     let case = wave::case(40, Layout::Uniform, 0.02).unwrap();
     let period = wave::linear_period();
     let series = wave_record(&case, 0.1, 1.8, |_| ());
-    // Fitted residual measured 0.0014 A.
     let fit = fitted_standing_wave(&series, 2.5e-2);
+    // Fitted residual measured 0.0014 A; bound 0.004 A.
+    assert!(fit.residual_rms <= 0.004 * 0.02, "{fit:?}");
     let (periods, amplitudes) = wave::periods_and_amplitudes(&series);
     assert!(!periods.is_empty(), "no full period in {series:?}");
     let ratio = periods[0] / period;
-    println!("MEASURE wave fit {fit:?} crossing {ratio} amplitudes {amplitudes:?}");
     assert!((ratio - 1.0).abs() <= 2e-2, "period ratio {ratio}");
     // Half peak-to-peak over the period against the initial 0.02 m: the first-order time
-    // integration damps about exp(-pi omega dt) a period (0.92 at this dt).
-    assert!(amplitudes[0] > 0.8 * 0.02, "amplitude {amplitudes:?}");
+    // integration damps about exp(-pi omega dt) a period (0.92 at this dt; measured 0.94).
+    assert!(amplitudes[0] > 0.9 * 0.02, "amplitude {amplitudes:?}");
     // The free second mode is second order in A: (pi A / L) A = 1.3e-3 m sets its scale
-    // (measured 6.5e-4 m at 80 spacings, 1.7e-4 m with A = 0.01 L).
+    // (measured 5.7e-4 m here, 6.5e-4 m at 80 spacings, 1.7e-4 m with A = 0.01 L).
     assert!(fit.second_mode < 1.3e-3, "{fit:?}");
 }
 
@@ -166,12 +203,14 @@ fn mr_standing_wave_keeps_the_linear_period() {
             .count();
     });
     assert_eq!(deep_flags, 0);
-    // Fitted residual measured 0.0022 A.
-    fitted_standing_wave(&series, 2e-2);
+    let fit = fitted_standing_wave(&series, 2e-2);
+    // Fitted residual measured 0.0022 A; bound 0.006 A.
+    assert!(fit.residual_rms <= 0.006 * 0.02, "{fit:?}");
 }
 
 /// The first steps of the dam break: the front leaves the column and advances along the floor
-/// without a refused step, at the speed of the experiments' early stage (T <= 0.8).
+/// without a refused step, at the speed of the experiments' early stage (T <= 0.8): within
+/// 1.5 % of Koshizuka and Oka's front at T = 0.8.
 #[test]
 fn dam_break_front_starts_to_advance() {
     let case = dam_break::case(10, Layout::Uniform).unwrap();
@@ -183,10 +222,10 @@ fn dam_break_front_starts_to_advance() {
     }
     let z = dam_break::front(&s) / dam_break::WIDTH;
     let reference = dam_break::interpolate(&dam_break::KOSHIZUKA_OKA, s.time() / unit).unwrap();
-    println!("MEASURE dam {z} vs {reference}");
-    // 15 % at 10 particles over the column width (the first front is a single particle layer).
+    // Measured 0.5 % ahead (Z/a 1.2886 against 1.2820) at 10 particles over the column width;
+    // bound 1.5 %.
     assert!(
-        (z - reference).abs() <= 0.15 * reference,
+        (z - reference).abs() <= 0.015 * reference,
         "Z/a {z} against {reference}"
     );
 }
@@ -194,7 +233,7 @@ fn dam_break_front_starts_to_advance() {
 /// The MR dam break with walls of two spacings (a fine skin of two layers, coarse layers behind)
 /// against fine walls throughout, coarse spacing a/8: the solver accepts it (it refuses 2 or 3
 /// fine layers alone, or 2 fine + 1 coarse), it has 504 wall particles instead of 850, and the
-/// front at T = 0.8 is the same within 0.5 % (0.14 % measured; the uniform layout's front is
+/// front at T = 0.8 is the same within 0.4 % (0.14 % measured; the uniform layout's front is
 /// 0.7 % ahead, walls of 3 coarse layers 1.2 %).
 #[test]
 fn graded_walls_give_the_dam_break_front_of_fine_walls() {
@@ -214,8 +253,8 @@ fn graded_walls_give_the_dam_break_front_of_fine_walls() {
         (504, 850)
     );
     let (zf, zg) = (front(&fine), front(&graded));
-    println!("MEASURE graded {zg} {zf} {}", zg / zf - 1.0);
-    assert!((zg / zf - 1.0).abs() <= 0.005, "Z/a {zg} graded, {zf} fine");
+    // Measured 0.14 %; bound 0.4 %.
+    assert!((zg / zf - 1.0).abs() <= 0.004, "Z/a {zg} graded, {zf} fine");
 }
 
 fn fluid_block(p: &mut ParticleSet, min: [f64; 2], max: [f64; 2], d: f64) {
