@@ -81,7 +81,8 @@ endfunction()
 
 enable_testing()
 
-# The discretisation benchmark (docs/method.md, "Benchmark 1"); fails when a high-order error exceeds its bound.
+# The discretisation benchmark (docs/method.md, "Benchmark 1"); fails when any of its 32 figures is more than 1 %
+# off the README's table, or on an output error.
 mrisph_c_driver(discretization)
 add_test(NAME discretization
   COMMAND discretization --threads 2 "${CMAKE_CURRENT_BINARY_DIR}/discretization_out")
@@ -116,7 +117,8 @@ if(CMAKE_CXX_COMPILER)
 endif()
 
 # The Taylor-Green vortex (docs/method.md, "Benchmark 2") in its short form: resolution scale 0.4 (4,000
-# particles), 10 steps, every mode, with checks on the energy and the pressure error.
+# particles), 10 steps, every mode, with checks on the energy and the pressure error (measured: E_k ratio
+# 0.99913 to 0.99930, pressure rel L2 2.07e-2 to 2.66e-2).
 mrisph_c_driver(taylor_green)
 add_test(NAME taylor_green_short
   COMMAND taylor_green --scale 0.4 --t-end 0.01875 --threads 2 --min-energy 0.999 --max-pressure 0.03
