@@ -97,6 +97,11 @@ module mrisph
   integer(c_int), parameter, public :: MRISPH_LOG_ERROR = 0
   integer(c_int), parameter, public :: MRISPH_LOG_WARNING = 1
   integer(c_int), parameter, public :: MRISPH_LOG_INFO = 2
+  integer(c_int), parameter, public :: MRISPH_STOP_REACHED_END = 0
+  integer(c_int), parameter, public :: MRISPH_STOP_HOST = 1
+  integer(c_int), parameter, public :: MRISPH_STOP_BLOWN_UP = 2
+  integer(c_int), parameter, public :: MRISPH_STOP_MAX_STEPS = 3
+  integer(c_int), parameter, public :: MRISPH_STOP_ERROR = 4
   integer(c_int), parameter, public :: MRISPH_COLOUR_MAP_DIVERGING = 0
   integer(c_int), parameter, public :: MRISPH_COLOUR_MAP_SEQUENTIAL = 1
 
@@ -123,6 +128,39 @@ module mrisph
     real(c_double) :: energy_filter
     real(c_double) :: energy_shifting
   end type mrisph_stats
+
+  !> Options of mrisph_solver_advance (MrisphAdvanceOptions): set size = c_sizeof(options),
+  !> call mrisph_advance_options_default, then change fields; on_step is c_funloc of a
+  !> bind(c) function (type(c_ptr), value :: solver, user_data) returning integer(c_int),
+  !> or c_null_funptr; max_steps is unsigned in C.
+  type, bind(c), public :: mrisph_advance_options
+    integer(c_size_t) :: size
+    real(c_double) :: cfl
+    real(c_double) :: fixed_dt
+    integer(c_int) :: max_retries
+    real(c_double) :: retry_factor
+    real(c_double) :: blow_up_fraction
+    real(c_double) :: reference_dt
+    integer(c_int64_t) :: max_steps
+    type(c_funptr) :: on_step
+    type(c_ptr) :: user_data
+  end type mrisph_advance_options
+
+  !> What mrisph_solver_advance did (MrisphAdvanceReport): set size = c_sizeof(report) first;
+  !> stop is an MRISPH_STOP_* value; unsigned 64-bit counts are read as c_int64_t.
+  type, bind(c), public :: mrisph_advance_report
+    integer(c_size_t) :: size
+    integer(c_int) :: stop
+    integer(c_int) :: status
+    integer(c_int64_t) :: steps
+    integer(c_int64_t) :: retries
+    real(c_double) :: time
+    real(c_double) :: min_dt
+    real(c_double) :: max_dt
+    real(c_double) :: last_dt
+    real(c_double) :: suggested_dt
+    real(c_double) :: reference_dt
+  end type mrisph_advance_report
 
   !> One panel of a PNG map (MrisphPanel): title (C string), n, then c_loc of the positions
   !> (2n), spacing (n) and values (n) arrays.
@@ -449,6 +487,21 @@ module mrisph
       type(c_ptr), value :: s
       type(mrisph_stats), intent(out) :: out
     end function mrisph_solver_get_stats
+
+    function mrisph_advance_options_default(options) bind(c, name='mrisph_advance_options_default')
+      import
+      integer(c_int) :: mrisph_advance_options_default
+      type(mrisph_advance_options), intent(inout) :: options
+    end function mrisph_advance_options_default
+
+    function mrisph_solver_advance(s, t_end, options, report) bind(c, name='mrisph_solver_advance')
+      import
+      integer(c_int) :: mrisph_solver_advance
+      type(c_ptr), value :: s
+      real(c_double), value :: t_end
+      type(mrisph_advance_options), intent(in) :: options
+      type(mrisph_advance_report), intent(inout) :: report
+    end function mrisph_solver_advance
 
     function mrisph_solver_write_vtk(s, path) bind(c, name='mrisph_solver_write_vtk')
       import

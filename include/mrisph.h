@@ -544,6 +544,34 @@
 #define MRISPH_LOG_INFO 2
 
 /**
+ * Stop reason: the solver's time is `t_end`.
+ */
+#define MRISPH_STOP_REACHED_END 0
+
+/**
+ * Stop reason: the host's `on_step` function returned nonzero (after the step it was called
+ * for).
+ */
+#define MRISPH_STOP_HOST 1
+
+/**
+ * Stop reason: the suggested step fell below `blow_up_fraction` of the reference step (the
+ * flow has blown up); no step was taken with it.
+ */
+#define MRISPH_STOP_BLOWN_UP 2
+
+/**
+ * Stop reason: `max_steps` accepted steps were taken.
+ */
+#define MRISPH_STOP_MAX_STEPS 3
+
+/**
+ * Stop reason: an error (the status returned, also in the report's `status`): a step refused
+ * after its retries, no step could be suggested, or an argument out of range.
+ */
+#define MRISPH_STOP_ERROR 4
+
+/**
  * Colour map: blue - grey - red, for signed fields.
  */
 #define MRISPH_COLOUR_MAP_DIVERGING 0
@@ -666,6 +694,122 @@ typedef struct MrisphStats {
    */
   double energy_shifting;
 } MrisphStats;
+
+/**
+ * A host function `mrisph_solver_advance` calls after every accepted step, with the solver
+ * and the options' `user_data`; nonzero stops the run there (`MRISPH_STOP_HOST`). It may read
+ * the solver through any function taking a const handle (fields, time, statistics, VTK
+ * output); it must not destroy the solver.
+ */
+typedef int (*MrisphStepCallback)(const struct MrisphSolver *solver, void *user_data);
+
+/**
+ * How `mrisph_solver_advance` chooses, retries and stops steps. Set `size` to
+ * `sizeof(MrisphAdvanceOptions)`, then fill the defaults with `mrisph_advance_options_default`
+ * and change what you need.
+ */
+typedef struct MrisphAdvanceOptions {
+  /**
+   * `sizeof(MrisphAdvanceOptions)`, set by the caller.
+   */
+  size_t size;
+  /**
+   * CFL number of the suggested step (`mrisph_solver_suggest_dt`), in (0, 1]; default 0.2.
+   */
+  double cfl;
+  /**
+   * A fixed step in seconds (finite, > 0) instead of the suggested one; 0 (default): the
+   * suggested step.
+   */
+  double fixed_dt;
+  /**
+   * Retries of a step the CFL guard refused (`MRISPH_ERROR_TIME_STEP`), >= 0; default 3.
+   * No other refusal is retried: it comes from the particles' configuration, which a shorter
+   * step from the same state does not change.
+   */
+  int max_retries;
+  /**
+   * Factor of the step at each retry, in (0, 1); default 0.5.
+   */
+  double retry_factor;
+  /**
+   * With the suggested step: a suggested step below this fraction of the reference stops
+   * the run (`MRISPH_STOP_BLOWN_UP`); in [0, 1), 0 switches the test off; default 1e-3.
+   * Not used with a fixed step.
+   */
+  double blow_up_fraction;
+  /**
+   * The blow-up test's reference step in seconds (finite, > 0); 0 (default): the first
+   * suggested step of this call. Pass the report's `reference_dt` to continue a run.
+   */
+  double reference_dt;
+  /**
+   * Accepted steps after which the call stops (`MRISPH_STOP_MAX_STEPS`); 0 (default): no
+   * limit.
+   */
+  uint64_t max_steps;
+  /**
+   * Called after every accepted step; NULL (default): none.
+   */
+  MrisphStepCallback on_step;
+  /**
+   * Passed to `on_step`; default NULL.
+   */
+  void *user_data;
+} MrisphAdvanceOptions;
+
+/**
+ * What a call of `mrisph_solver_advance` did. Set `size` to `sizeof(MrisphAdvanceReport)`.
+ * Times in seconds.
+ */
+typedef struct MrisphAdvanceReport {
+  /**
+   * `sizeof(MrisphAdvanceReport)`, set by the caller.
+   */
+  size_t size;
+  /**
+   * Why the call stopped: an `MRISPH_STOP_*` value.
+   */
+  int stop;
+  /**
+   * The status the call returned (`MRISPH_OK` unless `stop` is `MRISPH_STOP_ERROR`).
+   */
+  int status;
+  /**
+   * Accepted steps.
+   */
+  uint64_t steps;
+  /**
+   * Retries: refused steps tried again with a shorter step.
+   */
+  uint64_t retries;
+  /**
+   * The solver's time at the end (NaN when the handle was refused).
+   */
+  double time;
+  /**
+   * The shortest accepted step (0 when none was taken).
+   */
+  double min_dt;
+  /**
+   * The longest accepted step (0 when none was taken).
+   */
+  double max_dt;
+  /**
+   * The last accepted step (0 when none was taken).
+   */
+  double last_dt;
+  /**
+   * The last suggested step (0 with a fixed step); on a blow-up, the one that fell below
+   * the bound.
+   */
+  double suggested_dt;
+  /**
+   * The blow-up test's reference (the options' or the first suggested step; 0 while there
+   * is none).
+   */
+  double reference_dt;
+} MrisphAdvanceReport;
 
 /**
  * One panel of a PNG map (`mrisph_write_png`): `n` particles with interleaved positions
@@ -1217,6 +1361,59 @@ int mrisph_solver_time(const struct MrisphSolver *s, double *t);
  * Safety: `s` must be NULL or a live solver handle; `out` NULL or writable.
  */
 int mrisph_solver_get_stats(const struct MrisphSolver *s, struct MrisphStats *out);
+
+/**
+ * Fills `*options` with the library's defaults (suggested step at CFL 0.2, up to 3 retries
+ * at half the step, blow-up below 1e-3 of the first suggested step, no step limit, no
+ * callback). The caller sets `options->size = sizeof(MrisphAdvanceOptions)` first.
+ *
+ * Errors: MRISPH_ERROR_NULL_POINTER (`options`), MRISPH_ERROR_BUFFER_SIZE (`options->size` is
+ * not a size this library knows; nothing else is written).
+ *
+ * Safety: `options` must be NULL or point to a writable `MrisphAdvanceOptions` whose `size`
+ * is set.
+ */
+int mrisph_advance_options_default(struct MrisphAdvanceOptions *options);
+
+/**
+ * Steps the flow to `t_end` seconds, the loop every host writes:
+ * - each step is `options->fixed_dt`, or with `fixed_dt` 0 the suggested step
+ *   (`mrisph_solver_suggest_dt(options->cfl)`);
+ * - the last step is shortened to land on `t_end`, and the time is then `t_end` exactly; a
+ *   remainder of at most 1e-9 of the step counts as reached;
+ * - a step the CFL guard refuses (`MRISPH_ERROR_TIME_STEP`) is retried up to
+ *   `max_retries` times, each time with the step times `retry_factor`; every try is atomic
+ *   (a refused step leaves every field as before). Other refusals are not retried;
+ * - with the suggested step, a suggested step below `blow_up_fraction` of the reference (the
+ *   first suggested step of this call, or `reference_dt`) stops the run: `MRISPH_STOP_BLOWN_UP`;
+ * - `on_step`, when set, is called after every accepted step; nonzero stops the run:
+ *   `MRISPH_STOP_HOST`; `max_steps` accepted steps stop it: `MRISPH_STOP_MAX_STEPS`.
+ *
+ * A run that stops for any of these reasons returns `MRISPH_OK`: check `report->stop` to
+ * know whether it reached `t_end`. `options` NULL: the defaults. `report` may be NULL; when
+ * given (with `size` set), it is written on every return past its own size check, on
+ * failure too (with `stop` `MRISPH_STOP_ERROR` and the status). Messages are routed to the
+ * log callback as by `mrisph_solver_step` (one line per accepted step, a warning for steps
+ * retried, the error that stopped the run).
+ *
+ * Errors: MRISPH_ERROR_NULL_POINTER (`s`), MRISPH_ERROR_INVALID_HANDLE,
+ * MRISPH_ERROR_BUFFER_SIZE (`options->size` or `report->size` not a size this library
+ * knows), MRISPH_ERROR_INVALID_ARGUMENT (`t_end` not finite or before the solver's time, an
+ * option out of its range, or nothing limits the suggested step: fluid at rest with no body
+ * force and no viscosity), and the refusals of the last try of a step, as
+ * `mrisph_solver_step` gives them: MRISPH_ERROR_TIME_STEP, MRISPH_ERROR_DEFICIENT_STENCILS,
+ * MRISPH_ERROR_SOLVER, MRISPH_ERROR_PPE_DIVERGED, MRISPH_ERROR_NON_FINITE,
+ * MRISPH_ERROR_LEFT_DOMAIN. On each, the solver is at its last accepted step, and
+ * `mrisph_last_error_message` says at which time, after how many steps and why.
+ *
+ * Safety: `s` must be NULL or a live solver handle, used by no other thread during the call;
+ * `options` NULL or a readable `MrisphAdvanceOptions` whose `on_step`, if set, is safe to call
+ * with `user_data`; `report` NULL or a writable `MrisphAdvanceReport` whose `size` is set.
+ */
+int mrisph_solver_advance(struct MrisphSolver *s,
+                          double t_end,
+                          const struct MrisphAdvanceOptions *options,
+                          struct MrisphAdvanceReport *report);
 
 /**
  * Writes the solver's particles and fields to an XML PolyData file (`.vtp`: one vertex per

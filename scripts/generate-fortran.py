@@ -34,17 +34,26 @@ W("")
 # pointers as c_ptr, to be set with c_loc).
 struct_notes = {
     'MrisphStats': 'Statistics of a solver (MrisphStats); unsigned 64-bit counts are read as c_int64_t.',
+    'MrisphAdvanceOptions': 'Options of mrisph_solver_advance (MrisphAdvanceOptions): set size = c_sizeof(options),\n  !> call mrisph_advance_options_default, then change fields; on_step is c_funloc of a\n  !> bind(c) function (type(c_ptr), value :: solver, user_data) returning integer(c_int),\n  !> or c_null_funptr; max_steps is unsigned in C.',
+    'MrisphAdvanceReport': 'What mrisph_solver_advance did (MrisphAdvanceReport): set size = c_sizeof(report) first;\n  !> stop is an MRISPH_STOP_* value; unsigned 64-bit counts are read as c_int64_t.',
     'MrisphPanel': 'One panel of a PNG map (MrisphPanel): title (C string), n, then c_loc of the positions\n  !> (2n), spacing (n) and values (n) arrays.',
 }
 field_types = {
     'uint64_t': 'integer(c_int64_t)', 'double': 'real(c_double)', 'size_t': 'integer(c_size_t)',
     'int': 'integer(c_int)', 'const char *': 'type(c_ptr)', 'const double *': 'type(c_ptr)',
+    'void *': 'type(c_ptr)', 'MrisphStepCallback': 'type(c_funptr)',
 }
 for name, body in re.findall(r'^typedef struct (Mrisph\w+) \{\n(.*?)^\} \1;', h, re.M | re.S):
     fname = 'mrisph_' + re.sub(r'(?<!^)(?=[A-Z])', '_', name[len('Mrisph'):]).lower()
     W(f"  !> {struct_notes.get(name, name)}")
     W(f"  type, bind(c), public :: {fname}")
-    for ctype, field in re.findall(r'^  ([a-z_0-9 ]+?\s*\*?)\s*(\w+);$', body, re.M):
+    # Every declaration line of the body must be a field this script maps (a line it does not
+    # recognise would silently go missing from the Fortran type and shift the others).
+    lines = [l for l in body.split('\n') if l.strip().endswith(';')]
+    fields = re.findall(r'^  ([A-Za-z_0-9 ]+?\s*\*?)\s*(\w+);$', body, re.M)
+    if len(fields) != len(lines):
+        raise Exception(f"unparsed field declarations in {name}: {lines}")
+    for ctype, field in fields:
         ctype = ctype.strip()
         if ctype not in field_types:
             raise Exception(f"unmapped field type {ctype!r} of {name}.{field}")
@@ -60,6 +69,9 @@ def ftype(ctype,name):
     if re.match(r'(const )?struct Mrisph(Particles|Solver|VtkSeries) \*$',c): return "type(c_ptr), value :: "+name
     if c=='struct MrisphStats *': return "type(mrisph_stats), intent(out) :: "+name
     if c=='const struct MrisphPanel *': return "type(mrisph_panel), intent(in) :: "+name+"(*)"
+    if c=='const struct MrisphAdvanceOptions *': return "type(mrisph_advance_options), intent(in) :: "+name
+    if c=='struct MrisphAdvanceOptions *': return "type(mrisph_advance_options), intent(inout) :: "+name
+    if c=='struct MrisphAdvanceReport *': return "type(mrisph_advance_report), intent(inout) :: "+name
     if c=='MrisphLogCallback': return "type(c_funptr), value :: "+name
     if c=='void *': return "type(c_ptr), value :: "+name
     if c=='int': return "integer(c_int), value :: "+name

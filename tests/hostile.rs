@@ -141,7 +141,7 @@ impl World {
     /// handles are live, NULL, destroyed, garbage or of another kind, all of which the ABI must
     /// refuse or handle.
     unsafe fn call(&mut self) -> (&'static str, i32) {
-        let which = self.rng.below(43);
+        let which = self.rng.below(45);
         let (d, i, len) = (self.double(), self.int(), self.len());
         let p = self.particles_handle();
         let s = self.solver_handle();
@@ -412,6 +412,70 @@ impl World {
                         if d > 0.0 { &mut out_d } else { null_mut() },
                     ),
                 ),
+                42 => {
+                    let mut options: MrisphAdvanceOptions = std::mem::zeroed();
+                    options.size = match self.rng.below(4) {
+                        0 => len,
+                        _ => std::mem::size_of::<MrisphAdvanceOptions>(),
+                    };
+                    let out = if d > 0.0 {
+                        &mut options as *mut _
+                    } else {
+                        null_mut()
+                    };
+                    (
+                        "mrisph_advance_options_default",
+                        mrisph_advance_options_default(out),
+                    )
+                }
+                43 => {
+                    // Hostile options, bounded to a few steps (an end time of 1e308 with the
+                    // defaults would step for hours).
+                    let mut options: MrisphAdvanceOptions = std::mem::zeroed();
+                    options.size = std::mem::size_of::<MrisphAdvanceOptions>();
+                    mrisph_advance_options_default(&mut options);
+                    if self.rng.below(4) == 0 {
+                        options.size = len;
+                    }
+                    options.cfl = if self.rng.below(2) == 0 {
+                        0.2
+                    } else {
+                        self.double()
+                    };
+                    options.fixed_dt = if self.rng.below(2) == 0 {
+                        0.0
+                    } else {
+                        self.double()
+                    };
+                    options.max_retries = self.int();
+                    options.retry_factor = if self.rng.below(2) == 0 {
+                        0.5
+                    } else {
+                        self.double()
+                    };
+                    options.blow_up_fraction = self.double().abs().min(0.5);
+                    options.reference_dt = if self.rng.below(2) == 0 {
+                        0.0
+                    } else {
+                        self.double()
+                    };
+                    options.max_steps = 1 + self.rng.below(2) as u64;
+                    let mut report: MrisphAdvanceReport = std::mem::zeroed();
+                    report.size = if self.rng.below(4) == 0 {
+                        len
+                    } else {
+                        std::mem::size_of::<MrisphAdvanceReport>()
+                    };
+                    let out = if self.rng.below(4) == 0 {
+                        null_mut()
+                    } else {
+                        &mut report as *mut _
+                    };
+                    (
+                        "mrisph_solver_advance",
+                        mrisph_solver_advance(s, self.double(), &options, out),
+                    )
+                }
                 _ => {
                     let path = self.path();
                     let mut h = null_mut();

@@ -21,6 +21,7 @@ mod particles;
 mod operators;
 mod parameter_codes;
 mod solver;
+mod advance;
 mod output;
 mod checkpoint;
 #[cfg(test)]
@@ -32,6 +33,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use crate::error::Error;
 
+pub use advance::*;
 pub use checkpoint::*;
 pub use operators::*;
 pub use output::*;

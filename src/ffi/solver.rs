@@ -63,7 +63,7 @@ impl MrisphSolver {
         }
     }
 
-    fn log(&self, level: c_int, message: impl FnOnce() -> String) {
+    pub(super) fn log(&self, level: c_int, message: impl FnOnce() -> String) {
         if let Some(callback) = self.log {
             if level <= self.log_level {
                 let text = CString::new(message().replace('\0', " ")).unwrap_or_default();

@@ -18,6 +18,7 @@
 //! in-flight state only when every phase succeeded, otherwise it returns an error and the
 //! solver's state is bitwise as before.
 
+pub mod advance;
 mod guards;
 mod predict;
 mod project;
@@ -37,6 +38,7 @@ use crate::parallel::{resolve_threads, thread_pool};
 use crate::particles::ParticleSet;
 use crate::walls::WallGeometry;
 
+pub use advance::{Advance, AdvanceError, AdvancePolicy, AdvanceReport, Progress, StopReason};
 pub use settings::{
     parameter, Choice, FreeSurface, Parameter, ParameterKind, ShiftingSettings, SolverSettings,
     SourceForm, PARAMETERS,
