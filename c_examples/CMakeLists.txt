@@ -87,11 +87,28 @@ add_test(NAME discretization
   COMMAND discretization --threads 2 "${CMAKE_CURRENT_BINARY_DIR}/discretization_out")
 
 # The wall-bounded cases (docs/method.md, "Benchmarks 3 to 6"; docs/walls.md) at a small size
-# and a short time: they must set up, step and write their outputs.
+# and a short time: they must set up, step, write every output file and meet the bounds of
+# their figures (--check; a figure no run gives fails too). The sizes are reduced, so the
+# bounds are tied to what these runs measured (docs/walls.md gives the targets at full size):
+# - channel (H/16, to 0.3 H^2/nu, MR fixed and hybrid): largest velocity rel L2 against the
+#   series solution 2.05e-2 (MR fixed at t = 0.05; target 2e-2 at H/32), bound 3e-2; wall-normal
+#   RMS 2.6e-5 U, bound the target 1e-3 U (the flow is not steady yet at 0.3: not checked);
+# - tank (a/8 fine, to 2 sqrt(H/g), all four runs): pressure rel L2 below the flagged surface
+#   at most 4.5e-8 (target 1e-2), bound 1e-6; max |u| / sqrt(gH) at most 4.1e-9 (target 1e-3),
+#   bound 1e-7; surface drift at most 7.1e-10, bound 1e-8; no particle outside;
+# - standing wave (L/40, 2 linear periods: the fit needs 1.5): fitted period 1.0205 of linear
+#   theory (target 2 % at L/80; L/40 is coarser), bound 3 %; the fit's residual 0.002 A, bound
+#   0.1 A (above it the record is no standing wave);
+# - dam break (a/16 fine, to T = 3): worst front lead in 0.5 <= T <= 3 +18.1 % against
+#   Koshizuka-Oka and +14.4 % against Martin-Moyce (the model's front leads the experiments:
+#   targets 10 % and 15 % not met at full size either), bounds 25 % and 20 %; it reaches T = 3;
+#   no fluid leaves the tank through a wall.
 mrisph_c_driver(wall_cases)
-foreach(case_args IN ITEMS "poiseuille;--runs;mr_fixed,mr_hybrid;--n;16;--t-end;0.3"
-                           "tank;--n;16;--t-end;2" "wave;--runs;uniform;--n;40;--t-end;0.5"
-                           "dam;--runs;uniform;--n;16;--t-end;1")
+foreach(case_args IN ITEMS
+        "poiseuille;--runs;mr_fixed,mr_hybrid;--n;16;--t-end;0.3;--check;velocity_rel_l2<=3e-2;--check;wall_normal_rms_over_u<=1e-3"
+        "tank;--n;16;--t-end;2;--check;pressure_rel_l2<=1e-6;--check;max_speed_over_sqrt_gh<=1e-7;--check;surface_drift<=1e-8;--check;outside<=0"
+        "wave;--runs;uniform;--n;40;--t-end;2;--check;fitted_period_error<=0.03;--check;fit_residual_over_a<=0.1"
+        "dam;--runs;uniform;--n;16;--t-end;3;--check;reached_T>=2.999;--check;front_vs_koshizuka_oka<=0.25;--check;front_vs_martin_moyce<=0.2;--check;outside_through_wall<=0")
   list(GET case_args 0 case_name)
   list(REMOVE_AT case_args 0)
   add_test(NAME wall_cases_${case_name}

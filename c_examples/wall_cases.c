@@ -38,12 +38,25 @@
  *   --wave-amplitude A  the standing wave's amplitude over L (default 0.02; at most 0.05)
  *   --out DIR     output directory (default output/wall_cases)
  *   --set C=V     set parameter code C (an MRISPH_PARAM_* value) to V in every run; repeatable
+ *   --check F<=B, --check F>=B  every run that gives figure F must meet the bound B (the
+ *                 ctest cases use them); repeatable. Figures: poiseuille velocity_rel_l2 (the
+ *                 largest of the three times), steady_rel_l2, wall_normal_rms_over_u; tank
+ *                 pressure_rel_l2, max_speed_over_sqrt_gh, surface_drift (|relative|),
+ *                 outside; wave fitted_period_error (|fitted / linear - 1|),
+ *                 fit_residual_over_a, third_over_first; dam reached_T,
+ *                 front_vs_koshizuka_oka, front_vs_martin_moyce (|worst| in 0.5 <= T <= 3),
+ *                 outside_through_wall. A check no run gave a figure for fails.
  *
  * Per run it writes DIR/<case>_<run>.csv (the measured curve against its reference),
  * DIR/<case>_<run>_pressure.png and DIR/<case>_<run>_flags.png (pressure map with the walls;
  * fluid 0, wall 0.5, free surface 1), the VTK series DIR/<case>_<run>.pvd, and the figures to
- * stdout and DIR/summary.json. Exit status: 0 when every run finished, 1 when a run stopped on a
- * refused step (reported with the library's message), 2 on a usage or set-up error.
+ * stdout and DIR/summary.json. Every run steps with mrisph_solver_advance: the channel, tank and
+ * wave with a fixed step (the last one shortened to land on the end time) and no retry, the dam
+ * break with the library's default policy (suggested step at CFL 0.2, up to three retries at
+ * half the step, blown up below 1e-3 of the first suggested step). Exit status: 0 when every run
+ * finished, every file was written and every check met; 1 when a run stopped (a refused step,
+ * reported with the library's message, or a blow-up), a file could not be written (the message
+ * names it) or a check failed; 2 on a usage or set-up error.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
@@ -69,16 +82,26 @@ static const Run RUNS[4] = {{"uniform", 1, MRISPH_MR_HYBRID},
                             {"mr_variable", 0, MRISPH_MR_VARIABLE},
                             {"mr_hybrid", 0, MRISPH_MR_HYBRID}};
 
+/* A --check NAME<=BOUND or NAME>=BOUND: every run of the case that gives figure NAME must
+ * meet it. */
+typedef struct {
+    char name[48];
+    int at_most;
+    double bound;
+    int seen;
+} Check;
+
 typedef struct {
     const char *out;
     size_t threads;
     double t_end, wave_amplitude;
     int n;
     FILE *summary;
-    int first_entry, failures;
-    size_t n_sets;
+    int first_entry, failures, output_errors, check_failures;
+    size_t n_sets, n_checks;
     int set_codes[16];
     double set_values[16];
+    Check checks[16];
 } Options;
 
 static double now(void) {
@@ -92,6 +115,38 @@ static int check(int status, const char *what) {
         fprintf(stderr, "wall_cases: %s: %s: %s\n", what, mrisph_status_name(status),
                 mrisph_last_error_message());
     return status;
+}
+
+/* A write's status: a failure is reported with the file and counted (exit status 1). */
+static void output(Options *o, int status, const char *path) {
+    if (status == MRISPH_OK) return;
+    fprintf(stderr, "wall_cases: cannot write %s: %s: %s\n", path, mrisph_status_name(status),
+            mrisph_last_error_message());
+    o->output_errors++;
+}
+
+/* A figure of a run, printed against every --check that names it; a missed bound or a figure
+ * that is not a number fails the check. */
+static void figure(Options *o, const char *stem, const char *name, double value) {
+    for (size_t k = 0; k < o->n_checks; ++k) {
+        Check *c = &o->checks[k];
+        if (strcmp(c->name, name)) continue;
+        c->seen = 1;
+        int ok = c->at_most ? value <= c->bound : value >= c->bound;
+        printf("  check %s: %s = %.4g %s %.4g: %s\n", stem, name, value, c->at_most ? "<=" : ">=",
+               c->bound, ok ? "ok" : "FAILED");
+        if (!ok) o->check_failures++;
+    }
+}
+
+/* The stepping options of the driver's runs: a fixed step, no retry (the channel, tank and
+ * wave runs stop at the first refused step), and a host function after every step. */
+static MrisphAdvanceOptions fixed_steps(double dt, MrisphStepCallback on_step, void *user_data) {
+    MrisphAdvanceOptions a;
+    a.size = sizeof a;
+    mrisph_advance_options_default(&a);
+    a.fixed_dt = dt, a.max_retries = 0, a.on_step = on_step, a.user_data = user_data;
+    return a;
 }
 
 /* The state of a solver, read back through the field API. */
@@ -172,52 +227,78 @@ static int hydrostatic(MrisphSolver *s, State *st, double h0, double a, double l
     return check(mrisph_solver_set_field(s, MRISPH_FIELD_PRESSURE, st->p, st->n), "set pressure");
 }
 
-static void pictures(const Options *o, const char *stem, const State *st, double p_max) {
+static void pictures(Options *o, const char *stem, const State *st, double p_max) {
     char path[512];
     MrisphPanel panel = {stem, st->n, st->pos, st->d, st->p};
     snprintf(path, sizeof path, "%s/%s_pressure.png", o->out, stem);
-    check(mrisph_write_png(path, 1, &panel, MRISPH_COLOUR_MAP_SEQUENTIAL, 0.0, p_max,
-                           "pressure (Pa)", 512),
-          path);
+    output(o, mrisph_write_png(path, 1, &panel, MRISPH_COLOUR_MAP_SEQUENTIAL, 0.0, p_max,
+                               "pressure (Pa)", 512),
+           path);
     double *flags = malloc(st->n * sizeof(double));
-    if (!flags) return;
+    snprintf(path, sizeof path, "%s/%s_flags.png", o->out, stem);
+    if (!flags) {
+        fprintf(stderr, "wall_cases: out of memory for %s\n", path);
+        o->output_errors++;
+        return;
+    }
     for (size_t i = 0; i < st->n; ++i) flags[i] = fluid(st, i) ? st->surf[i] : 0.5;
     panel.values = flags;
-    snprintf(path, sizeof path, "%s/%s_flags.png", o->out, stem);
-    check(mrisph_write_png(path, 1, &panel, MRISPH_COLOUR_MAP_SEQUENTIAL, 0.0, 1.0,
-                           "fluid 0, wall 0.5, free surface 1", 512),
-          path);
+    output(o, mrisph_write_png(path, 1, &panel, MRISPH_COLOUR_MAP_SEQUENTIAL, 0.0, 1.0,
+                               "fluid 0, wall 0.5, free surface 1", 512),
+           path);
     free(flags);
 }
 
-static MrisphVtkSeries *series_for(const Options *o, const char *stem) {
+/* A VTK series, or NULL after reporting the failure. */
+static MrisphVtkSeries *series_for(Options *o, const char *stem) {
     char path[512];
     MrisphVtkSeries *v = NULL;
     snprintf(path, sizeof path, "%s/%s.pvd", o->out, stem);
-    check(mrisph_vtk_series_create(path, &v), path);
+    output(o, mrisph_vtk_series_create(path, &v), path);
     return v;
 }
 
-static FILE *curve_file(const Options *o, const char *stem, const char *header) {
+/* The next frame of a series (none when the series could not be created: already counted). */
+static void frame(Options *o, MrisphVtkSeries *v, const MrisphSolver *s, const char *stem) {
+    if (!v) return;
+    char what[128];
+    snprintf(what, sizeof what, "the VTK series of %s", stem);
+    output(o, mrisph_vtk_series_write(v, s), what);
+}
+
+/* A CSV curve file with its header line, or NULL after reporting the failure. */
+static FILE *curve_file(Options *o, const char *stem, const char *header) {
     char path[512];
     snprintf(path, sizeof path, "%s/%s.csv", o->out, stem);
     FILE *f = fopen(path, "w");
     if (f) fprintf(f, "%s\n", header);
+    else {
+        fprintf(stderr, "wall_cases: cannot write %s: %s\n", path, strerror(errno));
+        o->output_errors++;
+    }
     return f;
 }
 
-/* Steps of dt up to t (the last one shortened); 1 on a refused step. */
+/* Closes a curve file; a write that failed on the way (ferror) or at the close is reported. */
+static void close_curve(Options *o, FILE *f, const char *stem) {
+    if (!f) return;
+    int bad = ferror(f);
+    bad |= fclose(f) != 0;
+    if (bad) {
+        fprintf(stderr, "wall_cases: writing %s/%s.csv failed\n", o->out, stem);
+        o->output_errors++;
+    }
+}
+
+/* Steps of dt up to t, the last one shortened to land on t (mrisph_solver_advance with a
+ * fixed step and no retry); 1 on a refused step. */
 static int run_to(MrisphSolver *s, double t, double dt, const char *stem) {
-    double time = 0;
-    mrisph_solver_time(s, &time);
-    while (time < t - 1e-12) {
-        double step = dt < t - time ? dt : t - time;
-        int e = mrisph_solver_step(s, step);
-        if (e) {
-            printf("  %s stopped at t = %.4g: %s\n", stem, time, mrisph_last_error_message());
-            return 1;
-        }
-        mrisph_solver_time(s, &time);
+    MrisphAdvanceOptions a = fixed_steps(dt, NULL, NULL);
+    MrisphAdvanceReport report;
+    report.size = sizeof report;
+    if (mrisph_solver_advance(s, t, &a, &report)) {
+        printf("  %s stopped at t = %.4g: %s\n", stem, report.time, mrisph_last_error_message());
+        return 1;
     }
     return 0;
 }
@@ -297,10 +378,15 @@ static void poiseuille(Options *o, const Run *r) {
             if (fluid(&st, i) && st.pos[2 * i] < d)
                 fprintf(csv, "%g,%g,%g,%g\n", times[k], st.pos[2 * i + 1], st.vel[2 * i],
                         poiseuille_u(st.pos[2 * i + 1], times[k] * 10.0, g, nu));
-        if (vtk) mrisph_vtk_series_write(vtk, s);
+        frame(o, vtk, s, stem);
     }
     if (st.n) pictures(o, stem, &st, 1.0);
     for (size_t j = k; j < 3; ++j) e[j] = NAN;
+    if (!failed) {
+        figure(o, stem, "velocity_rel_l2", fmax(e[0], fmax(e[1], e[2])));
+        figure(o, stem, "steady_rel_l2", e_steady);
+        figure(o, stem, "wall_normal_rms_over_u", v_rms);
+    }
     printf("  %-24s rel L2 %.2e %.2e %.2e (t = 0.05, 0.2, %.2g H^2/nu), steady %.2e, v_rms/U %.2e\n",
            stem, e[0], e[1], e[2], t_end, e_steady, v_rms);
     snprintf(json, sizeof json,
@@ -309,7 +395,7 @@ static void poiseuille(Options *o, const Run *r) {
              t_end, e[0], e[1], e[2], e_steady, v_rms);
     if (failed) snprintf(json, sizeof json, "\"message\": \"stopped on a refused step\"");
     entry(o, "poiseuille", r, json, now() - start, failed);
-    if (csv) fclose(csv);
+    close_curve(o, csv, stem);
     mrisph_vtk_series_destroy(vtk);
     mrisph_solver_destroy(s);
     free_state(&st);
@@ -356,7 +442,7 @@ static void tank(Options *o, const Run *r) {
         if (pass == 1) failed = run_to(s, t_end, 0.1 * sqrt(df / G), stem);
         if (!failed) failed = read_state(s, &st);
         if (failed) break;
-        if (vtk) mrisph_vtk_series_write(vtk, s);
+        frame(o, vtk, s, stem);
         double hs = 0, e2 = 0, e2n = 0, r2 = 0, umax = 0;
         size_t ns = 0, outside = 0;
         for (size_t i = 0; i < st.n; ++i)
@@ -390,6 +476,10 @@ static void tank(Options *o, const Run *r) {
                  "\"max_speed_over_sqrt_gh\": %.4e, \"surface_height\": %.6f, \"surface_drift\": %.4e, "
                  "\"flagged\": %zu, \"outside\": %zu",
                  sqrt(e2 / r2), sqrt(e2n / r2), umax / sqrt(G * h), hs, (hs - hs0) / hs0, ns, outside);
+        figure(o, stem, "pressure_rel_l2", sqrt(e2 / r2));
+        figure(o, stem, "max_speed_over_sqrt_gh", umax / sqrt(G * h));
+        figure(o, stem, "surface_drift", fabs(hs - hs0) / hs0);
+        figure(o, stem, "outside", (double)outside);
     }
     if (failed) snprintf(json, sizeof json, "\"message\": \"stopped\"");
     entry(o, "tank", r, json, now() - start, failed);
@@ -514,6 +604,39 @@ static int fit_elevation(const double *ts, const double *eta, size_t m, double l
 
 /* ---- standing wave --------------------------------------------------------------------- */
 
+/* The elevation record of a wave run, sampled at the start and after every step. */
+typedef struct {
+    Options *o;
+    const char *stem;
+    State *st;
+    FILE *csv;
+    MrisphVtkSeries *vtk;
+    double *ts, *eta, df, h, a, omega, period;
+    size_t m, cap, next_vtk;
+    int failed;
+} WaveRecord;
+
+/* One sample of the elevation at the left wall (the mean height of the flagged particles
+ * within 1.5 d of it); nonzero stops the run (a failed read, or a full record). */
+static int wave_sample(const MrisphSolver *s, void *user_data) {
+    WaveRecord *w = user_data;
+    double t = 0;
+    if (w->m >= w->cap || check(mrisph_solver_time(s, &t), "time") || read_state(s, w->st)) {
+        w->failed = 1;
+        return 1;
+    }
+    const State *st = w->st;
+    double sum = 0;
+    size_t k = 0;
+    for (size_t i = 0; i < st->n; ++i)
+        if (fluid(st, i) && st->surf[i] && st->pos[2 * i] < 1.5 * w->df) sum += st->pos[2 * i + 1], k++;
+    w->ts[w->m] = t, w->eta[w->m] = k ? sum / (double)k - w->h : NAN;
+    if (w->csv) fprintf(w->csv, "%g,%g,%g\n", t, w->eta[w->m], w->a * cos(w->omega * t));
+    w->m++;
+    if (w->vtk && t >= (double)w->next_vtk * 0.05 * w->period) frame(w->o, w->vtk, s, w->stem), w->next_vtk++;
+    return 0;
+}
+
 static void wave(Options *o, const Run *r) {
     const double l = 1.0, h = 0.5, a = o->wave_amplitude * l, df = 1.0 / (o->n ? o->n : 80);
     double dc = r->uniform ? df : 2 * df, start = now();
@@ -532,26 +655,23 @@ static void wave(Options *o, const Run *r) {
              hydrostatic(s, &st, h, a, l);
     FILE *csv = curve_file(o, stem, "t,eta,eta_linear");
     MrisphVtkSeries *vtk = series_for(o, stem);
-    size_t cap = (size_t)(t_end / dt) + 8, m = 0, next_vtk = 0;
-    double *ts = malloc(cap * sizeof(double)), *eta = malloc(cap * sizeof(double)), t = 0;
+    size_t cap = (size_t)(t_end / dt) + 8;
+    double *ts = malloc(cap * sizeof(double)), *eta = malloc(cap * sizeof(double));
+    WaveRecord w = {o, stem, &st, csv, vtk, ts, eta, df, h, a, omega, period, 0, cap, 0, 0};
     if (!ts || !eta) failed = 1;
-    while (!failed && m < cap) {
-        if ((failed = read_state(s, &st))) break;
-        double sum = 0;
-        size_t k = 0;
-        for (size_t i = 0; i < st.n; ++i)
-            if (fluid(&st, i) && st.surf[i] && st.pos[2 * i] < 1.5 * df) sum += st.pos[2 * i + 1], k++;
-        ts[m] = t, eta[m] = k ? sum / (double)k - h : NAN;
-        if (csv) fprintf(csv, "%g,%g,%g\n", t, eta[m], a * cos(omega * t));
-        m++;
-        if (vtk && t >= next_vtk * 0.05 * period) mrisph_vtk_series_write(vtk, s), next_vtk++;
-        if (t >= t_end - 1e-12) break;
-        if (mrisph_solver_step(s, dt)) {
-            printf("  %s stopped at t = %.4g: %s\n", stem, t, mrisph_last_error_message());
+    /* The start, then every step of dt to t_end (the last one shortened to land on it). */
+    if (!failed) failed = wave_sample(s, &w);
+    if (!failed) {
+        MrisphAdvanceOptions steps = fixed_steps(dt, wave_sample, &w);
+        MrisphAdvanceReport report;
+        report.size = sizeof report;
+        if (mrisph_solver_advance(s, t_end, &steps, &report)) {
+            printf("  %s stopped at t = %.4g: %s\n", stem, report.time, mrisph_last_error_message());
             failed = 1;
         }
-        mrisph_solver_time(s, &t);
+        failed |= w.failed;
     }
+    size_t m = w.m;
     /* Down-crossings of the mean give the periods; half the range within each, the amplitude. */
     double mean = 0, cross[16], amp[16];
     size_t nc = 0, valid = 0;
@@ -601,7 +721,12 @@ static void wave(Options *o, const Run *r) {
              fitted ? fit[1] / a : -1.0, fitted ? fit[5] : -1.0, fitted ? fit[2] : -1.0,
              fitted ? fit[3] : -1.0, fitted ? fit[4] : -1.0, periods, amps, isfinite(ratio) ? ratio : -1.0);
     entry(o, "wave", r, json, now() - start, failed);
-    if (csv) fclose(csv);
+    if (!failed && fitted) {
+        figure(o, stem, "fitted_period_error", fabs(fit[0] / period - 1));
+        figure(o, stem, "fit_residual_over_a", fit[4] / a);
+    }
+    if (!failed && isfinite(ratio)) figure(o, stem, "third_over_first", ratio);
+    close_curve(o, csv, stem);
     free(ts), free(eta);
     mrisph_vtk_series_destroy(vtk);
     mrisph_solver_destroy(s);
@@ -642,6 +767,82 @@ static double front(const State *st) {
     return x;
 }
 
+/* What a dam-break run samples after every step. */
+typedef struct {
+    Options *o;
+    const char *stem;
+    State *st;
+    FILE *csv;
+    MrisphVtkSeries *vtk;
+    double a, df, unit, next, worst_ko, worst_mm, last_z, last_t, p_peak, top;
+    size_t ko, mm, above, spilled, through_shown;
+    /* Per fluid particle: 0 never above the walls' top, 1 above it once, 2 left the tank
+     * without having been above it, 3 left after having been above it. */
+    unsigned char *exit_route;
+    int failed;
+} DamRecord;
+
+/* The front, the probe, the highest fluid, the fluid above the walls and outside the tank
+ * (and where it left), after a step; nonzero stops the run (a failed read). */
+static int dam_sample(const MrisphSolver *s, void *user_data) {
+    DamRecord *d = user_data;
+    State *st = d->st;
+    const double a = d->a;
+    double t = 0;
+    if (check(mrisph_solver_time(s, &t), "time") || read_state(s, st)) {
+        d->failed = 1;
+        return 1;
+    }
+    if (!d->exit_route && !(d->exit_route = calloc(st->n, 1))) {
+        fprintf(stderr, "wall_cases: out of memory for %zu particles\n", st->n);
+        d->failed = 1;
+        return 1;
+    }
+    double z = front(st) / a, T = t / d->unit, probe = 0;
+    size_t k = 0;
+    for (size_t i = 0; i < st->n; ++i)
+        if (fluid(st, i) && hypot(st->pos[2 * i] - 4 * a, st->pos[2 * i + 1] - 0.2 * a) < 1.5 * st->d[i] + 0.5 * d->df)
+            probe += st->p[i], k++;
+    probe = k ? probe / (double)k / (RHO * G * a) : 0;
+    d->p_peak = probe > d->p_peak ? probe : d->p_peak;
+    /* The highest fluid, and at the latest state the fluid above the walls' top (3a) and
+     * the fluid outside the tank (beyond its side walls or under its floor). */
+    d->above = d->spilled = 0;
+    for (size_t i = 0; i < st->n; ++i) {
+        if (!fluid(st, i)) continue;
+        double xi = st->pos[2 * i], yi = st->pos[2 * i + 1];
+        int out = xi < 0 || xi > 4 * a || yi < 0;
+        d->top = yi > d->top ? yi : d->top;
+        d->above += yi > 3 * a;
+        d->spilled += out;
+        /* Where each particle first left the tank: over the walls' top (it had been above
+         * them) or through a wall (never above them). */
+        if (yi > 3 * a && d->exit_route[i] == 0) d->exit_route[i] = 1;
+        if (out && d->exit_route[i] < 2) {
+            d->exit_route[i] += 2;
+            if (d->exit_route[i] == 2 && d->through_shown++ < 10)
+                printf("  %s: fluid particle %zu left the tank through a wall at T = %.3f, "
+                       "at (%.4f, %.4f) a\n", d->stem, i, T, xi / a, yi / a);
+        }
+    }
+    /* Signed relative differences at the experiments' times within 0.5 <= T <= 3. */
+    for (; d->ko < 9 && KO[d->ko][0] <= T; ++d->ko) {
+        double zi = d->last_z + (z - d->last_z) * (KO[d->ko][0] - d->last_t) / (T - d->last_t), rel = zi / KO[d->ko][1] - 1;
+        if (KO[d->ko][0] >= 0.5 && KO[d->ko][0] <= 3 && fabs(rel) > fabs(d->worst_ko)) d->worst_ko = rel;
+    }
+    for (; d->mm < 5 && MM[d->mm][0] <= T; ++d->mm) {
+        double zi = d->last_z + (z - d->last_z) * (MM[d->mm][0] - d->last_t) / (T - d->last_t), rel = zi / MM[d->mm][1] - 1;
+        if (MM[d->mm][0] >= 0.5 && MM[d->mm][0] <= 3 && fabs(rel) > fabs(d->worst_mm)) d->worst_mm = rel;
+    }
+    d->last_z = z, d->last_t = T;
+    if (d->csv) fprintf(d->csv, "%.5f,%.5f,%.5f\n", T, z, probe);
+    if (T >= d->next) {
+        frame(d->o, d->vtk, s, d->stem);
+        d->next += 0.25;
+    }
+    return 0;
+}
+
 static void dam(Options *o, const Run *r) {
     const double a = 1.0, dc = 1.0 / (o->n ? o->n / 2 : 20);
     double df = 0.5 * dc, d_top = r->uniform ? df : dc, unit = sqrt(a / (2 * G));
@@ -657,84 +858,62 @@ static void dam(Options *o, const Run *r) {
                  hydrostatic(s, &st, 2 * a, 0.0, 1.0);
     FILE *csv = curve_file(o, stem, "T,Z_over_a,p_probe_over_rho_g_a");
     MrisphVtkSeries *vtk = series_for(o, stem);
-    double t = 0, next = 0, worst_ko = 0, worst_mm = 0, last_z = 1, last_t = 0, p_peak = 0, top = 0;
-    size_t ko = 1, mm = 0, steps = 0, retries = 0, above = 0, spilled = 0;
-    double dt_start = 0;
-    while (!failed && t / unit < t_end) {
-        double dt = 0;
-        if (check(mrisph_solver_suggest_dt(s, 0.2, &dt), "suggest_dt")) break;
-        /* The fastest water moves about 15 m/s (the run-up jet's tip); a suggested step a
-         * thousand times below the first one means a particle hundreds of times faster: the run
-         * has blown up and would crawl on for hours. */
-        if (dt_start == 0) dt_start = dt;
-        if (dt < 1e-3 * dt_start) {
+    DamRecord d = {o, stem, &st, csv, vtk, a, df, unit, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 0, NULL, 0};
+    MrisphAdvanceReport report;
+    report.size = sizeof report;
+    report.time = 0, report.steps = report.retries = 0;
+    if (!failed) {
+        /* The library's stepping policy, its defaults: the suggested step at CFL 0.2 before
+         * every step; a step the CFL guard refuses (speeds change fast at the impact) retried
+         * with half the step, up to three times; a suggested step below 1e-3 of the first ends
+         * the run as blown up (the fastest water moves about 15 m/s, the run-up jet's tip: a
+         * step a thousand times smaller means a particle hundreds of times faster, and the run
+         * would crawl on for hours). The last step lands on T = t_end. */
+        MrisphAdvanceOptions steps;
+        steps.size = sizeof steps;
+        mrisph_advance_options_default(&steps);
+        steps.on_step = dam_sample, steps.user_data = &d;
+        if (mrisph_solver_advance(s, t_end * unit, &steps, &report)) {
+            printf("  %s stopped at T = %.3f: %s\n", stem, report.time / unit, mrisph_last_error_message());
+            failed = 1;
+        } else if (report.stop == MRISPH_STOP_BLOWN_UP) {
             printf("  %s stopped at T = %.3f: the suggested time step fell to %.3g s, 1e-3 of the "
-                   "first (%.3g s): the flow has blown up\n", stem, t / unit, dt, dt_start);
+                   "first (%.3g s): the flow has blown up\n",
+                   stem, report.time / unit, report.suggested_dt, report.reference_dt);
             failed = 1;
-            break;
         }
-        /* A refused step changes nothing: retry it with half the step, up to three times, when
-         * the CFL guard refused it (speeds change fast at the impact). */
-        int e = mrisph_solver_step(s, dt);
-        for (int retry = 0; e == MRISPH_ERROR_TIME_STEP && retry < 3; ++retry) {
-            dt *= 0.5;
-            retries++;
-            e = mrisph_solver_step(s, dt);
-        }
-        if (e) {
-            printf("  %s stopped at T = %.3f: %s\n", stem, t / unit, mrisph_last_error_message());
-            failed = 1;
-            break;
-        }
-        steps++;
-        mrisph_solver_time(s, &t);
-        if ((failed = read_state(s, &st))) break;
-        double z = front(&st) / a, T = t / unit, probe = 0;
-        size_t k = 0;
-        for (size_t i = 0; i < st.n; ++i)
-            if (fluid(&st, i) && hypot(st.pos[2 * i] - 4 * a, st.pos[2 * i + 1] - 0.2 * a) < 1.5 * st.d[i] + 0.5 * df)
-                probe += st.p[i], k++;
-        probe = k ? probe / (double)k / (RHO * G * a) : 0;
-        p_peak = probe > p_peak ? probe : p_peak;
-        /* The highest fluid, and at the latest state the fluid above the walls' top (3a) and
-         * the fluid outside the tank (beyond its side walls or under its floor). */
-        above = spilled = 0;
-        for (size_t i = 0; i < st.n; ++i) {
-            if (!fluid(&st, i)) continue;
-            double xi = st.pos[2 * i], yi = st.pos[2 * i + 1];
-            top = yi > top ? yi : top;
-            above += yi > 3 * a;
-            spilled += xi < 0 || xi > 4 * a || yi < 0;
-        }
-        /* Signed relative differences at the experiments' times within 0.5 <= T <= 3. */
-        for (; ko < 9 && KO[ko][0] <= T; ++ko) {
-            double zi = last_z + (z - last_z) * (KO[ko][0] - last_t) / (T - last_t), rel = zi / KO[ko][1] - 1;
-            if (KO[ko][0] >= 0.5 && KO[ko][0] <= 3 && fabs(rel) > fabs(worst_ko)) worst_ko = rel;
-        }
-        for (; mm < 5 && MM[mm][0] <= T; ++mm) {
-            double zi = last_z + (z - last_z) * (MM[mm][0] - last_t) / (T - last_t), rel = zi / MM[mm][1] - 1;
-            if (MM[mm][0] >= 0.5 && MM[mm][0] <= 3 && fabs(rel) > fabs(worst_mm)) worst_mm = rel;
-        }
-        last_z = z, last_t = T;
-        if (csv) fprintf(csv, "%.5f,%.5f,%.5f\n", T, z, probe);
-        if (T >= next) {
-            if (vtk) mrisph_vtk_series_write(vtk, s);
-            next += 0.25;
-        }
+        failed |= d.failed;
     }
+    double t = report.time;
+    /* The fluid outside the tank at the end, by where it first left it. */
+    size_t over_top = 0, through = 0;
+    for (size_t i = 0; d.exit_route && i < st.n; ++i)
+        if (fluid(&st, i) && (st.pos[2 * i] < 0 || st.pos[2 * i] > 4 * a || st.pos[2 * i + 1] < 0))
+            over_top += d.exit_route[i] == 3, through += d.exit_route[i] == 2;
+    free(d.exit_route);
     if (st.n) pictures(o, stem, &st, 2 * RHO * G * a);
-    printf("  %-24s reached T = %.3f in %zu steps (%zu halved); worst front difference (0.5 <= T <= 3): "
+    printf("  %-24s reached T = %.3f in %llu steps (%llu halved); worst front difference (0.5 <= T <= 3): "
            "%+.1f %% against Koshizuka-Oka, %+.1f %% against Martin-Moyce; probe peak %.2f rho g a; "
-           "highest fluid %.2f a; at the end %zu particles above the walls, %zu outside the tank\n",
-           stem, t / unit, steps, retries, 100 * worst_ko, 100 * worst_mm, p_peak, top / a, above, spilled);
+           "highest fluid %.2f a; at the end %zu particles above the walls, %zu outside the tank "
+           "(%zu over the walls' top, %zu through a wall)\n",
+           stem, t / unit, (unsigned long long)report.steps, (unsigned long long)report.retries,
+           100 * d.worst_ko, 100 * d.worst_mm, d.p_peak, d.top / a, d.above, d.spilled, over_top, through);
     snprintf(json, sizeof json,
-             "\"reached_T\": %.4f, \"steps\": %zu, \"halved_steps\": %zu, "
+             "\"reached_T\": %.4f, \"steps\": %llu, \"halved_steps\": %llu, "
              "\"worst_front_vs_koshizuka_oka\": %.4f, \"worst_front_vs_martin_moyce\": %.4f, "
              "\"probe_peak_over_rho_g_a\": %.4f, \"highest_fluid_over_a\": %.4f, "
-             "\"particles_above_walls\": %zu, \"particles_outside_tank\": %zu",
-             t / unit, steps, retries, worst_ko, worst_mm, p_peak, top / a, above, spilled);
+             "\"particles_above_walls\": %zu, \"particles_outside_tank\": %zu, "
+             "\"outside_over_wall_top\": %zu, \"outside_through_wall\": %zu",
+             t / unit, (unsigned long long)report.steps, (unsigned long long)report.retries, d.worst_ko,
+             d.worst_mm, d.p_peak, d.top / a, d.above, d.spilled, over_top, through);
+    figure(o, stem, "reached_T", t / unit);
+    if (!failed) {
+        figure(o, stem, "front_vs_koshizuka_oka", fabs(d.worst_ko));
+        figure(o, stem, "front_vs_martin_moyce", fabs(d.worst_mm));
+        figure(o, stem, "outside_through_wall", (double)through);
+    }
     entry(o, "dam", r, json, now() - start, failed);
-    if (csv) fclose(csv);
+    close_curve(o, csv, stem);
     mrisph_vtk_series_destroy(vtk);
     mrisph_solver_destroy(s);
     free_state(&st);
@@ -752,7 +931,7 @@ static int selected(const char *list, const Run *r) {
 }
 
 int main(int argc, char **argv) {
-    Options o = {"output/wall_cases", 2, 0.0, 0.02, 0, NULL, 1, 0, 0, {0}, {0}};
+    Options o = {"output/wall_cases", 2, 0.0, 0.02, 0, NULL, 1, 0, 0, 0, 0, 0, {0}, {0}, {{{0}, 0, 0, 0}}};
     const char *which = "all", *runs = "all";
     for (int i = 1; i < argc; ++i) {
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -766,7 +945,24 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--set") && v && o.n_sets < 16 &&
                  sscanf(v, "%d=%lf", &o.set_codes[o.n_sets], &o.set_values[o.n_sets]) == 2)
             o.n_sets++, ++i;
-        else {
+        else if (!strcmp(argv[i], "--check") && v && o.n_checks < 16) {
+            Check *c = &o.checks[o.n_checks];
+            const char *op = strstr(v, "<=") ? strstr(v, "<=") : strstr(v, ">=");
+            char *end = NULL;
+            if (!op || op == v || (size_t)(op - v) >= sizeof c->name) {
+                fprintf(stderr, "wall_cases: --check %s: expected NAME<=BOUND or NAME>=BOUND\n", v);
+                return 2;
+            }
+            memcpy(c->name, v, (size_t)(op - v));
+            c->name[op - v] = 0;
+            c->at_most = op[0] == '<';
+            c->bound = strtod(op + 2, &end);
+            if (end == op + 2 || *end) {
+                fprintf(stderr, "wall_cases: --check %s: the bound is not a number\n", v);
+                return 2;
+            }
+            o.n_checks++, ++i;
+        } else {
             fprintf(stderr, "wall_cases: unknown or incomplete option %s (see the file's header)\n", argv[i]);
             return 2;
         }
@@ -805,10 +1001,22 @@ int main(int argc, char **argv) {
         }
     }
     fprintf(o.summary, "\n]}\n");
-    fclose(o.summary);
+    int summary_bad = ferror(o.summary);
+    summary_bad |= fclose(o.summary) != 0;
+    if (summary_bad) {
+        fprintf(stderr, "wall_cases: writing %s failed\n", path);
+        o.output_errors++;
+    }
     if (!any) {
         fprintf(stderr, "wall_cases: unknown case %s\n", which);
         return 2;
     }
-    return o.failures ? 1 : 0;
+    for (size_t k = 0; k < o.n_checks; ++k)
+        if (!o.checks[k].seen) {
+            printf("check %s: no run gave this figure: FAILED\n", o.checks[k].name);
+            o.check_failures++;
+        }
+    if (o.output_errors) printf("%d output file(s) could not be written\n", o.output_errors);
+    if (o.check_failures) printf("%d check(s) failed\n", o.check_failures);
+    return o.failures || o.output_errors || o.check_failures ? 1 : 0;
 }

@@ -1,6 +1,7 @@
 // mrisph from C++17: RAII handles (std::unique_ptr with the destroy functions), errors as
 // exceptions. Checks the high-order Laplacian of a quadratic on a jitter-free lattice (exact),
-// then takes five hybrid-mode Taylor-Green steps at resolution 0.4 and checks the energy.
+// then takes five hybrid-mode Taylor-Green steps at resolution 0.4 (mrisph_solver_advance with a
+// fixed step) and checks the energy.
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -40,6 +41,21 @@ inline Solver make_solver(const Particles &p) {
     MrisphSolver *raw = nullptr;
     check(mrisph_solver_create(p.get(), &raw), "mrisph_solver_create");
     return Solver(raw);
+}
+
+// Fixed steps of dt to t_end (the last one shortened to land on it), no retry; throws unless the
+// run reached t_end. Returns the report.
+inline MrisphAdvanceReport advance_fixed(const Solver &s, double t_end, double dt) {
+    MrisphAdvanceOptions options{};
+    options.size = sizeof options;
+    check(mrisph_advance_options_default(&options), "mrisph_advance_options_default");
+    options.fixed_dt = dt;
+    options.max_retries = 0;
+    MrisphAdvanceReport report{};
+    report.size = sizeof report;
+    check(mrisph_solver_advance(s.get(), t_end, &options, &report), "mrisph_solver_advance");
+    if (report.stop != MRISPH_STOP_REACHED_END) throw std::runtime_error("the run stopped before its end time");
+    return report;
 }
 
 }  // namespace mrisph
@@ -86,7 +102,8 @@ int main() try {
     auto solver = mrisph::make_solver(particles);
     particles.reset();  // the solver holds its own copy
     mrisph::check(mrisph_solver_set_field(solver.get(), MRISPH_FIELD_VELOCITY, vel.data(), vel.size()), "set velocity");
-    for (int k = 0; k < 5; ++k) mrisph::check(mrisph_solver_step(solver.get(), 0.15 * 0.0125), "mrisph_solver_step");
+    const double dt = 0.15 * 0.0125;
+    if (mrisph::advance_fixed(solver, 5 * dt, dt).steps != 5) throw std::runtime_error("not 5 steps");
     std::vector<double> u(vel.size());
     mrisph::check(mrisph_solver_get_field(solver.get(), MRISPH_FIELD_VELOCITY, u.data(), u.size()), "get velocity");
     double e0 = 0, e1 = 0;

@@ -1,9 +1,32 @@
 ! The Taylor-Green vortex from Fortran (docs/method.md, "Benchmark 2"): resolution scale 0.4 (4,000
 ! particles on the band layout), 10 steps of the hybrid mode, checked against the exact solution;
-! then a wrong MR mode must give MRISPH_ERROR_INVALID_ARGUMENT and a message that says so.
+! then a wrong MR mode must give MRISPH_ERROR_INVALID_ARGUMENT and a message that says so. The
+! steps are mrisph_solver_advance's, with a fixed dt and a Fortran function called after each.
+
+! The host function mrisph_solver_advance calls after every step: counts the steps in the
+! integer(c_int) that user_data points to and checks the solver's time advances.
+module taylor_green_steps
+  use, intrinsic :: iso_c_binding
+  use mrisph
+  implicit none
+  real(c_double), save :: last_time = 0
+contains
+  integer(c_int) function count_step(solver, user_data) bind(c)
+    type(c_ptr), value :: solver, user_data
+    integer(c_int), pointer :: calls
+    real(c_double) :: t
+    call c_f_pointer(user_data, calls)
+    calls = calls + 1
+    count_step = 0
+    if (mrisph_solver_time(solver, t) /= MRISPH_OK .or. .not. t > last_time) count_step = 1
+    last_time = t
+  end function count_step
+end module taylor_green_steps
+
 program taylor_green_fortran
   use, intrinsic :: iso_c_binding
   use mrisph
+  use taylor_green_steps
   implicit none
   real(c_double), parameter :: pi = 3.14159265358979323846d0, rho0 = 1000d0, nu = 1d-6
   real(c_double), parameter :: d_large = 0.025d0, d_small = 0.0125d0, dt = 0.15d0 * d_small
@@ -11,8 +34,11 @@ program taylor_green_fortran
   real(c_double), allocatable :: pos(:), d(:), vel(:), p(:)
   type(c_ptr) :: particles, solver
   type(mrisph_stats) :: stats
+  type(mrisph_advance_options) :: options
+  type(mrisph_advance_report) :: report
+  integer(c_int), target :: calls = 0
   integer(c_size_t) :: n, i
-  integer :: k, status
+  integer :: status
   real(c_double) :: t, ek, ek_exact, e2, x2, pe, pe_mean, p_mean, vol, v, ue, ve, x, y
 
   call band_layout(pos, d)
@@ -32,9 +58,17 @@ program taylor_green_fortran
     call exact_velocity(pos(2 * i - 1), pos(2 * i), 0d0, vel(2 * i - 1), vel(2 * i))
   end do
   call check(mrisph_solver_set_field(solver, MRISPH_FIELD_VELOCITY, vel, 2 * n), 'set velocity')
-  do k = 1, steps
-    call check(mrisph_solver_step(solver, dt), 'mrisph_solver_step')
-  end do
+  ! Fixed steps of dt to steps * dt, no retry, count_step after each.
+  options%size = c_sizeof(options)
+  call check(mrisph_advance_options_default(options), 'mrisph_advance_options_default')
+  options%fixed_dt = dt
+  options%max_retries = 0
+  options%on_step = c_funloc(count_step)
+  options%user_data = c_loc(calls)
+  report%size = c_sizeof(report)
+  call check(mrisph_solver_advance(solver, steps * dt, options, report), 'mrisph_solver_advance')
+  if (report%stop /= MRISPH_STOP_REACHED_END) stop 'the run did not reach its end time'
+  if (report%steps /= steps .or. calls /= steps) stop 'wrong step count from mrisph_solver_advance'
   call check(mrisph_solver_time(solver, t), 'mrisph_solver_time')
   call check(mrisph_solver_get_field(solver, MRISPH_FIELD_POSITION, pos, 2 * n), 'get position')
   call check(mrisph_solver_get_field(solver, MRISPH_FIELD_VELOCITY, vel, 2 * n), 'get velocity')
