@@ -1,7 +1,9 @@
 //! The `dam-run` command: the dam break from rest to a time T, stepped as the wall-cases
-//! driver steps it (`Solver::suggest_dt` each step, a step the CFL guard refuses retried with
-//! half the step up to three times, a run whose suggested step falls below 1e-3 of the first
-//! stopped as blown up, fluid allowed 5 box sizes beyond the walls), the uniform layout at the
+//! driver steps it, with the library's stepping loop (`Solver::advance` with the default
+//! `AdvancePolicy` at the given CFL: `Solver::suggest_dt` each step, a step the CFL guard
+//! refuses retried with half the step up to three times, a run whose suggested step falls below
+//! 1e-3 of the first stopped as blown up, the last step landing on T; fluid allowed 5 box sizes
+//! beyond the walls), the uniform layout at the
 //! fine spacing against the MR layout in each mode (and, with `--graded-walls`, the MR layout
 //! with walls of two spacings in each mode), one after the other in one process. The
 //! measure is the wall time of the whole run and the surge front along the way, so that the MR
@@ -13,8 +15,10 @@ use std::time::Instant;
 
 use mrisph::cases::dam_break::{self, KOSHIZUKA_OKA, MARTIN_MOYCE};
 use mrisph::cases::Layout;
-use mrisph::step::PhaseTimes;
-use mrisph::{Error, MrMode};
+use std::ops::ControlFlow;
+
+use mrisph::step::{AdvancePolicy, PhaseTimes, StopReason};
+use mrisph::MrMode;
 
 use crate::measure::configure;
 use crate::report::write_json;
@@ -31,11 +35,6 @@ const COMPARED: (f64, f64) = (0.5, 3.0);
 
 /// The driver's margin: the run-up jet rises far above the tank's walls.
 const DOMAIN_MARGIN: f64 = 5.0;
-
-/// A suggested step below this fraction of the first ends the run as blown up (the driver's
-/// rule: the fastest water moves about 15 m/s; a step a thousand times smaller means a particle
-/// hundreds of times faster, and the run would crawl on for hours).
-const BLOWN_UP: f64 = 1e-3;
 
 /// How the runs are stepped.
 pub struct Options {
@@ -128,44 +127,40 @@ fn run_one(o: &Options, layout: Layout, walls: Walls, mode: MrMode) -> Result<Da
         fronts: Vec::new(),
         stopped: None,
     };
-    let mut first_dt = None;
+    // The library's policy, its defaults (as the driver's): a suggested step below 1e-3 of the
+    // first ends the run as blown up (the fastest water moves about 15 m/s; a step a thousand
+    // times smaller means a particle hundreds of times faster, and the run would crawl on for
+    // hours).
+    let policy = AdvancePolicy {
+        cfl: o.cfl,
+        ..AdvancePolicy::default()
+    };
     let clock = Instant::now();
-    while solver.time() / unit < o.t_end {
-        let at = solver.time() / unit;
-        let mut dt = match solver.suggest_dt(o.cfl) {
-            Ok(dt) => dt,
-            Err(e) => {
-                run.stopped = Some(format!("at T = {at:.3}: {e}"));
-                break;
+    // The front is read between steps, outside the solver's phases, as the driver does; it is
+    // a cheap pass over the particles and counted in the wall time of every run.
+    let series = &mut run.series;
+    let outcome = solver.advance(o.t_end * unit, &policy, |s| {
+        series.push((s.time() / unit, dam_break::front(s) / dam_break::WIDTH));
+        ControlFlow::Continue(())
+    });
+    match outcome {
+        Ok(report) => {
+            run.halved = report.retries;
+            if report.stop == StopReason::BlownUp {
+                run.stopped = Some(format!(
+                    "at T = {:.3}: the suggested step fell to {:.3e} s, below {:e} of the first \
+                     ({:.3e} s): the flow has blown up",
+                    report.time / unit,
+                    report.suggested_dt,
+                    policy.blow_up_fraction,
+                    report.reference_dt
+                ));
             }
-        };
-        let first = *first_dt.get_or_insert(dt);
-        if dt < BLOWN_UP * first {
-            run.stopped = Some(format!(
-                "at T = {at:.3}: the suggested step fell to {dt:.3e} s, below {BLOWN_UP:e} of \
-                 the first ({first:.3e} s): the flow has blown up"
-            ));
-            break;
         }
-        let mut result = solver.step(dt);
-        for _ in 0..3 {
-            if !matches!(result, Err(Error::TimeStepTooLarge { .. })) {
-                break;
-            }
-            dt *= 0.5;
-            run.halved += 1;
-            result = solver.step(dt);
+        Err(e) => {
+            run.halved = e.report.retries;
+            run.stopped = Some(format!("at T = {:.3}: {}", e.report.time / unit, e.error));
         }
-        if let Err(e) = result {
-            run.stopped = Some(format!("at T = {at:.3}: {e}"));
-            break;
-        }
-        // The front is read between steps, outside the solver's phases, as the driver does;
-        // it is a cheap pass over the particles and counted in the wall time of every run.
-        run.series.push((
-            solver.time() / unit,
-            dam_break::front(&solver) / dam_break::WIDTH,
-        ));
     }
     run.seconds = clock.elapsed().as_secs_f64();
     run.fronts = (1..)
@@ -239,7 +234,7 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
     if !(o.cfl > 0.0 && o.cfl <= 1.0) {
         return Err(format!("--cfl {} must lie in (0, 1]", o.cfl));
     }
-    if o.n % 2 != 0 {
+    if !o.n.is_multiple_of(2) {
         return Err(format!(
             "--n {} must be even (the MR column's coarse part is 1.5 n spacings high)",
             o.n
