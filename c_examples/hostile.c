@@ -27,7 +27,7 @@
 
 #define BUF 4096 /* doubles per buffer: more than any accepted length below */
 #define LAST_STATUS MRISPH_ERROR_UNSUPPORTED
-#define FUNCTIONS 41
+#define FUNCTIONS 43
 
 static uint64_t rng_state;
 static uint64_t next(void) {
@@ -144,6 +144,13 @@ static double lattice_pos[200], lattice_d[100];
 static void log_sink(int level, const char *message, void *user) {
     (void)level, (void)user;
     if (!message) abort();
+}
+
+/* A step callback that reads the solver through its handle and sometimes stops the run. */
+static int hostile_step(const MrisphSolver *s, void *user) {
+    double t = 0;
+    if (mrisph_solver_time(s, &t) != MRISPH_OK) abort();
+    return user != NULL && pick(2);
 }
 
 static long histogram[LAST_STATUS + 1];
@@ -264,6 +271,37 @@ static void one_call(void) {
     case 39: {
         int code = 0;
         status = mrisph_solver_get_int_parameter(pool_handle((void **)solvers), pool_int(), pick(4) ? &code : NULL);
+        break;
+    }
+    case 40: {
+        MrisphAdvanceOptions o;
+        memset(&o, 0, sizeof o);
+        o.size = pick(4) ? sizeof o : pool_size(n);
+        status = mrisph_advance_options_default(pick(5) ? &o : NULL);
+        break;
+    }
+    case 41: {
+        /* Hostile options, bounded to two steps (the defaults with an end time of 1e308 would
+         * step for hours). */
+        MrisphAdvanceOptions o;
+        MrisphAdvanceReport r;
+        o.size = sizeof o;
+        mrisph_advance_options_default(&o);
+        if (pick(2)) o.cfl = pool_double();
+        if (pick(2)) o.fixed_dt = pool_double();
+        if (pick(2)) o.max_retries = pool_int();
+        if (pick(2)) o.retry_factor = pool_double();
+        if (pick(2)) o.reference_dt = pool_double();
+        o.max_steps = 1 + pick(2);
+        o.on_step = pick(2) ? hostile_step : NULL;
+        o.user_data = pick(2) ? &r : NULL;
+        if (pick(5) == 0) o.size = pool_size(n);
+        r.size = pick(5) ? sizeof r : pool_size(n);
+        /* NULL options (the defaults, no step limit) only with a short end time. */
+        int with_options = pick(4) != 0;
+        double t_end = with_options ? pool_double() : pick(2) ? 2e-3 : NAN;
+        status = mrisph_solver_advance(pool_handle((void **)solvers), t_end, with_options ? &o : NULL,
+                                       pick(4) ? &r : NULL);
         break;
     }
     default: {
