@@ -519,3 +519,71 @@ fn c_advance_refuses_bad_arguments() {
         );
     }
 }
+
+/// Messages collected by the test's log callback.
+static LOG: std::sync::Mutex<Vec<(i32, String)>> = std::sync::Mutex::new(Vec::new());
+
+unsafe extern "C" fn collect(level: i32, message: *const std::ffi::c_char, _user: *mut c_void) {
+    // SAFETY: the library passes a valid NUL-terminated message.
+    let text = unsafe { std::ffi::CStr::from_ptr(message) }
+        .to_string_lossy()
+        .into_owned();
+    LOG.lock().unwrap().push((level, text));
+}
+
+/// Through the ABI the loop logs as `mrisph_solver_step` does: a line per accepted step at
+/// MRISPH_LOG_INFO, a warning for a step it retried, the error that stopped it.
+#[test]
+fn c_advance_logs_every_step_and_its_retries() {
+    let (s, _) = c_taylor_green(0.05, 0.025, 1);
+    // SAFETY: live handle, sized structs; the callback stays valid for the whole test.
+    unsafe {
+        assert_eq!(
+            mrisph_solver_set_log_callback(s, Some(collect), null_mut(), MRISPH_LOG_INFO),
+            MRISPH_OK
+        );
+        // The guard at 0.15 refuses the suggested step at CFL 0.2 and accepts its half.
+        assert_eq!(
+            mrisph_solver_set_parameter(s, MRISPH_PARAM_MAX_CFL, 0.15),
+            MRISPH_OK
+        );
+        let mut o: MrisphAdvanceOptions = std::mem::zeroed();
+        o.size = std::mem::size_of::<MrisphAdvanceOptions>();
+        assert_eq!(mrisph_advance_options_default(&mut o), MRISPH_OK);
+        o.max_steps = 2;
+        let mut r = c_report();
+        assert_eq!(mrisph_solver_advance(s, 1.0, &o, &mut r), MRISPH_OK);
+        assert_eq!((r.steps, r.retries, r.stop), (2, 2, MRISPH_STOP_MAX_STEPS));
+        assert_eq!(
+            mrisph_solver_set_parameter(s, MRISPH_PARAM_PPE_MAX_ITERATIONS, 1.0),
+            MRISPH_OK
+        );
+        expect(
+            mrisph_solver_advance(s, 1.0, &o, &mut r),
+            MRISPH_ERROR_SOLVER,
+            "after 0 steps (1 retries)",
+        );
+        mrisph_solver_destroy(s);
+    }
+    let log = LOG.lock().unwrap();
+    let levels: Vec<i32> = log.iter().map(|l| l.0).collect();
+    assert_eq!(
+        levels,
+        [
+            MRISPH_LOG_WARNING,
+            MRISPH_LOG_INFO,
+            MRISPH_LOG_WARNING,
+            MRISPH_LOG_INFO,
+            MRISPH_LOG_WARNING,
+            MRISPH_LOG_ERROR
+        ],
+        "{log:?}"
+    );
+    assert!(log[0].1.contains("retried 1 times"), "{}", log[0].1);
+    assert!(
+        log[1].1.contains("step 1") && log[1].1.contains("PPE"),
+        "{}",
+        log[1].1
+    );
+    assert!(log[5].1.contains("did not converge"), "{}", log[5].1);
+}
