@@ -8,7 +8,7 @@
 //!
 //! The policy, in the order a step applies it:
 //! 1. the run has reached `t_end` when the time is at or past it, or the remainder is at most
-//!    1e-9 of the step it would take (rounding noise, not a step);
+//!    1e-9 of the step it would take (rounding noise, not a step: the time is left as it is);
 //! 2. the step is the fixed `dt` of the policy or `Solver::suggest_dt(cfl)`;
 //! 3. with the suggested step, a step below `blow_up_fraction` of the reference (the policy's,
 //!    or the first suggested step of this run) stops the run as blown up: a step a thousand
