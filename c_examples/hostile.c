@@ -153,6 +153,13 @@ static void log_sink(int level, const char *message, void *user) {
     if (!message) abort();
 }
 
+/* A step callback that reads the solver through its handle and sometimes stops the run. */
+static int hostile_step(const MrisphSolver *s, void *user) {
+    double t = 0;
+    if (mrisph_solver_time(s, &t) != MRISPH_OK) abort();
+    return user != NULL && pick(2);
+}
+
 static long histogram[HOSTILE_LAST_STATUS + 1];
 static long calls_per_function[HOSTILE_FUNCTIONS];
 
@@ -299,6 +306,37 @@ static void one_call(enum hostile_function f) {
     case CALL_mrisph_solver_get_int_parameter: {
         int code = 0;
         status = mrisph_solver_get_int_parameter(pool_handle((void **)solvers), pool_int(), pick(4) ? &code : NULL);
+        break;
+    }
+    case CALL_mrisph_advance_options_default: {
+        MrisphAdvanceOptions o;
+        memset(&o, 0, sizeof o);
+        o.size = pick(4) ? sizeof o : pool_size(n);
+        status = mrisph_advance_options_default(pick(5) ? &o : NULL);
+        break;
+    }
+    case CALL_mrisph_solver_advance: {
+        /* Hostile options, bounded to two steps (the defaults with an end time of 1e308 would
+         * step for hours). */
+        MrisphAdvanceOptions o;
+        MrisphAdvanceReport r;
+        o.size = sizeof o;
+        mrisph_advance_options_default(&o);
+        if (pick(2)) o.cfl = pool_double();
+        if (pick(2)) o.fixed_dt = pool_double();
+        if (pick(2)) o.max_retries = pool_int();
+        if (pick(2)) o.retry_factor = pool_double();
+        if (pick(2)) o.reference_dt = pool_double();
+        o.max_steps = 1 + pick(2);
+        o.on_step = pick(2) ? hostile_step : NULL;
+        o.user_data = pick(2) ? &r : NULL;
+        if (pick(5) == 0) o.size = pool_size(n);
+        r.size = pick(5) ? sizeof r : pool_size(n);
+        /* NULL options (the defaults, no step limit) only with a short end time. */
+        int with_options = pick(4) != 0;
+        double t_end = with_options ? pool_double() : pick(2) ? 2e-3 : NAN;
+        status = mrisph_solver_advance(pool_handle((void **)solvers), t_end, with_options ? &o : NULL,
+                                       pick(4) ? &r : NULL);
         break;
     }
     case CALL_mrisph_particles_add_kind: {

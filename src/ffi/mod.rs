@@ -31,6 +31,7 @@ mod particles;
 mod operators;
 mod parameter_codes;
 mod solver;
+mod advance;
 mod output;
 mod checkpoint;
 #[cfg(test)]
@@ -42,6 +43,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use crate::error::Error;
 
+pub use advance::*;
 pub use checkpoint::*;
 pub use operators::*;
 pub use output::*;
