@@ -12,7 +12,8 @@ fn main() {
     // The soname names the ABI version: for 0.x releases the minor version is the ABI version
     // (libmrisph.so.0.MINOR), from 1.0 on the major version (libmrisph.so.MAJOR). Programs
     // linked against libmrisph.so record it, so a library with another ABI is never loaded in
-    // its place. src/ffi/mod.rs's MRISPH_ABI_VERSION follows the same rule (a unit test checks).
+    // its place. src/ffi/mod.rs's MRISPH_ABI_VERSION follows the same rule (the minor version
+    // for 0.x, 1000 times the major version from 1.0 on; a unit test checks).
     if std::env::var("CARGO_CFG_TARGET_OS").as_deref() == Ok("linux") {
         let major = std::env::var("CARGO_PKG_VERSION_MAJOR").expect("CARGO_PKG_VERSION_MAJOR");
         let minor = std::env::var("CARGO_PKG_VERSION_MINOR").expect("CARGO_PKG_VERSION_MINOR");

@@ -327,16 +327,22 @@ static void one_call(enum hostile_function f) {
         if (pick(2)) o.max_retries = pool_int();
         if (pick(2)) o.retry_factor = pool_double();
         if (pick(2)) o.reference_dt = pool_double();
+        if (pick(2)) o.blow_up_fraction = pool_double();
         o.max_steps = 1 + pick(2);
         o.on_step = pick(2) ? hostile_step : NULL;
         o.user_data = pick(2) ? &r : NULL;
         if (pick(5) == 0) o.size = pool_size(n);
         r.size = pick(5) ? sizeof r : pool_size(n);
-        /* NULL options (the defaults, no step limit) only with a short end time. */
+        /* NULL options (the defaults: no step limit) only with an end time that takes no step,
+         * the solver's own time or NaN: a solver given a hostile velocity (1e20 m/s) would
+         * otherwise step for ever at its tiny suggested step, since the blow-up reference is
+         * that same first step. */
+        MrisphSolver *target = pool_handle((void **)solvers);
         int with_options = pick(4) != 0;
-        double t_end = with_options ? pool_double() : pick(2) ? 2e-3 : NAN;
-        status = mrisph_solver_advance(pool_handle((void **)solvers), t_end, with_options ? &o : NULL,
-                                       pick(4) ? &r : NULL);
+        double t_end = NAN;
+        if (with_options) t_end = pool_double();
+        else if (pick(2) && mrisph_solver_time(target, &t_end) != MRISPH_OK) t_end = NAN;
+        status = mrisph_solver_advance(target, t_end, with_options ? &o : NULL, pick(4) ? &r : NULL);
         break;
     }
     case CALL_mrisph_particles_add_kind: {

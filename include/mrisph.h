@@ -74,8 +74,9 @@
 #define MRISPH_VERSION_PATCH 0
 
 /**
- * ABI version of this header: for 0.x releases the minor version, from 1.0 on the major
- * version. It changes whenever the ABI does (a function, struct layout or meaning changes), and
+ * ABI version of this header: for 0.x releases the minor version, from 1.0 on 1000 times the
+ * major version (so that the numbers of 0.x and of later releases never meet: 0.3 gives 3,
+ * 3.x would give 3000). It changes whenever the ABI does (a function, struct layout or meaning changes), and
  * with it the soname (`libmrisph.so.0.MINOR`, from 1.0 on `libmrisph.so.MAJOR`). Pass it to
  * `mrisph_check_abi` at start-up to make sure the loaded library is the one the program was
  * compiled for.
@@ -640,7 +641,9 @@ typedef struct MrisphVtkSeries MrisphVtkSeries;
 /**
  * A host's log function: receives a level (`MRISPH_LOG_*`), a NUL-terminated message valid
  * only during the call, and the user data given with it. Called on the thread that called into
- * mrisph, never concurrently for one solver.
+ * mrisph, never concurrently for one solver. It must not call mrisph functions on the solver
+ * that logs (the call that logs is still using it); other handles and
+ * `mrisph_status_name` are fine.
  */
 typedef void (*MrisphLogCallback)(int level, const char *message, void *user_data);
 
@@ -771,7 +774,7 @@ typedef struct MrisphAdvanceOptions {
    */
   double fixed_dt;
   /**
-   * Retries of a step the CFL guard refused (`MRISPH_ERROR_TIME_STEP`), >= 0; default 3.
+   * Retries of a step the CFL guard refused (`MRISPH_ERROR_TIME_STEP`), 0 to 64; default 3.
    * No other refusal is retried: it comes from the particles' configuration, which a shorter
    * step from the same state does not change.
    */
@@ -1455,7 +1458,7 @@ int mrisph_advance_options_default(struct MrisphAdvanceOptions *options);
  * - each step is `options->fixed_dt`, or with `fixed_dt` 0 the suggested step
  *   (`mrisph_solver_suggest_dt(options->cfl)`);
  * - the last step is shortened to land on `t_end`, and the time is then `t_end` exactly; a
- *   remainder of at most 1e-9 of the step counts as reached;
+ *   remainder of at most 1e-9 of the step counts as reached (the time is set to `t_end`);
  * - a step the CFL guard refuses (`MRISPH_ERROR_TIME_STEP`) is retried up to
  *   `max_retries` times, each time with the step times `retry_factor`; every try is atomic
  *   (a refused step leaves every field as before). Other refusals are not retried;
@@ -1474,8 +1477,8 @@ int mrisph_advance_options_default(struct MrisphAdvanceOptions *options);
  * Errors: MRISPH_ERROR_NULL_POINTER (`s`), MRISPH_ERROR_INVALID_HANDLE,
  * MRISPH_ERROR_BUFFER_SIZE (`options->size` or `report->size` not a size this library
  * knows), MRISPH_ERROR_INVALID_ARGUMENT (`t_end` not finite or before the solver's time, an
- * option out of its range, or nothing limits the suggested step: fluid at rest with no body
- * force and no viscosity), and the refusals of the last try of a step, as
+ * option out of its range, a step too short to change the time (below its rounding), or
+ * nothing limits the suggested step: fluid at rest with no body force and no viscosity), and the refusals of the last try of a step, as
  * `mrisph_solver_step` gives them: MRISPH_ERROR_TIME_STEP, MRISPH_ERROR_DEFICIENT_STENCILS,
  * MRISPH_ERROR_SOLVER, MRISPH_ERROR_PPE_DIVERGED, MRISPH_ERROR_NON_FINITE,
  * MRISPH_ERROR_LEFT_DOMAIN. On each, the solver is at its last accepted step, and

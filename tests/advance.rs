@@ -38,8 +38,6 @@ fn no_host(_: &Solver) -> ControlFlow<()> {
     ControlFlow::Continue(())
 }
 
-/// A fixed step lands on t_end exactly in ceil((t_end - t) / dt) steps, the last one shortened
-/// to the remainder, and every step is the one a hand-written loop takes (bitwise).
 /// The default policy with some fields changed (the policy is `#[non_exhaustive]`).
 fn policy_with(change: impl FnOnce(&mut AdvancePolicy)) -> AdvancePolicy {
     let mut policy = AdvancePolicy::default();
@@ -47,6 +45,46 @@ fn policy_with(change: impl FnOnce(&mut AdvancePolicy)) -> AdvancePolicy {
     policy
 }
 
+/// A fixed step lands on t_end exactly in ceil((t_end - t) / dt) steps, the last one shortened
+/// to the remainder, and every step is the one a hand-written loop takes (bitwise).
+#[test]
+fn fixed_steps_that_round_short_of_the_end_still_land_on_it() {
+    // Ten steps of 3e-3 s add up to 0.029999999999999995, 3.5e-18 s short of 0.03: a remainder
+    // below 1e-9 of the step is rounding, not an eleventh step, and the time is set to t_end.
+    let mut s = tg_solver();
+    let report = s
+        .advance(0.03, &AdvancePolicy::fixed(3e-3), no_host)
+        .unwrap();
+    assert_eq!(report.stop, StopReason::ReachedEnd);
+    assert_eq!(report.steps, 10);
+    assert_eq!((s.time(), report.time), (0.03, 0.03));
+    let mut by_hand = tg_solver();
+    for _ in 0..10 {
+        by_hand.step(3e-3).unwrap();
+    }
+    assert_eq!(by_hand.time(), 0.029999999999999995);
+}
+
+/// A step too short to change the time (below half an ulp of it) is refused: the loop would
+/// never end.
+#[test]
+fn a_step_that_does_not_advance_the_time_is_refused() {
+    let mut s = tg_solver();
+    s.step(3.75e-3).unwrap();
+    let before = snapshot(&s);
+    let e = s
+        .advance(1.0, &AdvancePolicy::fixed(1e-20), no_host)
+        .unwrap_err();
+    assert!(
+        matches!(&e.error, Error::InvalidArgument(m) if m.contains("does not change the time")),
+        "{e}"
+    );
+    assert_eq!(e.report.steps, 0);
+    assert_eq!(snapshot(&s), before);
+}
+
+/// A fixed step lands on t_end exactly in ceil((t_end - t) / dt) steps, the last one shortened
+/// to the remainder, and every step is the one a hand-written loop takes (bitwise).
 #[test]
 fn fixed_step_lands_on_the_end_time_in_ceil_steps() {
     let dt = 3.75e-3;
@@ -268,6 +306,7 @@ fn bad_arguments_fail_before_any_step() {
             "CFL",
         ),
         (1.0, AdvancePolicy::fixed(-1.0), "fixed time step"),
+        (1.0, policy_with(|p| p.max_retries = 65), "max retries"),
         (
             1.0,
             policy_with(|p| {

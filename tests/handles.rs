@@ -1,6 +1,6 @@
 //! Handles that stay dead: a destroyed handle is refused by every function whatever is created
-//! after it. With addresses as handles, a new object allocated where a destroyed one lived made
-//! the stale pointer valid again; handle values are now serials that are never reused.
+//! after it (handle values are serials that are never reused, so no later object can take a
+//! dead handle's value, as a new allocation at a freed address could).
 
 mod common;
 

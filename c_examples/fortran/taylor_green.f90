@@ -67,8 +67,8 @@ program taylor_green_fortran
   options%user_data = c_loc(calls)
   report%size = c_sizeof(report)
   call check(mrisph_solver_advance(solver, steps * dt, options, report), 'mrisph_solver_advance')
-  if (report%stop /= MRISPH_STOP_REACHED_END) stop 'the run did not reach its end time'
-  if (report%steps /= steps .or. calls /= steps) stop 'wrong step count from mrisph_solver_advance'
+  if (report%stop /= MRISPH_STOP_REACHED_END) error stop 'the run did not reach its end time'
+  if (report%steps /= steps .or. calls /= steps) error stop 'wrong step count from mrisph_solver_advance'
   call check(mrisph_solver_time(solver, t), 'mrisph_solver_time')
   call check(mrisph_solver_get_field(solver, MRISPH_FIELD_POSITION, pos, 2 * n), 'get position')
   call check(mrisph_solver_get_field(solver, MRISPH_FIELD_VELOCITY, vel, 2 * n), 'get velocity')

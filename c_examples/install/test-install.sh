@@ -42,7 +42,9 @@ for request in "$major.$((minor - 1))" 0.1 "$major.$((minor + 1))"; do
        -DMRISPH_REQUEST="$request" > "$work/cmake_refused.log" 2>&1; then
     echo "find_package(mrisph $request) accepted mrisph $version"; exit 1
   fi
-  grep -q "not compatible\|Could not find a configuration file" "$work/cmake_refused.log" ||
+  # Refused for its version: the installed config was found and named, but not accepted.
+  grep -q "considered but not accepted" "$work/cmake_refused.log" &&
+    grep -q "mrisphConfig.cmake, version: $version" "$work/cmake_refused.log" ||
     { cat "$work/cmake_refused.log"; echo "find_package(mrisph $request) failed for another reason"; exit 1; }
   rm -rf "$work/cmake_refused"
 done

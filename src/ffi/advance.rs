@@ -42,7 +42,7 @@ pub struct MrisphAdvanceOptions {
     /// A fixed step in seconds (finite, > 0) instead of the suggested one; 0 (default): the
     /// suggested step.
     pub fixed_dt: f64,
-    /// Retries of a step the CFL guard refused (`MRISPH_ERROR_TIME_STEP`), >= 0; default 3.
+    /// Retries of a step the CFL guard refused (`MRISPH_ERROR_TIME_STEP`), 0 to 64; default 3.
     /// No other refusal is retried: it comes from the particles' configuration, which a shorter
     /// step from the same state does not change.
     pub max_retries: c_int,
@@ -195,7 +195,7 @@ pub unsafe extern "C" fn mrisph_advance_options_default(
 /// - each step is `options->fixed_dt`, or with `fixed_dt` 0 the suggested step
 ///   (`mrisph_solver_suggest_dt(options->cfl)`);
 /// - the last step is shortened to land on `t_end`, and the time is then `t_end` exactly; a
-///   remainder of at most 1e-9 of the step counts as reached;
+///   remainder of at most 1e-9 of the step counts as reached (the time is set to `t_end`);
 /// - a step the CFL guard refuses (`MRISPH_ERROR_TIME_STEP`) is retried up to
 ///   `max_retries` times, each time with the step times `retry_factor`; every try is atomic
 ///   (a refused step leaves every field as before). Other refusals are not retried;
@@ -214,8 +214,8 @@ pub unsafe extern "C" fn mrisph_advance_options_default(
 /// Errors: MRISPH_ERROR_NULL_POINTER (`s`), MRISPH_ERROR_INVALID_HANDLE,
 /// MRISPH_ERROR_BUFFER_SIZE (`options->size` or `report->size` not a size this library
 /// knows), MRISPH_ERROR_INVALID_ARGUMENT (`t_end` not finite or before the solver's time, an
-/// option out of its range, or nothing limits the suggested step: fluid at rest with no body
-/// force and no viscosity), and the refusals of the last try of a step, as
+/// option out of its range, a step too short to change the time (below its rounding), or
+/// nothing limits the suggested step: fluid at rest with no body force and no viscosity), and the refusals of the last try of a step, as
 /// `mrisph_solver_step` gives them: MRISPH_ERROR_TIME_STEP, MRISPH_ERROR_DEFICIENT_STENCILS,
 /// MRISPH_ERROR_SOLVER, MRISPH_ERROR_PPE_DIVERGED, MRISPH_ERROR_NON_FINITE,
 /// MRISPH_ERROR_LEFT_DOMAIN. On each, the solver is at its last accepted step, and

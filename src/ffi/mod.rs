@@ -5,7 +5,8 @@
 //! version/message getters. On failure `mrisph_last_error_message` tells the cause in words.
 //! Panics never cross the boundary: they become `MRISPH_ERROR_INTERNAL`.
 //!
-//! Versions: for 0.x the minor version is the ABI version (from 1.0 on, the major version), and
+//! Versions: for 0.x the minor version is the ABI version (from 1.0 on, the major version; its
+//! number `MRISPH_ABI_VERSION` is then 1000 times the major version), and
 //! the shared library's soname changes with it (`libmrisph.so.0.MINOR`, later
 //! `libmrisph.so.MAJOR`; build.rs derives it). A host compares `MRISPH_ABI_VERSION` of the
 //! header it was compiled against with the loaded library through `mrisph_check_abi`.
@@ -57,8 +58,9 @@ pub const MRISPH_VERSION_MAJOR: c_int = 0;
 pub const MRISPH_VERSION_MINOR: c_int = 3;
 /// Patch version of the library.
 pub const MRISPH_VERSION_PATCH: c_int = 0;
-/// ABI version of this header: for 0.x releases the minor version, from 1.0 on the major
-/// version. It changes whenever the ABI does (a function, struct layout or meaning changes), and
+/// ABI version of this header: for 0.x releases the minor version, from 1.0 on 1000 times the
+/// major version (so that the numbers of 0.x and of later releases never meet: 0.3 gives 3,
+/// 3.x would give 3000). It changes whenever the ABI does (a function, struct layout or meaning changes), and
 /// with it the soname (`libmrisph.so.0.MINOR`, from 1.0 on `libmrisph.so.MAJOR`). Pass it to
 /// `mrisph_check_abi` at start-up to make sure the loaded library is the one the program was
 /// compiled for.
@@ -402,14 +404,15 @@ mod tests {
         );
     }
 
-    /// The ABI rule: for 0.x the minor version, from 1.0 on the major version; build.rs names
-    /// the soname after the same number.
+    /// The ABI rule: for 0.x the minor version, from 1.0 on 1000 times the major version (the
+    /// numbers never repeat across the switch); build.rs names the soname after the same
+    /// version part.
     #[test]
     fn abi_version_follows_the_rule() {
         let expected = if MRISPH_VERSION_MAJOR == 0 {
             MRISPH_VERSION_MINOR
         } else {
-            MRISPH_VERSION_MAJOR
+            1000 * MRISPH_VERSION_MAJOR
         };
         assert_eq!(MRISPH_ABI_VERSION, expected);
         assert_eq!(mrisph_library_abi_version(), expected);

@@ -39,7 +39,9 @@ pub const MRISPH_LOG_INFO: c_int = 2;
 
 /// A host's log function: receives a level (`MRISPH_LOG_*`), a NUL-terminated message valid
 /// only during the call, and the user data given with it. Called on the thread that called into
-/// mrisph, never concurrently for one solver.
+/// mrisph, never concurrently for one solver. It must not call mrisph functions on the solver
+/// that logs (the call that logs is still using it); other handles and
+/// `mrisph_status_name` are fine.
 pub type MrisphLogCallback =
     Option<unsafe extern "C" fn(level: c_int, message: *const c_char, user_data: *mut c_void)>;
 

@@ -8,12 +8,15 @@
 //!
 //! The policy, in the order a step applies it:
 //! 1. the run has reached `t_end` when the time is at or past it, or the remainder is at most
-//!    1e-9 of the step it would take (rounding noise, not a step: the time is left as it is);
+//!    1e-9 of the step it would take (rounding noise, not a step: the time is set to `t_end`,
+//!    which moves it by at most 1e-9 of a step);
 //! 2. the step is the fixed `dt` of the policy or `Solver::suggest_dt(cfl)`;
 //! 3. with the suggested step, a step below `blow_up_fraction` of the reference (the policy's,
 //!    or the first suggested step of this run) stops the run as blown up: a step a thousand
 //!    times below the first means a particle hundreds of times faster than any at the start;
-//! 4. the step is shortened to the remainder when it would pass `t_end`, and the solver's time
+//! 4. a step too short to change the time (below half an ulp of it: a fixed step of 1e-20 s at
+//!    t = 1 s, say) is refused as an invalid argument, since the loop would never end;
+//!    otherwise the step is shortened to the remainder when it would pass `t_end`, and the solver's time
 //!    is then set to `t_end` exactly (`t + (t_end - t)` rounds to `t_end` whenever
 //!    `t >= t_end / 2`, so this changes the time by at most an ulp in the other case);
 //! 5. a step refused with [`Error::TimeStepTooLarge`] (the CFL guard) is retried with the step
@@ -35,6 +38,11 @@ use crate::error::{Error, Result};
 /// public: cbindgen would put a public constant into the C header).
 const END_TOLERANCE: f64 = 1e-9;
 
+/// The most retries a policy may ask for (not public: cbindgen would put a public constant
+/// into the C header): 64 halvings make a step 5e-20 of itself, below any time's rounding, so
+/// more would only repeat refused steps (each try costs a whole step).
+pub(crate) const MAX_RETRIES: u32 = 64;
+
 /// How [`Solver::advance`] chooses, retries and stops steps (module documentation).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
@@ -43,7 +51,7 @@ pub struct AdvancePolicy {
     pub cfl: f64,
     /// A fixed step instead of the suggested one (finite, > 0); default None.
     pub fixed_dt: Option<f64>,
-    /// Retries of a step the CFL guard refused; default 3.
+    /// Retries of a step the CFL guard refused, at most 64; default 3.
     pub max_retries: u32,
     /// Factor of the step at each retry, in (0, 1); default 0.5.
     pub retry_factor: f64,
@@ -91,6 +99,12 @@ impl AdvancePolicy {
             if !(dt.is_finite() && dt > 0.0) {
                 return invalid(format!("fixed time step {dt} must be finite and positive"));
             }
+        }
+        if self.max_retries > MAX_RETRIES {
+            return invalid(format!(
+                "max retries {} must be at most {MAX_RETRIES}",
+                self.max_retries
+            ));
         }
         if !(self.retry_factor > 0.0 && self.retry_factor < 1.0) {
             return invalid(format!(
@@ -292,6 +306,7 @@ impl Advance {
         };
         let remaining = self.t_end - t;
         if remaining <= END_TOLERANCE * dt {
+            solver.time = self.t_end;
             return Ok(self.finish(StopReason::ReachedEnd));
         }
         if self.policy.fixed_dt.is_none() {
@@ -303,6 +318,12 @@ impl Advance {
         }
         let last = dt >= remaining;
         let mut step = if last { remaining } else { dt };
+        if t + step <= t {
+            return Err(Error::InvalidArgument(format!(
+                "a time step of {step:e} s does not change the time {t:e} s (it is below the \
+                 time's rounding): the run would never reach t_end"
+            )));
+        }
         let mut result = solver.step(step);
         for _ in 0..self.policy.max_retries {
             if !matches!(result, Err(Error::TimeStepTooLarge { .. })) {
