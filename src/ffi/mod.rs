@@ -13,7 +13,7 @@
 //!
 //! Structs that may grow carry their size: their first member is a `size_t size` that the
 //! caller sets to `sizeof` the struct before the call; the library checks it against the
-//! layouts it knows ([`check_struct_size`]) and refuses any other with
+//! layouts it knows (`check_struct_size`) and refuses any other with
 //! `MRISPH_ERROR_BUFFER_SIZE`, leaving the struct untouched.
 //!
 //! The modules follow the order in which a user meets the functions, which is also their order
