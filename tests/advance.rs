@@ -9,7 +9,7 @@ use std::ffi::{c_int, c_void};
 use std::ops::ControlFlow;
 use std::ptr::{null, null_mut};
 
-use common::{c_state, c_taylor_green, expect_status as expect};
+use common::{c_state, c_taylor_green, expect_status as expect, state_bits};
 use mrisph::ffi::*;
 use mrisph::layout::band_layout;
 use mrisph::step::{AdvancePolicy, StopReason};
@@ -23,15 +23,6 @@ fn tg_solver() -> Solver {
     let mut p = ParticleSet::new();
     p.add(&pos, &spacing).unwrap();
     TaylorGreen::RE_1E6.solver(&p).unwrap()
-}
-
-fn snapshot(s: &Solver) -> Vec<u64> {
-    let (u, v) = s.velocity();
-    let p = s.particles();
-    [p.x(), p.y(), u, v, s.pressure(), &[s.time()]]
-        .iter()
-        .flat_map(|f| f.iter().map(|x| x.to_bits()))
-        .collect()
 }
 
 fn no_host(_: &Solver) -> ControlFlow<()> {
@@ -71,7 +62,7 @@ fn fixed_steps_that_round_short_of_the_end_still_land_on_it() {
 fn a_step_that_does_not_advance_the_time_is_refused() {
     let mut s = tg_solver();
     s.step(3.75e-3).unwrap();
-    let before = snapshot(&s);
+    let before = state_bits(&s);
     let e = s
         .advance(1.0, &AdvancePolicy::fixed(1e-20), no_host)
         .unwrap_err();
@@ -80,7 +71,7 @@ fn a_step_that_does_not_advance_the_time_is_refused() {
         "{e}"
     );
     assert_eq!(e.report.steps, 0);
-    assert_eq!(snapshot(&s), before);
+    assert_eq!(state_bits(&s), before);
 }
 
 /// A fixed step lands on t_end exactly in ceil((t_end - t) / dt) steps, the last one shortened
@@ -107,7 +98,7 @@ fn fixed_step_lands_on_the_end_time_in_ceil_steps() {
     by_hand.step(last).unwrap();
     assert_eq!(report.min_dt, last);
     assert_eq!(report.last_dt, last);
-    assert_eq!(snapshot(&s), snapshot(&by_hand));
+    assert_eq!(state_bits(&s), state_bits(&by_hand));
     // At t_end already: no step, reached.
     let again = s
         .advance(t_end, &AdvancePolicy::fixed(dt), no_host)
@@ -142,7 +133,7 @@ fn suggested_steps_are_the_hand_written_loop() {
         by_hand.step(dt).unwrap();
         assert_eq!(t_seen, by_hand.time(), "the host saw step {k}");
     }
-    assert_eq!(snapshot(&s), snapshot(&by_hand));
+    assert_eq!(state_bits(&s), state_bits(&by_hand));
     assert_eq!((report.min_dt, report.max_dt), (min_dt, max_dt));
     assert_eq!(report.reference_dt, first.unwrap());
     // The Taylor-Green speed is 1 m/s at most and decays slowly: the CFL step is about
@@ -189,7 +180,7 @@ fn refused_steps_are_retried_at_a_fraction_of_the_step() {
             by_hand.step(dt).unwrap();
         }
         assert_eq!(report.min_dt, min_dt);
-        assert_eq!(snapshot(&s), snapshot(&by_hand));
+        assert_eq!(state_bits(&s), state_bits(&by_hand));
     }
 }
 
@@ -205,7 +196,7 @@ fn a_step_refused_after_its_retries_fails_and_changes_nothing() {
         settings
     })
     .unwrap();
-    let before = snapshot(&s);
+    let before = state_bits(&s);
     let policy = policy_with(|p| {
         p.max_retries = 1;
     });
@@ -217,7 +208,7 @@ fn a_step_refused_after_its_retries_fails_and_changes_nothing() {
     assert_eq!(e.report.stop, StopReason::Error);
     assert_eq!((e.report.steps, e.report.retries), (0, 1));
     assert_eq!(e.report.time, s.time());
-    assert_eq!(snapshot(&s), before);
+    assert_eq!(state_bits(&s), before);
     // An error other than the guard's is not retried: the PPE's iteration limit.
     s.set_settings({
         let mut settings = *s.settings();
@@ -231,7 +222,7 @@ fn a_step_refused_after_its_retries_fails_and_changes_nothing() {
         .unwrap_err();
     assert!(matches!(e.error, Error::PpeNotConverged { .. }), "{e}");
     assert_eq!(e.report.retries, 0);
-    assert_eq!(snapshot(&s), before);
+    assert_eq!(state_bits(&s), before);
 }
 
 /// A suggested step below blow_up_fraction of the reference stops the run before any step;
@@ -240,7 +231,7 @@ fn a_step_refused_after_its_retries_fails_and_changes_nothing() {
 fn blow_up_stops_when_the_suggested_step_falls_below_the_fraction() {
     let mut s = tg_solver();
     let dt = s.suggest_dt(0.2).unwrap();
-    let before = snapshot(&s);
+    let before = state_bits(&s);
     let policy = policy_with(|p| {
         p.reference_dt = Some(dt / 1e-3 * 1.001);
     });
@@ -249,7 +240,7 @@ fn blow_up_stops_when_the_suggested_step_falls_below_the_fraction() {
     assert_eq!(report.steps, 0);
     assert_eq!(report.suggested_dt, dt);
     assert_eq!(report.reference_dt, dt / 1e-3 * 1.001);
-    assert_eq!(snapshot(&s), before);
+    assert_eq!(state_bits(&s), before);
     let policy = policy_with(|p| {
         p.reference_dt = Some(dt / 1e-3 * 0.999);
         p.max_steps = Some(1);
@@ -285,7 +276,7 @@ fn the_host_stops_the_run() {
     let mut by_hand = tg_solver();
     by_hand.step(2e-3).unwrap();
     by_hand.step(2e-3).unwrap();
-    assert_eq!(snapshot(&s), snapshot(&by_hand));
+    assert_eq!(state_bits(&s), state_bits(&by_hand));
 }
 
 /// Out-of-range arguments fail before any step.
@@ -293,7 +284,7 @@ fn the_host_stops_the_run() {
 fn bad_arguments_fail_before_any_step() {
     let mut s = tg_solver();
     s.step(2e-3).unwrap();
-    let before = snapshot(&s);
+    let before = state_bits(&s);
     let bad = [
         (1e-3, AdvancePolicy::default(), "before the solver's time"),
         (f64::NAN, AdvancePolicy::default(), "finite"),
@@ -329,7 +320,7 @@ fn bad_arguments_fail_before_any_step() {
             "{e}"
         );
         assert_eq!((e.report.steps, e.report.stop), (0, StopReason::Error));
-        assert_eq!(snapshot(&s), before);
+        assert_eq!(state_bits(&s), before);
     }
 }
 

@@ -2,6 +2,9 @@
 //! against the series solution, the still tank, the standing wave's period, and the checks of
 //! wall layouts.
 
+mod common;
+
+use common::state_bits;
 use mrisph::cases::{dam_break, poiseuille, tank, wave, Case, Layout, G};
 use mrisph::{MrMode, ParticleKind, ParticleSet, PeriodicBox, Solver};
 
@@ -333,15 +336,6 @@ fn suggested_time_step_takes_the_smallest_limit() {
     s.set_settings(settings).unwrap();
     assert_eq!(s.suggest_dt(0.25).unwrap(), 0.125 * d * d);
     assert!(s.suggest_dt(0.0).is_err() && s.suggest_dt(1.5).is_err());
-}
-
-fn state_bits(s: &Solver) -> Vec<u64> {
-    let (u, v) = s.velocity();
-    let p = s.particles();
-    [p.x(), p.y(), u, v, s.pressure(), &[s.time()]]
-        .iter()
-        .flat_map(|f| f.iter().map(|x| x.to_bits()))
-        .collect()
 }
 
 /// A checkpoint of a wall-bounded run keeps the kinds, the periodic axes and every setting

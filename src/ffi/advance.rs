@@ -5,7 +5,7 @@ use std::ffi::{c_int, c_void};
 use std::mem::size_of;
 
 use super::solver::{MrisphSolver, MRISPH_LOG_ERROR, MRISPH_LOG_INFO, MRISPH_LOG_WARNING};
-use super::{check_struct_size, guard, handles, Failure, MRISPH_OK};
+use super::{caller_struct_size, guard, handles, Failure, MRISPH_OK};
 use crate::step::{Advance, AdvancePolicy, AdvanceReport, Progress, StopReason};
 
 /// Stop reason: the solver's time is `t_end`.
@@ -179,12 +179,13 @@ pub unsafe extern "C" fn mrisph_advance_options_default(
             return Err(Failure::null("options"));
         }
         // SAFETY: non-null; `size` is the first member, readable by contract.
-        let size = unsafe { std::ptr::addr_of!((*options).size).read() };
-        check_struct_size(
-            "MrisphAdvanceOptions",
-            size,
-            &[size_of::<MrisphAdvanceOptions>()],
-        )?;
+        unsafe {
+            caller_struct_size(
+                std::ptr::addr_of!((*options).size),
+                "MrisphAdvanceOptions",
+                &[size_of::<MrisphAdvanceOptions>()],
+            )?
+        };
         // SAFETY: the caller's struct has this layout (its size says so) and is writable.
         unsafe { options.write(default_options()) };
         Ok(())
@@ -236,12 +237,13 @@ pub unsafe extern "C" fn mrisph_solver_advance(
     let status = guard("mrisph_solver_advance", || {
         if !report.is_null() {
             // SAFETY: non-null; `size` is the first member, readable by contract.
-            let size = unsafe { std::ptr::addr_of!((*report).size).read() };
-            check_struct_size(
-                "MrisphAdvanceReport",
-                size,
-                &[size_of::<MrisphAdvanceReport>()],
-            )?;
+            unsafe {
+                caller_struct_size(
+                    std::ptr::addr_of!((*report).size),
+                    "MrisphAdvanceReport",
+                    &[size_of::<MrisphAdvanceReport>()],
+                )?
+            };
             report_ok = true;
         }
         written = Some(c_report(&AdvanceReport::empty(f64::NAN), MRISPH_OK));
@@ -255,12 +257,13 @@ pub unsafe extern "C" fn mrisph_solver_advance(
             default_options()
         } else {
             // SAFETY: non-null; `size` is the first member, readable by contract.
-            let size = unsafe { std::ptr::addr_of!((*options).size).read() };
-            check_struct_size(
-                "MrisphAdvanceOptions",
-                size,
-                &[size_of::<MrisphAdvanceOptions>()],
-            )?;
+            unsafe {
+                caller_struct_size(
+                    std::ptr::addr_of!((*options).size),
+                    "MrisphAdvanceOptions",
+                    &[size_of::<MrisphAdvanceOptions>()],
+                )?
+            };
             // SAFETY: its size says it has this layout; readable by contract.
             unsafe { options.read() }
         };

@@ -288,6 +288,22 @@ pub(crate) fn check_struct_size(what: &str, given: usize, known: &[usize]) -> Re
     ))
 }
 
+/// Reads the `size` member of a caller's growable struct `what` through a pointer to it and
+/// checks it with [`check_struct_size`]; returns the size.
+///
+/// Safety: `size_member` must point to a readable `size_t` (the struct's first member; the
+/// struct pointer was checked for NULL).
+pub(crate) unsafe fn caller_struct_size(
+    size_member: *const usize,
+    what: &str,
+    known: &[usize],
+) -> Result<usize, Failure> {
+    // SAFETY: by contract; read unaligned, as a C caller's struct need not be aligned for us.
+    let size = unsafe { size_member.read_unaligned() };
+    check_struct_size(what, size, known)?;
+    Ok(size)
+}
+
 /// Writes through an out-parameter after checking it for NULL.
 ///
 /// Safety: a non-NULL `ptr` must be valid for a write of `T`.

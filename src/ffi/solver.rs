@@ -671,8 +671,13 @@ pub unsafe extern "C" fn mrisph_solver_get_stats(
             return Err(Failure::null("out"));
         }
         // SAFETY: non-null; by contract its `size` member is readable.
-        let size = unsafe { std::ptr::addr_of!((*out).size).read_unaligned() };
-        super::check_struct_size("MrisphStats", size, &STATS_LAYOUTS)?;
+        let size = unsafe {
+            super::caller_struct_size(
+                std::ptr::addr_of!((*out).size),
+                "MrisphStats",
+                &STATS_LAYOUTS,
+            )?
+        };
         let st = h.solver.stats();
         let t = st.times;
         let stats = MrisphStats {

@@ -7,7 +7,7 @@ use std::ffi::CStr;
 use std::ptr::null_mut;
 
 use mrisph::ffi::*;
-use mrisph::{MrMode, OperatorOrder, OperatorSettings, ParticleSet, Smoothing, Stencils};
+use mrisph::{MrMode, OperatorOrder, OperatorSettings, ParticleSet, Smoothing, Solver, Stencils};
 
 /// G(x, y) = -(x^3 + y^3) + exp(-((x-b)/a)^2 - ((y-b)/a)^2) and its derivatives.
 pub struct TestFunction {
@@ -304,4 +304,14 @@ pub fn status_value(name: &str) -> i32 {
             (n == name).then(|| v.trim().parse().ok()).flatten()
         })
         .unwrap_or_else(|| panic!("no macro {name}"))
+}
+
+/// The bits of a solver's state (positions, velocity, pressure, time), for bitwise comparisons.
+pub fn state_bits(s: &Solver) -> Vec<u64> {
+    let (u, v) = s.velocity();
+    let p = s.particles();
+    [p.x(), p.y(), u, v, s.pressure(), &[s.time()]]
+        .iter()
+        .flat_map(|f| f.iter().map(|x| x.to_bits()))
+        .collect()
 }
