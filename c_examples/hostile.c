@@ -145,8 +145,18 @@ static void fill_buffers(void) {
         }
 }
 
-/* A valid 10 x 10 lattice, spacing 0.1, for fresh particle sets. */
+/* A valid 10 x 10 lattice, spacing 0.1, for fresh particle sets, and a 5 x 5 x 5 one, spacing
+ * 0.2, for fresh 3-D sets. */
 static double lattice_pos[200], lattice_d[100];
+static double lattice3_pos[375], lattice3_d[125];
+
+/* Dimensions: mostly 2 or 3, sometimes hostile (0, 1, 4, negative, huge). */
+static int pool_dim(void) {
+    static const int v[] = {2, 3, 0, 1, 4, -2, INT_MAX};
+    size_t k = pick(3) ? pick(2) : pick(sizeof v / sizeof v[0]);
+    mix(800 + k);
+    return v[k];
+}
 
 static void log_sink(int level, const char *message, void *user) {
     (void)level, (void)user;
@@ -265,10 +275,65 @@ static void one_call(enum hostile_function f) {
         }
         break;
     }
+    case CALL_mrisph_particles_create_dim: {
+        size_t k = pick(HANDLES);
+        mrisph_particles_destroy(particles[k]); /* pointer kept: now a destroyed handle */
+        MrisphParticles *fresh = (MrisphParticles *)garbage_word;
+        int dim = pool_dim();
+        status = mrisph_particles_create_dim(dim, pick(5) ? &fresh : NULL);
+        if (status == MRISPH_OK) {
+            int got = 0;
+            particles[k] = fresh;
+            if (mrisph_particles_dim(fresh, &got) != MRISPH_OK || got != dim) exit(1);
+            if (pick(2)) {
+                if (dim == 3) mrisph_particles_add(fresh, 125, lattice3_pos, lattice3_d);
+                else mrisph_particles_add(fresh, 100, lattice_pos, lattice_d);
+            }
+        } else if (fresh != NULL && fresh != (MrisphParticles *)garbage_word) {
+            exit(1);
+        }
+        break;
+    }
+    case CALL_mrisph_particles_dim: status = mrisph_particles_dim(pool_handle((void **)particles), pick(4) ? &a : NULL); break;
+    case CALL_mrisph_solver_dim: status = mrisph_solver_dim(pool_handle((void **)solvers), pick(4) ? &a : NULL); break;
+    case CALL_mrisph_particles_add_block_3d:
+        status = mrisph_particles_add_block_3d(pool_handle((void **)particles), pick(3) ? (int)pick(2) : pool_int(),
+                                               pool_bound(), pool_bound(), pool_bound(), pool_bound(), pool_bound(),
+                                               pool_bound(), pool_spacing());
+        break;
+    case CALL_mrisph_particles_add_tank_walls_3d: {
+        static const size_t layers[] = {0, 1, 2, 3, SIZE_MAX};
+        status = mrisph_particles_add_tank_walls_3d(pool_handle((void **)particles), pool_bound(), pool_bound(),
+                                                    pool_bound(), pool_bound(), pool_bound(), pool_bound(),
+                                                    pool_spacing(), layers[pick(5)]);
+        break;
+    }
+    case CALL_mrisph_particles_set_periodic_axes_3d:
+        status = mrisph_particles_set_periodic_axes_3d(
+            pool_handle((void **)particles), pick(3) ? (int)pick(2) : pool_int(), pick(3) ? (int)pick(2) : pool_int(),
+            pick(3) ? (int)pick(2) : pool_int(), pool_double(), pool_double(), pool_double(), pool_double(),
+            pool_double(), pool_double());
+        break;
+    case CALL_mrisph_particles_set_periodic_3d:
+        status = mrisph_particles_set_periodic_3d(pool_handle((void **)particles), pool_double(), pool_double(),
+                                                  pool_double(), pool_double(), pool_double(), pool_double());
+        break;
+    case CALL_mrisph_solver_load_dim: {
+        /* A checkpoint of either dimension (the pool's solvers are 2-D and 3-D) loaded as 2-D,
+         * as 3-D or as a hostile dimension. */
+        size_t k = pick(HANDLES);
+        mrisph_solver_destroy(solvers[k]);
+        MrisphSolver *fresh = (MrisphSolver *)garbage_word;
+        status = mrisph_solver_load_dim(pool_path(".ckpt"), pool_dim(), pick(5) ? &fresh : NULL);
+        if (status == MRISPH_OK) solvers[k] = fresh;
+        else if (fresh != NULL && fresh != (MrisphSolver *)garbage_word) exit(1);
+        break;
+    }
     case CALL_mrisph_particles_destroy: mrisph_particles_destroy(pool_handle((void **)particles)); break;
     case CALL_mrisph_particles_add: {
         size_t len = pool_size(n);
-        if (len > BUF / 2 && len < SIZE_MAX / 8) len = BUF / 2;
+        /* D values per particle, D up to 3. */
+        if (len > BUF / 3 && len < SIZE_MAX / 8) len = BUF / 3;
         status = mrisph_particles_add(pool_handle((void **)particles), len, pool_buffer(), pool_buffer());
         break;
     }
@@ -347,7 +412,8 @@ static void one_call(enum hostile_function f) {
     }
     case CALL_mrisph_particles_add_kind: {
         size_t len = pool_size(n);
-        if (len > BUF / 2 && len < SIZE_MAX / 8) len = BUF / 2;
+        /* D values per particle, D up to 3. */
+        if (len > BUF / 3 && len < SIZE_MAX / 8) len = BUF / 3;
         status = mrisph_particles_add_kind(pool_handle((void **)particles), pick(3) ? (int)pick(2) : pool_int(), len,
                                            pool_buffer(), pool_buffer());
         break;
@@ -458,9 +524,18 @@ int main(int argc, char **argv) {
             lattice_pos[2 * (10 * j + i) + 1] = 0.05 + 0.1 * j;
             lattice_d[10 * j + i] = 0.1;
         }
+    for (int k = 0; k < 125; ++k) {
+        lattice3_pos[3 * k] = 0.1 + 0.2 * (k % 5);
+        lattice3_pos[3 * k + 1] = 0.1 + 0.2 * (k / 5 % 5);
+        lattice3_pos[3 * k + 2] = 0.1 + 0.2 * (k / 25);
+        lattice3_d[k] = 0.2;
+    }
     /* Seed the pools with the shapes the suite must meet: a lattice, a single particle,
-     * coincident particles, particles outside a periodic box, an empty set. */
-    for (int k = 0; k < HANDLES; ++k) mrisph_particles_create(&particles[k]);
+     * coincident particles, particles outside a periodic box, an empty set, a 3-D lattice
+     * (with a solver of its own). */
+    for (int k = 0; k < HANDLES - 1; ++k) mrisph_particles_create(&particles[k]);
+    mrisph_particles_create_dim(3, &particles[HANDLES - 1]);
+    mrisph_particles_add(particles[HANDLES - 1], 125, lattice3_pos, lattice3_d);
     mrisph_particles_add(particles[0], 100, lattice_pos, lattice_d);
     mrisph_particles_set_periodic(particles[0], 0, 0, 1, 1);
     mrisph_particles_add(particles[1], 1, lattice_pos, lattice_d);
@@ -472,6 +547,7 @@ int main(int argc, char **argv) {
     mrisph_particles_set_periodic(particles[3], 0, 0, 1, 1);
     mrisph_particles_add(particles[4], 100, lattice_pos, lattice_d);
     for (int k = 0; k < 4; ++k) mrisph_solver_create(particles[k], &solvers[k]);
+    mrisph_solver_create(particles[HANDLES - 1], &solvers[4]);
     if (check_stale_handles()) return 1;
     for (long k = 0; k < calls; ++k) {
         if (k % 500 == 0) fill_buffers();

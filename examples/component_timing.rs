@@ -43,7 +43,7 @@ fn main() {
         let u: Vec<f64> = pos.chunks(2).map(|q| (6.0 * q[0]).sin() * q[1]).collect();
         let v: Vec<f64> = pos.chunks(2).map(|q| (5.0 * q[1]).cos() * q[0]).collect();
         let sh = ShiftingSettings::default();
-        let mut g6 = vec![[0.0; 6]; n];
+        let mut g6 = vec![[[0.0; 2]; 3]; n];
         for rule in [SmoothingRule::PairMean, SmoothingRule::Large] {
             println!("-- {rule:?}, {n} particles, {threads} thread(s)");
             let mut nl = mrisph::NeighbourList::new();

@@ -46,7 +46,7 @@ fn number(args: &[String], k: usize, default: f64, valid: impl Fn(f64) -> bool) 
 /// Kinetic and potential energy of the fluid (J per metre), and the fastest fluid particle.
 fn energies(s: &Solver) -> (f64, f64, usize) {
     let p = s.particles();
-    let (u, v) = s.velocity();
+    let (u, v) = (&s.velocity()[0], &s.velocity()[1]);
     let (mut ke, mut pe, mut fastest) = (0.0, 0.0, 0);
     for i in (0..p.len()).filter(|&i| p.is_fluid(i)) {
         let m = RHO * p.spacing()[i] * p.spacing()[i];
@@ -106,7 +106,7 @@ fn main() {
             let (ke, pe, i) = energies(&s);
             let b = s.stats().energy;
             let p = s.particles();
-            let (u, v) = s.velocity();
+            let (u, v) = (&s.velocity()[0], &s.velocity()[1]);
             println!(
                 "T = {t:5.2}: KE {ke:8.1} PE {pe:8.1} total {:8.1} J/m | since the last line: \
                  prediction {:+8.1} projection {:+8.1} filter {:+8.1} shifting {:+8.1} | fastest \
@@ -128,7 +128,7 @@ fn main() {
             break;
         }
         let before: Vec<f64> = {
-            let (u, v) = s.velocity();
+            let (u, v) = (&s.velocity()[0], &s.velocity()[1]);
             u.iter().zip(v).map(|(a, b)| a * a + b * b).collect()
         };
         let mut dt = s.suggest_dt(0.2).expect("a valid CFL number");
@@ -154,7 +154,7 @@ fn main() {
             continue;
         }
         let p = s.particles();
-        let (u, v) = s.velocity();
+        let (u, v) = (&s.velocity()[0], &s.velocity()[1]);
         let gain = |i: usize| {
             0.5 * RHO * p.spacing()[i] * p.spacing()[i] * (u[i] * u[i] + v[i] * v[i] - before[i])
         };

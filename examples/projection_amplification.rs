@@ -66,7 +66,7 @@ fn main() {
         let mut history = vec![rms(&u, &v)];
         print!("{name:>9}: {:.4}", history[0]);
         for k in 1..=applications {
-            st.divergence(&u, &v, &mut div);
+            st.divergence(&[&u, &v], &mut div);
             p.fill(0.0);
             let report = ppe.solve(PpeSolverKind::SparseLu, &div, &mut p, 1e-6, 1, &mut work);
             assert!(report.converged, "LU solve failed: {report:?}");

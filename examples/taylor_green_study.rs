@@ -147,7 +147,7 @@ fn run() -> Result<(), String> {
 /// The fluid's kinetic energy sum_i rho0 V_i |u_i|^2 / 2 (V_i = d_i^2), as the solver's budget
 /// counts it.
 fn kinetic_energy(solver: &Solver) -> f64 {
-    let (u, v) = solver.velocity();
+    let (u, v) = (&solver.velocity()[0], &solver.velocity()[1]);
     let d = solver.particles().spacing();
     let sum: f64 = (0..u.len())
         .map(|i| d[i] * d[i] * (u[i] * u[i] + v[i] * v[i]))

@@ -2,7 +2,8 @@
 !
 ! Handles are type(c_ptr); every by-value argument carries `value`; lengths are c_size_t.
 ! Strings go in as trim(s)//c_null_char; mrisph_last_error() returns the calling thread's last
-! failure as a Fortran string. Every MRISPH_* constant of the header is here with the same value
+! failure as a Fortran string. Arrays of points and vectors carry D values per particle, D the
+! dimension chosen at creation (mrisph_particles_create_dim; 2 for mrisph_particles_create). Every MRISPH_* constant of the header is here with the same value
 ! (a test in the mrisph repository checks both lists against the header).
 !
 ! Use: compile this file with your code (gfortran -c mrisph.f90) and link -lmrisph.
@@ -11,9 +12,9 @@ module mrisph
   implicit none
 
   integer(c_int), parameter, public :: MRISPH_VERSION_MAJOR = 0
-  integer(c_int), parameter, public :: MRISPH_VERSION_MINOR = 3
+  integer(c_int), parameter, public :: MRISPH_VERSION_MINOR = 4
   integer(c_int), parameter, public :: MRISPH_VERSION_PATCH = 0
-  integer(c_int), parameter, public :: MRISPH_ABI_VERSION = 3
+  integer(c_int), parameter, public :: MRISPH_ABI_VERSION = 4
   integer(c_int), parameter, public :: MRISPH_OK = 0
   integer(c_int), parameter, public :: MRISPH_ERROR_NULL_POINTER = 1
   integer(c_int), parameter, public :: MRISPH_ERROR_INVALID_ARGUMENT = 2
@@ -75,6 +76,7 @@ module mrisph
   integer(c_int), parameter, public :: MRISPH_PARAM_PPE_POSITION_FRACTION_OTHER = 35
   integer(c_int), parameter, public :: MRISPH_PARAM_HYPERVISCOSITY_VARIABLE = 36
   integer(c_int), parameter, public :: MRISPH_PARAM_HYPERVISCOSITY_FIXED = 37
+  integer(c_int), parameter, public :: MRISPH_PARAM_GRAVITY_Z = 38
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_MODE = 0
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_LARGE = 1
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_PAIR_MEAN = 2
@@ -213,6 +215,20 @@ module mrisph
       type(c_ptr), intent(out) :: out
     end function mrisph_particles_create
 
+    function mrisph_particles_create_dim(dim, out) bind(c, name='mrisph_particles_create_dim')
+      import
+      integer(c_int) :: mrisph_particles_create_dim
+      integer(c_int), value :: dim
+      type(c_ptr), intent(out) :: out
+    end function mrisph_particles_create_dim
+
+    function mrisph_particles_dim(p, dim) bind(c, name='mrisph_particles_dim')
+      import
+      integer(c_int) :: mrisph_particles_dim
+      type(c_ptr), value :: p
+      integer(c_int), intent(out) :: dim
+    end function mrisph_particles_dim
+
     subroutine mrisph_particles_destroy(p) bind(c, name='mrisph_particles_destroy')
       import
       type(c_ptr), value :: p
@@ -249,6 +265,21 @@ module mrisph
       real(c_double), value :: d
     end function mrisph_particles_add_block
 
+    function mrisph_particles_add_block_3d(p, kind, x_min, y_min, z_min, x_max, y_max, z_max, d) &
+        bind(c, name='mrisph_particles_add_block_3d')
+      import
+      integer(c_int) :: mrisph_particles_add_block_3d
+      type(c_ptr), value :: p
+      integer(c_int), value :: kind
+      real(c_double), value :: x_min
+      real(c_double), value :: y_min
+      real(c_double), value :: z_min
+      real(c_double), value :: x_max
+      real(c_double), value :: y_max
+      real(c_double), value :: z_max
+      real(c_double), value :: d
+    end function mrisph_particles_add_block_3d
+
     function mrisph_particles_add_tank_walls(p, x_min, y_min, x_max, y_max, d, layers) &
         bind(c, name='mrisph_particles_add_tank_walls')
       import
@@ -261,6 +292,21 @@ module mrisph
       real(c_double), value :: d
       integer(c_size_t), value :: layers
     end function mrisph_particles_add_tank_walls
+
+    function mrisph_particles_add_tank_walls_3d(p, x_min, y_min, z_min, x_max, y_max, z_max, d, layers) &
+        bind(c, name='mrisph_particles_add_tank_walls_3d')
+      import
+      integer(c_int) :: mrisph_particles_add_tank_walls_3d
+      type(c_ptr), value :: p
+      real(c_double), value :: x_min
+      real(c_double), value :: y_min
+      real(c_double), value :: z_min
+      real(c_double), value :: x_max
+      real(c_double), value :: y_max
+      real(c_double), value :: z_max
+      real(c_double), value :: d
+      integer(c_size_t), value :: layers
+    end function mrisph_particles_add_tank_walls_3d
 
     function mrisph_particles_set_periodic_axes(p, periodic_x, periodic_y, x_min, y_min, x_max, y_max) &
         bind(c, name='mrisph_particles_set_periodic_axes')
@@ -275,6 +321,22 @@ module mrisph
       real(c_double), value :: y_max
     end function mrisph_particles_set_periodic_axes
 
+    function mrisph_particles_set_periodic_axes_3d(p, periodic_x, periodic_y, periodic_z, x_min, y_min, z_min, x_max, y_max, z_max) &
+        bind(c, name='mrisph_particles_set_periodic_axes_3d')
+      import
+      integer(c_int) :: mrisph_particles_set_periodic_axes_3d
+      type(c_ptr), value :: p
+      integer(c_int), value :: periodic_x
+      integer(c_int), value :: periodic_y
+      integer(c_int), value :: periodic_z
+      real(c_double), value :: x_min
+      real(c_double), value :: y_min
+      real(c_double), value :: z_min
+      real(c_double), value :: x_max
+      real(c_double), value :: y_max
+      real(c_double), value :: z_max
+    end function mrisph_particles_set_periodic_axes_3d
+
     function mrisph_particles_set_periodic(p, x_min, y_min, x_max, y_max) bind(c, name='mrisph_particles_set_periodic')
       import
       integer(c_int) :: mrisph_particles_set_periodic
@@ -284,6 +346,19 @@ module mrisph
       real(c_double), value :: x_max
       real(c_double), value :: y_max
     end function mrisph_particles_set_periodic
+
+    function mrisph_particles_set_periodic_3d(p, x_min, y_min, z_min, x_max, y_max, z_max) &
+        bind(c, name='mrisph_particles_set_periodic_3d')
+      import
+      integer(c_int) :: mrisph_particles_set_periodic_3d
+      type(c_ptr), value :: p
+      real(c_double), value :: x_min
+      real(c_double), value :: y_min
+      real(c_double), value :: z_min
+      real(c_double), value :: x_max
+      real(c_double), value :: y_max
+      real(c_double), value :: z_max
+    end function mrisph_particles_set_periodic_3d
 
     function mrisph_particles_len(p, n) bind(c, name='mrisph_particles_len')
       import
@@ -392,6 +467,13 @@ module mrisph
       import
       type(c_ptr), value :: s
     end subroutine mrisph_solver_destroy
+
+    function mrisph_solver_dim(s, dim) bind(c, name='mrisph_solver_dim')
+      import
+      integer(c_int) :: mrisph_solver_dim
+      type(c_ptr), value :: s
+      integer(c_int), intent(out) :: dim
+    end function mrisph_solver_dim
 
     function mrisph_solver_set_mr_mode(s, mr_mode) bind(c, name='mrisph_solver_set_mr_mode')
       import
@@ -577,6 +659,14 @@ module mrisph
       character(kind=c_char), intent(in) :: path(*)
       type(c_ptr), intent(out) :: out
     end function mrisph_solver_load
+
+    function mrisph_solver_load_dim(path, dim, out) bind(c, name='mrisph_solver_load_dim')
+      import
+      integer(c_int) :: mrisph_solver_load_dim
+      character(kind=c_char), intent(in) :: path(*)
+      integer(c_int), value :: dim
+      type(c_ptr), intent(out) :: out
+    end function mrisph_solver_load_dim
 
   end interface
 

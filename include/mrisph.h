@@ -1,8 +1,11 @@
 /*
  * mrisph: multi-resolution incompressible SPH with high-order operators.
  *
- * Scope: two-dimensional incompressible flows, periodic along any axis, bounded by fixed or
- * moving walls (wall particles) and free surfaces, on Unix-like systems. The method, every formula and every deviation from the source
+ * Scope: incompressible flows in two or three dimensions (the dimension is chosen when a
+ * particle set is created: mrisph_particles_create makes a 2-D set, mrisph_particles_create_dim
+ * a 2-D or 3-D one; every array of points or vectors carries D values per particle), periodic
+ * along any axis, bounded by fixed or moving walls (wall particles) and free surfaces, on
+ * Unix-like systems. The method, every formula and every deviation from the source
  * study are in docs/method.md of the mrisph repository.
  *
  * Conventions
@@ -66,7 +69,7 @@
 /**
  * Minor version of the library.
  */
-#define MRISPH_VERSION_MINOR 3
+#define MRISPH_VERSION_MINOR 4
 
 /**
  * Patch version of the library.
@@ -81,7 +84,7 @@
  * `mrisph_check_abi` at start-up to make sure the loaded library is the one the program was
  * compiled for.
  */
-#define MRISPH_ABI_VERSION 3
+#define MRISPH_ABI_VERSION 4
 
 /**
  * Success.
@@ -158,8 +161,10 @@
 #define MRISPH_ERROR_CHECKPOINT 12
 
 /**
- * The library was built without the feature the call needs (PNG output without the `png`
- * cargo feature).
+ * The call is not available here: the library was built without the feature it needs (PNG
+ * output without the `png` cargo feature), or the handle is of the other dimension than the
+ * call's arguments (a 2-D function on a 3-D set and back; the message names the function to
+ * use instead), or the output does not exist in 3-D (PNG maps).
  */
 #define MRISPH_ERROR_UNSUPPORTED 13
 
@@ -365,8 +370,10 @@
 
 /**
  * Parameter: the divergence of position below which a fluid particle is a free-surface candidate
- * (2 in the fluid's interior, about 1 on a flat surface; a candidate is on the surface when
- * nothing lies one smoothing length out along its normal) (default 1.75; accepted (0, 2)).
+ * (D in the fluid's interior, about D - 1 on a flat surface; a candidate is on the surface when
+ * nothing lies one smoothing length out along its normal); the default is 1.75 for a 2-D solver
+ * and 2.75 for a 3-D one, and a 2-D solver refuses values of 2 or more (default 1.75; accepted (0,
+ * 3)).
  */
 #define MRISPH_PARAM_FREE_SURFACE_THRESHOLD 26
 
@@ -459,6 +466,12 @@
 #define MRISPH_PARAM_HYPERVISCOSITY_FIXED 37
 
 /**
+ * Parameter: body force per unit mass, z component, in m/s^2 (3-D sets only: a 2-D solver refuses
+ * a non-zero value) (default 0; accepted (-inf, inf)).
+ */
+#define MRISPH_PARAM_GRAVITY_Z 38
+
+/**
  * Smoothing-length choice: as the MR mode's table says.
  */
 #define MRISPH_SMOOTHING_MODE 0
@@ -525,13 +538,13 @@
 #define MRISPH_FREE_SURFACE_OFF 2
 
 /**
- * Field: positions, 2 values per particle (x, y). In a periodic set they are read back
- * wrapped into the box.
+ * Field: positions, D values per particle (x, y in 2-D; x, y, z in 3-D). In a periodic set
+ * they are read back wrapped into the box.
  */
 #define MRISPH_FIELD_POSITION 0
 
 /**
- * Field: velocity, 2 values per particle (u, v).
+ * Field: velocity, D values per particle (u, v in 2-D; u, v, w in 3-D).
  */
 #define MRISPH_FIELD_VELOCITY 1
 
@@ -622,14 +635,16 @@
 #define MRISPH_COLOUR_MAP_SEQUENTIAL 1
 
 /**
- * An opaque particle set: positions, spacings, an optional periodic box, the operator settings
- * (smoothing ratio, least-squares weight, condition limit) and a thread pool of its own.
+ * An opaque particle set: its dimension (2 or 3, chosen at creation), positions, spacings, an
+ * optional periodic box, the operator settings (smoothing ratio, least-squares weight,
+ * condition limit) and a thread pool of its own.
  */
 typedef struct MrisphParticles MrisphParticles;
 
 /**
- * An opaque ISPH solver: its own copy of the particles, their fields, the settings, the
- * statistics and a thread pool of its own.
+ * An opaque ISPH solver: its dimension (that of the particle set it was created from, or of
+ * its checkpoint), its own copy of the particles, their fields, the settings, the statistics
+ * and a thread pool of its own.
  */
 typedef struct MrisphSolver MrisphSolver;
 
@@ -863,8 +878,9 @@ typedef struct MrisphAdvanceReport {
 } MrisphAdvanceReport;
 
 /**
- * One panel of a PNG map (`mrisph_write_png`): `n` particles with interleaved positions
- * (2n values), spacings (n) and the values to colour (n). An element of an array, so it carries
+ * One panel of a PNG map (`mrisph_write_png`): `n` particles of the plane with interleaved
+ * positions (2n values: PNG maps are 2-D only; a 3-D host passes the two coordinates of its
+ * view), spacings (n) and the values to colour (n). An element of an array, so it carries
  * no size: its layout is fixed within an ABI version.
  */
 typedef struct MrisphPanel {
@@ -940,10 +956,10 @@ const char *mrisph_last_error_message(void);
 const char *mrisph_status_name(int status);
 
 /**
- * Creates an empty, non-periodic particle set with default settings (smoothing ratio 1.3,
- * the paper's least-squares weight, condition limit 1e6, 1 thread) and stores it in `*out`.
- * `*out` is set to NULL first, so it is NULL on failure. Destroy with
- * `mrisph_particles_destroy`.
+ * Creates an empty, non-periodic 2-D particle set with default settings (smoothing ratio
+ * 1.3, the paper's least-squares weight, condition limit 1e6, 1 thread) and stores it in
+ * `*out`: the same as `mrisph_particles_create_dim(2, out)`. `*out` is set to NULL first, so
+ * it is NULL on failure. Destroy with `mrisph_particles_destroy`.
  *
  * Errors: MRISPH_ERROR_NULL_POINTER (`out`), MRISPH_ERROR_INVALID_ARGUMENT (the thread pool
  * cannot be started).
@@ -951,6 +967,30 @@ const char *mrisph_status_name(int status);
  * Safety: `out` must be NULL or valid for writing a pointer.
  */
 int mrisph_particles_create(struct MrisphParticles **out);
+
+/**
+ * Creates an empty, non-periodic particle set of dimension `dim` (2: the plane, x and y; 3:
+ * space, x, y and z) with default settings, as `mrisph_particles_create` does. The dimension
+ * is fixed for the set's life and passed on to the solvers created from it; every array then
+ * carries `dim` values per particle where it carries a point or a vector (positions,
+ * velocities, gradients), and a Hessian `dim (dim + 1) / 2` (2-D: xx, xy, yy; 3-D: xx, yy,
+ * zz, xy, xz, yz). `*out` is set to NULL first. Destroy with `mrisph_particles_destroy`.
+ *
+ * Errors: MRISPH_ERROR_NULL_POINTER (`out`), MRISPH_ERROR_INVALID_ARGUMENT (`dim` is neither 2
+ * nor 3: the message names the value; or the thread pool cannot be started).
+ *
+ * Safety: `out` must be NULL or valid for writing a pointer.
+ */
+int mrisph_particles_create_dim(int dim, struct MrisphParticles **out);
+
+/**
+ * Stores the set's dimension (2 or 3) in `*dim`.
+ *
+ * Errors: MRISPH_ERROR_NULL_POINTER (`p` or `dim`), MRISPH_ERROR_INVALID_HANDLE.
+ *
+ * Safety: `p` must be NULL or a live handle; `dim` NULL or writable.
+ */
+int mrisph_particles_dim(const struct MrisphParticles *p, int *dim);
 
 /**
  * Destroys a particle set. Afterwards the handle value is dead: the caller's copy of it dangles,
@@ -963,9 +1003,9 @@ int mrisph_particles_create(struct MrisphParticles **out);
 void mrisph_particles_destroy(struct MrisphParticles *p);
 
 /**
- * Appends `n` >= 1 particles: `positions` holds 2n values x0, y0, x1, y1, ... and `spacing` n
- * positive spacings (a particle's initial lattice spacing d; its volume is d^2 and smoothing
- * length k d). Non-finite coordinates and non-positive or non-finite spacings are rejected
+ * Appends `n` >= 1 particles: `positions` holds D n values (D the set's dimension: x0, y0,
+ * x1, y1, ... in 2-D, x0, y0, z0, x1, ... in 3-D) and `spacing` n positive spacings (a
+ * particle's initial lattice spacing d; its volume is d^D and smoothing length k d). Non-finite coordinates and non-positive or non-finite spacings are rejected
  * (`MRISPH_ERROR_INVALID_ARGUMENT`, the message names the first bad particle); on any error no
  * particle is added. Particles keep the order in which they were added.
  *
@@ -973,8 +1013,8 @@ void mrisph_particles_destroy(struct MrisphParticles *p);
  * MRISPH_ERROR_INVALID_HANDLE (`p`), MRISPH_ERROR_INVALID_ARGUMENT (`n` = 0, a bad coordinate
  * or spacing, a misaligned buffer), MRISPH_ERROR_BUFFER_SIZE (`n` too large for a buffer).
  *
- * Safety: `p` must be NULL or a live handle; `positions` and `spacing` must be NULL or hold 2n and n
- * readable doubles.
+ * Safety: `p` must be NULL or a live handle; `positions` and `spacing` must be NULL or hold D n
+ * and n readable doubles.
  */
 int mrisph_particles_add(struct MrisphParticles *p,
                          size_t n,
@@ -1001,13 +1041,13 @@ int mrisph_particles_add_kind(struct MrisphParticles *p,
 
 /**
  * Appends a rectangular block [x_min, x_max) x [y_min, y_max) of particles of one kind and
- * spacing `d`, one on the centre of each lattice cell (x_min + (i + 1/2) d, ...), row by row
- * from the bottom. Both sides must be whole multiples of `d` (to a relative 1e-9); one call
- * makes at most 1e8 particles.
+ * spacing `d` to a 2-D set, one on the centre of each lattice cell (x_min + (i + 1/2) d,
+ * ...), row by row from the bottom. Both sides must be whole multiples of `d` (to a relative
+ * 1e-9); one call makes at most 1e8 particles. A 3-D set takes `mrisph_particles_add_block_3d`.
  *
  * Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
  * (an unknown kind, non-finite or empty bounds, a side that is not a whole multiple of `d`, a
- * bad spacing, more than 1e8 particles).
+ * bad spacing, more than 1e8 particles), MRISPH_ERROR_UNSUPPORTED (a 3-D set).
  *
  * Safety: `p` must be NULL or a live handle.
  */
@@ -1020,17 +1060,40 @@ int mrisph_particles_add_block(struct MrisphParticles *p,
                                double d);
 
 /**
+ * Appends a box [x_min, x_max) x [y_min, y_max) x [z_min, z_max) of particles of one kind and
+ * spacing `d` to a 3-D set, one on the centre of each lattice cell, x fastest, then y, then z
+ * (layer by layer from the bottom). Every side must be a whole multiple of `d` (to a relative
+ * 1e-9); one call makes at most 1e8 particles.
+ *
+ * Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
+ * (an unknown kind, non-finite or empty bounds, a side that is not a whole multiple of `d`, a
+ * bad spacing, more than 1e8 particles), MRISPH_ERROR_UNSUPPORTED (a 2-D set: use
+ * `mrisph_particles_add_block`).
+ *
+ * Safety: `p` must be NULL or a live handle.
+ */
+int mrisph_particles_add_block_3d(struct MrisphParticles *p,
+                                  int kind,
+                                  double x_min,
+                                  double y_min,
+                                  double z_min,
+                                  double x_max,
+                                  double y_max,
+                                  double z_max,
+                                  double d);
+
+/**
  * Appends the wall particles of an open-topped rectangular tank whose inside is
- * [x_min, x_max) x [y_min, y_max): `layers` layers of spacing `d` below the bottom (corners
- * included) and beside both sides up to y_max. The sides must be whole multiples of `d`. For a
- * full kernel support of the fluid next to the wall, `layers` must be at least
- * (2 h_large - d/2) / d: 3 when walls and the coarsest fluid share one spacing (k = 1.3), more
- * when the fluid is coarser than the wall; `mrisph_solver_create` checks it and names the
- * first thin place.
+ * [x_min, x_max) x [y_min, y_max) to a 2-D set: `layers` layers of spacing `d` below the
+ * bottom (corners included) and beside both sides up to y_max. The sides must be whole
+ * multiples of `d`. For a full kernel support of the fluid next to the wall, `layers` must be
+ * at least (2 h_large - d/2) / d: 3 when walls and the coarsest fluid share one spacing
+ * (k = 1.3), more when the fluid is coarser than the wall; `mrisph_solver_create` checks it
+ * and names the first thin place. A 3-D set takes `mrisph_particles_add_tank_walls_3d`.
  *
  * Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
  * (`layers` = 0, non-finite or empty bounds, a side that is not a whole multiple of `d`, more
- * than 1e8 particles in one of the three blocks).
+ * than 1e8 particles in one of the three blocks), MRISPH_ERROR_UNSUPPORTED (a 3-D set).
  *
  * Safety: `p` must be NULL or a live handle.
  */
@@ -1043,14 +1106,40 @@ int mrisph_particles_add_tank_walls(struct MrisphParticles *p,
                                     size_t layers);
 
 /**
- * Makes the set periodic along the axes whose flag is 1 (`periodic_x`, `periodic_y`: 0 or 1,
- * at least one 1) on the box [x_min, x_max) x [y_min, y_max); an axis that is not periodic
- * ignores its bounds (any values). Both flags 0 makes the set non-periodic again. A periodic
- * axis must not be closed by walls: `mrisph_solver_create` refuses a set with a wall facing
- * along a periodic axis and names the first such wall particle.
+ * Appends the wall particles of an open-topped box-shaped tank whose inside is
+ * [x_min, x_max) x [y_min, y_max) x [z_min, z_max) to a 3-D set (z is up): `layers` layers of
+ * spacing `d` below the bottom (edges and corners included) and on the four sides up to z_max;
+ * the top stays open. The sides must be whole multiples of `d`; the layers needed are as in
+ * 2-D (`mrisph_particles_add_tank_walls`).
  *
  * Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
- * (a flag other than 0 or 1, non-finite or empty bounds along a periodic axis).
+ * (`layers` = 0, non-finite or empty bounds, a side that is not a whole multiple of `d`, more
+ * than 1e8 particles in one of the five blocks), MRISPH_ERROR_UNSUPPORTED (a 2-D set: use
+ * `mrisph_particles_add_tank_walls`).
+ *
+ * Safety: `p` must be NULL or a live handle.
+ */
+int mrisph_particles_add_tank_walls_3d(struct MrisphParticles *p,
+                                       double x_min,
+                                       double y_min,
+                                       double z_min,
+                                       double x_max,
+                                       double y_max,
+                                       double z_max,
+                                       double d,
+                                       size_t layers);
+
+/**
+ * Makes a 2-D set periodic along the axes whose flag is 1 (`periodic_x`, `periodic_y`: 0 or
+ * 1, at least one 1) on the box [x_min, x_max) x [y_min, y_max); an axis that is not periodic
+ * ignores its bounds (any values). Both flags 0 makes the set non-periodic again. A periodic
+ * axis must not be closed by walls: `mrisph_solver_create` refuses a set with a wall facing
+ * along a periodic axis and names the first such wall particle. A 3-D set takes
+ * `mrisph_particles_set_periodic_axes_3d`.
+ *
+ * Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
+ * (a flag other than 0 or 1, non-finite or empty bounds along a periodic axis),
+ * MRISPH_ERROR_UNSUPPORTED (a 3-D set).
  *
  * Safety: `p` must be NULL or a live handle.
  */
@@ -1063,13 +1152,37 @@ int mrisph_particles_set_periodic_axes(struct MrisphParticles *p,
                                        double y_max);
 
 /**
- * Makes the set periodic on [x_min, x_max) x [y_min, y_max) (minimum-image distances; particles
- * outside the box count as their periodic images). The corners must be finite with
- * x_max > x_min and y_max > y_min. The box must be at least twice the largest interaction
- * radius 2 h_large in each direction; that is checked when operators run.
+ * Makes a 3-D set periodic along the axes whose flag is 1 (`periodic_x`, `periodic_y`,
+ * `periodic_z`: 0 or 1) on the box [x_min, x_max) x [y_min, y_max) x [z_min, z_max), as
+ * `mrisph_particles_set_periodic_axes` does in 2-D; all three flags 0 makes the set
+ * non-periodic again.
  *
  * Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
- * (non-finite corners or an empty box).
+ * (a flag other than 0 or 1, non-finite or empty bounds along a periodic axis),
+ * MRISPH_ERROR_UNSUPPORTED (a 2-D set: use `mrisph_particles_set_periodic_axes`).
+ *
+ * Safety: `p` must be NULL or a live handle.
+ */
+int mrisph_particles_set_periodic_axes_3d(struct MrisphParticles *p,
+                                          int periodic_x,
+                                          int periodic_y,
+                                          int periodic_z,
+                                          double x_min,
+                                          double y_min,
+                                          double z_min,
+                                          double x_max,
+                                          double y_max,
+                                          double z_max);
+
+/**
+ * Makes a 2-D set periodic on [x_min, x_max) x [y_min, y_max) (minimum-image distances;
+ * particles outside the box count as their periodic images). The corners must be finite with
+ * x_max > x_min and y_max > y_min. The box must be at least twice the largest interaction
+ * radius 2 h_large in each direction; that is checked when operators run. A 3-D set takes
+ * `mrisph_particles_set_periodic_3d`.
+ *
+ * Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
+ * (non-finite corners or an empty box), MRISPH_ERROR_UNSUPPORTED (a 3-D set).
  *
  * Safety: `p` must be NULL or a live handle.
  */
@@ -1078,6 +1191,24 @@ int mrisph_particles_set_periodic(struct MrisphParticles *p,
                                   double y_min,
                                   double x_max,
                                   double y_max);
+
+/**
+ * Makes a 3-D set periodic along all three axes on [x_min, x_max) x [y_min, y_max) x
+ * [z_min, z_max), as `mrisph_particles_set_periodic` does in 2-D.
+ *
+ * Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
+ * (non-finite corners or an empty box), MRISPH_ERROR_UNSUPPORTED (a 2-D set: use
+ * `mrisph_particles_set_periodic`).
+ *
+ * Safety: `p` must be NULL or a live handle.
+ */
+int mrisph_particles_set_periodic_3d(struct MrisphParticles *p,
+                                     double x_min,
+                                     double y_min,
+                                     double z_min,
+                                     double x_max,
+                                     double y_max,
+                                     double z_max);
 
 /**
  * Stores the number of particles in `*n`.
@@ -1089,12 +1220,13 @@ int mrisph_particles_set_periodic(struct MrisphParticles *p,
 int mrisph_particles_len(const struct MrisphParticles *p, size_t *n);
 
 /**
- * Copies the positions (x0, y0, x1, y1, ...) into `out`, whose length `len` must be exactly
- * twice the number of particles. In a periodic set they are wrapped into the box.
+ * Copies the positions (D values per particle: x0, y0, x1, y1, ... in 2-D, x0, y0, z0, x1,
+ * ... in 3-D) into `out`, whose length `len` must be exactly D times the number of
+ * particles. In a periodic set they are wrapped into the box.
  *
  * Errors: MRISPH_ERROR_NULL_POINTER (`p`, or `out` with `len` > 0),
  * MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT (a misaligned `out`),
- * MRISPH_ERROR_BUFFER_SIZE (`len` is not twice the particle count).
+ * MRISPH_ERROR_BUFFER_SIZE (`len` is not D times the particle count).
  *
  * Safety: `p` must be NULL or a live handle; `out` NULL or `len` writable doubles.
  */
@@ -1157,7 +1289,8 @@ int mrisph_particles_set_threads(struct MrisphParticles *p, size_t threads);
 
 /**
  * Gradient of the field `phi` (n values, one per particle in the order added) into `out`
- * (`out_len` = 2n values: d/dx, d/dy of particle 0, then particle 1, ...).
+ * (`out_len` = D n values, D the set's dimension: d/dx, d/dy (, d/dz) of particle 0, then
+ * particle 1, ...).
  *
  * `mr_mode` (`MRISPH_MR_*`) selects the pair smoothing length: h_large in fixed mode, the pair
  * mean in variable and hybrid modes. `operator_order` is `MRISPH_OPERATOR_ZEROTH_ORDER` or
@@ -1168,7 +1301,7 @@ int mrisph_particles_set_threads(struct MrisphParticles *p, size_t threads);
  * Errors: MRISPH_ERROR_NULL_POINTER (`p`, `phi` or `out`), MRISPH_ERROR_INVALID_HANDLE,
  * MRISPH_ERROR_INVALID_ARGUMENT (unknown codes, an empty set, a non-finite `phi` value, a
  * periodic box too small, a misaligned buffer), MRISPH_ERROR_BUFFER_SIZE (`n` is not the
- * particle count or `out_len` not 2n).
+ * particle count or `out_len` not D n).
  *
  * Safety: `p` must be NULL or a live handle; `phi` NULL or n readable doubles; `out` NULL or
  * `out_len` writable doubles.
@@ -1199,12 +1332,13 @@ int mrisph_laplacian(const struct MrisphParticles *p,
                      size_t out_len);
 
 /**
- * Hessian of the field `phi` (n values) into `out` (`out_len` = 3n values: d2/dx2, d2/dxdy,
- * d2/dy2 per particle). High order only: `MRISPH_OPERATOR_ZEROTH_ORDER` gives
+ * Hessian of the field `phi` (n values) into `out`: in 2-D `out_len` = 3n values, d2/dx2,
+ * d2/dxdy, d2/dy2 per particle (as before 3-D sets existed); in 3-D `out_len` = 6n values,
+ * d2/dx2, d2/dy2, d2/dz2, d2/dxdy, d2/dxdz, d2/dydz per particle. High order only: `MRISPH_OPERATOR_ZEROTH_ORDER` gives
  * `MRISPH_ERROR_INVALID_ARGUMENT`. Otherwise as for `mrisph_gradient`.
  *
  * Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT,
- * MRISPH_ERROR_BUFFER_SIZE (`out_len` not 3n), as for `mrisph_gradient`.
+ * MRISPH_ERROR_BUFFER_SIZE (`out_len` not 3n in 2-D, 6n in 3-D), as for `mrisph_gradient`.
  *
  * Safety: as for `mrisph_gradient`.
  */
@@ -1260,6 +1394,16 @@ int mrisph_solver_create(const struct MrisphParticles *p, struct MrisphSolver **
  * Safety: no other thread may be using `s` during the call.
  */
 void mrisph_solver_destroy(struct MrisphSolver *s);
+
+/**
+ * Stores the solver's dimension (2 or 3: that of the particle set it was created from, or of
+ * the checkpoint it was loaded from) in `*dim`.
+ *
+ * Errors: MRISPH_ERROR_NULL_POINTER (`s` or `dim`), MRISPH_ERROR_INVALID_HANDLE.
+ *
+ * Safety: `s` must be NULL or a live solver handle; `dim` NULL or writable.
+ */
+int mrisph_solver_dim(const struct MrisphSolver *s, int *dim);
 
 /**
  * Sets the MR mode (`MRISPH_MR_FIXED`, `MRISPH_MR_VARIABLE` or `MRISPH_MR_HYBRID`).
@@ -1331,7 +1475,8 @@ int mrisph_solver_set_int_parameter(struct MrisphSolver *s, int parameter, int v
 int mrisph_solver_get_int_parameter(const struct MrisphSolver *s, int parameter, int *value);
 
 /**
- * Stores the number of values of a field (particles times its width) in `*len`.
+ * Stores the number of values of a field (particles times its width: D for positions and
+ * velocities, 1 for the others) in `*len`.
  *
  * Errors: MRISPH_ERROR_NULL_POINTER (`s` or `len`), MRISPH_ERROR_INVALID_HANDLE,
  * MRISPH_ERROR_INVALID_ARGUMENT (an unknown field).
@@ -1342,8 +1487,8 @@ int mrisph_solver_field_len(const struct MrisphSolver *s, int field, size_t *len
 
 /**
  * Copies a field into `out` (`len` must equal `mrisph_solver_field_len`), particles in the
- * order they were added; 2-component fields are interleaved (x0, y0, x1, y1, ...). Positions
- * of a periodic set are wrapped into the box.
+ * order they were added; D-component fields are interleaved (x0, y0, x1, y1, ... in 2-D; x0,
+ * y0, z0, x1, ... in 3-D). Positions of a periodic set are wrapped into the box.
  *
  * Errors: MRISPH_ERROR_NULL_POINTER (`s`, or `out` with `len` > 0), MRISPH_ERROR_INVALID_HANDLE,
  * MRISPH_ERROR_INVALID_ARGUMENT (an unknown field, a misaligned `out`), MRISPH_ERROR_BUFFER_SIZE
@@ -1495,8 +1640,9 @@ int mrisph_solver_advance(struct MrisphSolver *s,
 
 /**
  * Writes the solver's particles and fields to an XML PolyData file (`.vtp`: one vertex per
- * particle, positions of a periodic set wrapped into the box; point arrays velocity, pressure,
- * density, spacing, smoothing_length, id), written atomically. The time is added to the
+ * particle, positions of a periodic set wrapped into the box, z = 0 in 2-D; point arrays
+ * velocity (3 components, w = 0 in 2-D), pressure, density, spacing, smoothing_length, id,
+ * kind, free_surface), written atomically. The time is added to the
  * "output" phase of the stats.
  *
  * Errors: MRISPH_ERROR_NULL_POINTER (`s` or `path`), MRISPH_ERROR_INVALID_HANDLE,
@@ -1551,7 +1697,7 @@ int mrisph_vtk_series_len(const struct MrisphVtkSeries *series, size_t *count);
 void mrisph_vtk_series_destroy(struct MrisphVtkSeries *series);
 
 /**
- * Writes a PNG map of `n_panels` particle fields side by side (each particle a square of 1.4
+ * Writes a PNG map of `n_panels` particle fields of the plane side by side (each particle a square of 1.4
  * times its spacing, centred on it, a fixed colour scale [min, max] shared by every panel, a
  * colour bar with five labelled ticks and `label` above it). `colour_map` is
  * `MRISPH_COLOUR_MAP_DIVERGING` or `MRISPH_COLOUR_MAP_SEQUENTIAL`; `panel_px` (64 to 4096) is
@@ -1578,8 +1724,8 @@ int mrisph_write_png(const char *path,
                      uint32_t panel_px);
 
 /**
- * Saves the solver's whole state (particles, fields, time, MR mode, every parameter, the
- * statistics and the thread count) to a checkpoint file: a versioned binary format with a
+ * Saves the solver's whole state (its dimension, particles, fields, time, MR mode, every
+ * parameter, the statistics and the thread count) to a checkpoint file: a versioned binary format with a
  * CRC-32, written to a temporary file and renamed over `path`, so that a crash mid-write never
  * destroys the previous checkpoint.
  *
@@ -1588,12 +1734,14 @@ int mrisph_write_png(const char *path,
  *
  * Safety: `s` must be NULL or a live solver handle; `path` NULL or a NUL-terminated string.
  */
-int mrisph_solver_save(const struct MrisphSolver *s, const char *path);
+int mrisph_solver_save(const struct MrisphSolver *s,
+                       const char *path);
 
 /**
- * Creates a solver from a checkpoint written by `mrisph_solver_save`; continuing it gives
- * bitwise the same results as the run that was saved. The log callback is not saved (set it
- * again). `*out` is set to NULL first.
+ * Creates a solver from a checkpoint written by `mrisph_solver_save`, of the dimension the
+ * file records (files written before 3-D sets existed are 2-D); continuing it gives bitwise
+ * the same results as the run that was saved. The log callback is not saved (set it again).
+ * `*out` is set to NULL first.
  *
  * Errors: MRISPH_ERROR_NULL_POINTER (`path` or `out`), MRISPH_ERROR_INVALID_ARGUMENT (an empty
  * path), MRISPH_ERROR_IO (the file cannot be read), MRISPH_ERROR_CHECKPOINT (truncated,
@@ -1602,6 +1750,20 @@ int mrisph_solver_save(const struct MrisphSolver *s, const char *path);
  * Safety: `path` must be NULL or a NUL-terminated string; `out` NULL or writable.
  */
 int mrisph_solver_load(const char *path, struct MrisphSolver **out);
+
+/**
+ * Creates a solver from a checkpoint as `mrisph_solver_load` does, but only from a file of
+ * dimension `dim` (2 or 3), the one the host is written for: a checkpoint of the other
+ * dimension is refused with a message naming both.
+ *
+ * Errors: MRISPH_ERROR_NULL_POINTER (`path` or `out`), MRISPH_ERROR_INVALID_ARGUMENT (`dim`
+ * neither 2 nor 3, an empty path), MRISPH_ERROR_IO (the file cannot be read),
+ * MRISPH_ERROR_CHECKPOINT (a checkpoint of the other dimension; truncated, corrupted, another
+ * format version, not a checkpoint: the message says which).
+ *
+ * Safety: `path` must be NULL or a NUL-terminated string; `out` NULL or writable.
+ */
+int mrisph_solver_load_dim(const char *path, int dim, struct MrisphSolver **out);
 
 #ifdef __cplusplus
 }  // extern "C"

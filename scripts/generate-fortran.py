@@ -19,7 +19,8 @@ W("""! mrisph: Fortran 2003 bindings (iso_c_binding) for the C ABI in mrisph.h.
 !
 ! Handles are type(c_ptr); every by-value argument carries `value`; lengths are c_size_t.
 ! Strings go in as trim(s)//c_null_char; mrisph_last_error() returns the calling thread's last
-! failure as a Fortran string. Every MRISPH_* constant of the header is here with the same value
+! failure as a Fortran string. Arrays of points and vectors carry D values per particle, D the
+! dimension chosen at creation (mrisph_particles_create_dim; 2 for mrisph_particles_create). Every MRISPH_* constant of the header is here with the same value
 ! (a test in the mrisph repository checks both lists against the header).
 !
 ! Use: compile this file with your code (gfortran -c mrisph.f90) and link -lmrisph.

@@ -75,7 +75,7 @@ fn settings(viscosity: f64, gravity: [f64; 2]) -> SolverSettings {
     SolverSettings {
         density: RHO,
         viscosity,
-        gravity,
+        gravity: [gravity[0], gravity[1], 0.0],
         ..SolverSettings::default()
     }
 }
@@ -226,7 +226,7 @@ pub mod poiseuille {
     /// fluid, volume weighted.
     pub fn errors(solver: &Solver, reference: impl Fn(f64) -> f64) -> (f64, f64) {
         let p = solver.particles();
-        let (u, v) = solver.velocity();
+        let (u, v) = (&solver.velocity()[0], &solver.velocity()[1]);
         let (mut e2, mut r2, mut v2, mut vol) = (0.0, 0.0, 0.0, 0.0);
         for i in (0..p.len()).filter(|&i| p.is_fluid(i)) {
             let w = p.spacing()[i].powi(2);
@@ -284,7 +284,7 @@ pub mod tank {
         let h = DEPTH;
         let p = solver.particles();
         let surf = solver.free_surface();
-        let (u, v) = solver.velocity();
+        let (u, v) = (&solver.velocity()[0], &solver.velocity()[1]);
         let fluid: Vec<usize> = (0..p.len()).filter(|&i| p.is_fluid(i)).collect();
         let flagged: Vec<usize> = fluid.iter().copied().filter(|&i| surf[i]).collect();
         let surface_height =

@@ -87,10 +87,10 @@ pub enum Error {
     LeftDomain {
         /// The first particle outside, in insertion order.
         index: usize,
-        /// Where it would be.
-        position: [f64; 2],
-        /// The accepted box: lower and upper corners.
-        bounds: [[f64; 2]; 2],
+        /// Where it would be (D coordinates).
+        position: Vec<f64>,
+        /// The accepted box: lower and upper corners (D coordinates each).
+        bounds: [Vec<f64>; 2],
     },
     /// The library was built without a feature the call needs.
     Unsupported(String),
@@ -165,14 +165,23 @@ impl fmt::Display for Error {
                 index,
                 position,
                 bounds,
-            } => write!(
-                f,
-                "fluid particle {index} would be at ({}, {}), outside the domain the walls \
-                 enclose ({}..{} x {}..{}, with the margin MRISPH_PARAM_DOMAIN_MARGIN); the \
-                 step was not taken (the fluid escaped the walls: check the wall layout, or \
-                 widen the margin)",
-                position[0], position[1], bounds[0][0], bounds[1][0], bounds[0][1], bounds[1][1]
-            ),
+            } => {
+                let at: Vec<String> = position.iter().map(|c| c.to_string()).collect();
+                let ranges: Vec<String> = bounds[0]
+                    .iter()
+                    .zip(&bounds[1])
+                    .map(|(lo, hi)| format!("{lo}..{hi}"))
+                    .collect();
+                write!(
+                    f,
+                    "fluid particle {index} would be at ({}), outside the domain the walls \
+                     enclose ({}, with the margin MRISPH_PARAM_DOMAIN_MARGIN); the step was \
+                     not taken (the fluid escaped the walls: check the wall layout, or widen \
+                     the margin)",
+                    at.join(", "),
+                    ranges.join(" x ")
+                )
+            }
             Error::Checkpoint { path, reason } => {
                 write!(f, "{path}: unusable checkpoint: {reason}")
             }

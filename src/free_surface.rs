@@ -30,14 +30,15 @@ use crate::kernel::{dw_dr, dw_dr_over_r};
 use crate::mr::Smoothing;
 use crate::neighbours::PairVisitor;
 use crate::particles::ParticleSet;
+use crate::space::Space;
 
 /// div r of every fluid particle over the pairs `pairs` visits (a rule whose cut-off covers
 /// 2 h_i, such as h_large), into `out`; wall particles, never flagged, get 0 (their sums would
 /// be most of the work in a set with deep walls).
-pub fn position_divergence(
-    particles: &ParticleSet,
+pub fn position_divergence<S: Space>(
+    particles: &ParticleSet<S>,
     smoothing: &Smoothing,
-    pairs: &impl PairVisitor,
+    pairs: &impl PairVisitor<S>,
     out: &mut [f64],
 ) {
     let (d, h) = (particles.spacing(), smoothing.h());
@@ -48,7 +49,7 @@ pub fn position_divergence(
         }
         let mut sum = 0.0;
         pairs.visit(i, |nb| {
-            sum -= d[nb.j] * d[nb.j] * dw_dr(nb.r, h[i]) * nb.r;
+            sum -= S::volume(d[nb.j]) * dw_dr::<S>(nb.r, h[i]) * nb.r;
         });
         *div = sum;
     });
@@ -66,13 +67,11 @@ pub fn position_divergence(
 /// surfaces" and "Fixed constants"). No other radius was measured.
 const UMBRELLA: f64 = 0.6;
 
-/// Below this div r (half its value in a full support) a particle is on a surface without the
-/// umbrella test: a sparse neighbourhood (a splash, a thin sheet) can place one neighbour near
-/// T while the rest of the support is empty.
-///
-/// Set by that argument (a flat free surface gives about 1), not by a measurement: no other
-/// value was run (docs/method.md, "Fixed constants").
-pub(crate) const SPARSE_DIVERGENCE: f64 = 1.0;
+// Below div r = `Space::SPARSE_DIVERGENCE` (half its value in a full support: 1 in 2-D, 1.5 in
+// 3-D) a particle is on a surface without the umbrella test: a sparse neighbourhood (a splash, a
+// thin sheet) can place one neighbour near T while the rest of the support is empty. Set by that
+// argument (a flat free surface gives about D - 1), not by a measurement (docs/method.md, "Fixed
+// constants").
 
 /// A fluid particle that the two tests leave unflagged but that has fewer than this many
 /// unflagged fluid neighbours within its support is on the surface too: it sits inside a
@@ -94,10 +93,10 @@ pub(crate) const MIN_INTERIOR_NEIGHBOURS: usize = 3;
 /// umbrella is empty (module documentation), then those left with fewer than
 /// `MIN_INTERIOR_NEIGHBOURS` (3) unflagged fluid neighbours; wall particles are never flagged.
 /// `candidates` is scratch (the first pass's flags).
-pub fn flag_surface(
-    particles: &ParticleSet,
+pub fn flag_surface<S: Space>(
+    particles: &ParticleSet<S>,
     smoothing: &Smoothing,
-    pairs: &impl PairVisitor,
+    pairs: &impl PairVisitor<S>,
     divergence: &[f64],
     threshold: f64,
     candidates: &mut Vec<bool>,
@@ -129,10 +128,10 @@ pub fn flag_surface(
 }
 
 /// The two tests of the module documentation, into `flags`.
-fn first_pass(
-    particles: &ParticleSet,
+fn first_pass<S: Space>(
+    particles: &ParticleSet<S>,
     smoothing: &Smoothing,
-    pairs: &impl PairVisitor,
+    pairs: &impl PairVisitor<S>,
     divergence: &[f64],
     threshold: f64,
     flags: &mut Vec<bool>,
@@ -144,31 +143,33 @@ fn first_pass(
         if !(particles.is_fluid(i) && divergence[i] < threshold) {
             return;
         }
-        if divergence[i] < SPARSE_DIVERGENCE {
+        if divergence[i] < S::SPARSE_DIVERGENCE {
             *flag = true;
             return;
         }
         // -grad C_i = sum_j V_j (dW/dr / r) x_ij points out of the fluid.
-        let mut n = [0.0; 2];
+        let mut n = S::Vector::default();
         pairs.visit(i, |nb| {
-            let f = d[nb.j] * d[nb.j] * dw_dr_over_r(nb.r, h[i]);
-            n[0] += f * nb.dx;
-            n[1] += f * nb.dy;
+            let f = S::volume(d[nb.j]) * dw_dr_over_r::<S>(nb.r, h[i]);
+            for a in 0..S::D {
+                n[a] += f * nb.dx[a];
+            }
         });
-        let len = n[0].hypot(n[1]);
+        let len = S::length(&n);
         if len.is_nan() || len <= 0.0 {
             // Nothing around at all: an isolated particle is on a surface.
             *flag = true;
             return;
         }
-        let t = [h[i] * n[0] / len, h[i] * n[1] / len];
+        let t = S::vector(|a| h[i] * n[a] / len);
         let mut covered = false;
         pairs.visit(i, |nb| {
             // A neighbour covers T within UMBRELLA times the larger h of the pair: every place
             // inside a lattice of spacing d lies within d / sqrt(2) = 0.54 h of one of its
             // particles, so inside coarse water T can lie up to 1.09 fine h from the nearest
             // coarse particle, beyond 0.6 h_i but within 0.6 h_j.
-            covered |= (nb.dx - t[0]).hypot(nb.dy - t[1]) < UMBRELLA * h[i].max(h[nb.j]);
+            let off = S::vector(|a| nb.dx[a] - t[a]);
+            covered |= S::length(&off) < UMBRELLA * h[i].max(h[nb.j]);
         });
         *flag = !covered;
     });

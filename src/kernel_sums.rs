@@ -6,22 +6,23 @@ use crate::kernel::w;
 use crate::mr::{Smoothing, SmoothingRule};
 use crate::neighbours::PairVisitor;
 use crate::particles::ParticleSet;
+use crate::space::Space;
 
-/// Density by kernel summation rho_i = sum_j m_j W_ij + m_i W(0, h_ii), m = rho0 d^2, at the
+/// Density by kernel summation rho_i = sum_j m_j W_ij + m_i W(0, h_ii), m = rho0 d^D, at the
 /// particles' current positions over the pairs of `pairs`.
-pub fn kernel_density(
-    particles: &ParticleSet,
+pub fn kernel_density<S: Space>(
+    particles: &ParticleSet<S>,
     smoothing: &Smoothing,
     rule: SmoothingRule,
-    pairs: &impl PairVisitor,
+    pairs: &impl PairVisitor<S>,
     rho0: f64,
     out: &mut [f64],
 ) {
     let spacing = particles.spacing();
     out.par_iter_mut().enumerate().for_each(|(i, rho)| {
-        let mut sum = spacing[i] * spacing[i] * w(0.0, smoothing.pair(rule, i, i));
+        let mut sum = S::volume(spacing[i]) * w::<S>(0.0, smoothing.pair(rule, i, i));
         pairs.visit(i, |nb| {
-            sum += spacing[nb.j] * spacing[nb.j] * w(nb.r, smoothing.pair(rule, i, nb.j));
+            sum += S::volume(spacing[nb.j]) * w::<S>(nb.r, smoothing.pair(rule, i, nb.j));
         });
         *rho = rho0 * sum;
     });
@@ -61,7 +62,8 @@ mod tests {
         let mut lattice_sum = 0.0;
         for a in -10i32..=10 {
             for b in -10i32..=10 {
-                lattice_sum += d * d * w(d * f64::from(a * a + b * b).sqrt(), h);
+                lattice_sum +=
+                    d * d * w::<crate::space::D2>(d * f64::from(a * a + b * b).sqrt(), h);
             }
         }
         let expected = 1000.0 * lattice_sum;

@@ -2,6 +2,7 @@
 //! rectangular blocks of one spacing, and the wall layers of an open-topped rectangular tank.
 
 use crate::error::{Error, Result};
+use crate::space::{Space, D2};
 
 /// The two-resolution band layout on the unit square: coarse particles (spacing `d_large`) where
 /// y < 0.25 or y >= 0.75, fine particles (spacing `d_small`) where 0.25 <= y < 0.75, each on the
@@ -65,32 +66,81 @@ const MAX_BLOCK: usize = 100_000_000;
 
 /// A rectangular block [min, max) filled with particles of spacing `d` on the centres of its
 /// lattice cells (min + (i + 1/2) d). Both sides must be whole multiples of `d`. Returns
-/// interleaved positions and spacings, row by row from the bottom.
+/// interleaved positions and spacings, row by row from the bottom (the 2-D instance of
+/// [`block_in`]).
 pub fn block(min: [f64; 2], max: [f64; 2], d: f64) -> Result<(Vec<f64>, Vec<f64>)> {
-    let nx = whole_cells(max[0] - min[0], d, "block width")?;
-    let ny = whole_cells(max[1] - min[1], d, "block height")?;
-    if nx.checked_mul(ny).is_none_or(|n| n > MAX_BLOCK) {
-        return Err(Error::InvalidArgument(format!(
-            "a block of {nx} x {ny} particles exceeds the {MAX_BLOCK} one call may make"
-        )));
+    block_in::<D2>(min, max, d)
+}
+
+/// A block [min, max) of S's dimension (a rectangle in 2-D, a box in 3-D) filled with particles
+/// of spacing `d` on the centres of its lattice cells (min + (i + 1/2) d). Every side must be
+/// a whole multiple of `d`. Returns interleaved positions (D per particle) and spacings, x
+/// fastest, then y, then z.
+pub fn block_in<S: Space>(min: S::Vector, max: S::Vector, d: f64) -> Result<(Vec<f64>, Vec<f64>)> {
+    const SIDES: [&str; 3] = ["block width", "block height", "block depth"];
+    // In 3-D the second side is the depth (y) and the third the height (z, up).
+    let side = |axis: usize| match (S::D, axis) {
+        (3, 1) => SIDES[2],
+        (3, 2) => SIDES[1],
+        _ => SIDES[axis],
+    };
+    let mut cells = S::Counts::default();
+    for axis in 0..S::D {
+        cells[axis] = whole_cells(max[axis] - min[axis], d, side(axis))?;
     }
-    let mut positions = Vec::with_capacity(2 * nx * ny);
-    for j in 0..ny {
-        for i in 0..nx {
-            positions.extend([min[0] + (i as f64 + 0.5) * d, min[1] + (j as f64 + 0.5) * d]);
+    let total = cells
+        .as_ref()
+        .iter()
+        .try_fold(1usize, |n, &c| n.checked_mul(c))
+        .filter(|&n| n <= MAX_BLOCK);
+    let Some(total) = total else {
+        let shown: Vec<String> = cells.as_ref().iter().map(|c| c.to_string()).collect();
+        return Err(Error::InvalidArgument(format!(
+            "a block of {} particles exceeds the {MAX_BLOCK} one call may make",
+            shown.join(" x ")
+        )));
+    };
+    let mut positions = Vec::with_capacity(S::D * total);
+    let mut index = S::Counts::default();
+    for _ in 0..total {
+        positions.extend((0..S::D).map(|axis| min[axis] + (index[axis] as f64 + 0.5) * d));
+        // The next cell: x fastest.
+        for axis in 0..S::D {
+            index[axis] += 1;
+            if index[axis] < cells[axis] {
+                break;
+            }
+            index[axis] = 0;
         }
     }
-    Ok((positions, vec![d; nx * ny]))
+    Ok((positions, vec![d; total]))
 }
 
 /// The wall layers of an open-topped rectangular tank whose inside is [min, max): `layers`
 /// layers of spacing `d` below the bottom (corners included) and beside both sides up to
 /// `max[1]`, each particle on the centre of its lattice cell. The inside's sides must be whole
 /// multiples of `d`. To give the first fluid particles a full support, `layers` must be at least
-/// (2 h_large - d/2) / d: 3 for walls of the fluid's spacing at k = 1.3.
+/// (2 h_large - d/2) / d: 3 for walls of the fluid's spacing at k = 1.3 (the 2-D instance of
+/// [`tank_walls_in`]).
 pub fn tank_walls(
     min: [f64; 2],
     max: [f64; 2],
+    d: f64,
+    layers: usize,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    tank_walls_in::<D2>(min, max, d, layers)
+}
+
+/// The wall layers of an open-topped tank of S's dimension whose inside is [min, max), the
+/// last axis up (y in 2-D, z in 3-D): `layers` layers of spacing `d` below the bottom (edges
+/// and corners included), then beside the inside along each horizontal axis in turn (x, then
+/// y), up to the top `max[D - 1]`, which stays open. In 3-D the walls across x span the
+/// sides' full extent along y (corners included) and those across y the inside's along x: five
+/// walls, no particle twice. The parts come in that order (2-D: bottom, left, right). The
+/// inside's sides must be whole multiples of `d`; the layers needed are as in 2-D.
+pub fn tank_walls_in<S: Space>(
+    min: S::Vector,
+    max: S::Vector,
     d: f64,
     layers: usize,
 ) -> Result<(Vec<f64>, Vec<f64>)> {
@@ -99,14 +149,48 @@ pub fn tank_walls(
             "a tank wall needs at least one layer".into(),
         ));
     }
-    whole_cells(max[0] - min[0], d, "tank width")?;
-    whole_cells(max[1] - min[1], d, "tank height")?;
+    const SIDES: [&str; 3] = ["tank width", "tank height", "tank depth"];
+    let up = S::D - 1;
+    for axis in 0..S::D {
+        let what = if axis == up {
+            SIDES[1]
+        } else if axis == 0 {
+            SIDES[0]
+        } else {
+            SIDES[2]
+        };
+        whole_cells(max[axis] - min[axis], d, what)?;
+    }
     let t = layers as f64 * d;
-    let parts = [
-        block([min[0] - t, min[1] - t], [max[0] + t, min[1]], d)?,
-        block([min[0] - t, min[1]], [min[0], max[1]], d)?,
-        block([max[0], min[1]], [max[0] + t, max[1]], d)?,
-    ];
+    // The bottom: every horizontal axis widened by the walls' thickness on both ends.
+    let mut parts = vec![block_in::<S>(
+        S::vector(|a| min[a] - t),
+        S::vector(|a| if a == up { min[a] } else { max[a] + t }),
+        d,
+    )?];
+    for axis in 0..up {
+        // Along the axes before `axis` the inside's extent (those walls cover the corners),
+        // along the later horizontal ones widened, vertically the inside's height.
+        let extent = |a: usize| {
+            if a < axis || a == up {
+                (min[a], max[a])
+            } else {
+                (min[a] - t, max[a] + t)
+            }
+        };
+        let low = block_in::<S>(
+            S::vector(|a| if a == axis { min[a] - t } else { extent(a).0 }),
+            S::vector(|a| if a == axis { min[a] } else { extent(a).1 }),
+            d,
+        )?;
+        let high = block_in::<S>(
+            S::vector(|a| if a == axis { max[a] } else { extent(a).0 }),
+            S::vector(|a| if a == axis { max[a] + t } else { extent(a).1 }),
+            d,
+        )?;
+        parts.push(low);
+        parts.push(high);
+    }
     let (mut positions, mut spacing) = (Vec::new(), Vec::new());
     for (p, s) in parts {
         positions.extend(p);
@@ -217,6 +301,43 @@ mod tests {
         assert_eq!(s.len(), 16 * 3 + 2 * 3 * 10);
         assert!(p.chunks(2).all(|q| q[1] < 0.0 || q[0] < 0.0 || q[0] > 1.0));
         assert!(tank_walls([0.0, 0.0], [1.0, 1.0], 0.1, 0).is_err());
+    }
+
+    /// In 3-D: a box lattice x fastest, and an open-topped tank's five walls tiling the shell
+    /// around the inside (below it and beside it up to its top), no particle twice.
+    #[test]
+    fn blocks_and_tank_walls_in_3d() {
+        use crate::space::D3;
+        let (p, s) = block_in::<D3>([0.0, 0.0, 1.0], [0.2, 0.3, 1.1], 0.1).unwrap();
+        assert_eq!(s.len(), 2 * 3);
+        assert_eq!(
+            &p[..6],
+            &[0.05, 0.05, 1.05, 0.15000000000000002, 0.05, 1.05]
+        );
+        assert!(block_in::<D3>([0.0; 3], [1.0, 1.0, 0.55], 0.1)
+            .unwrap_err()
+            .to_string()
+            .contains("block height"));
+        let (min, max, d, layers) = ([0.0, 0.0, 0.0], [1.0, 0.5, 0.5], 0.1, 2);
+        let (p, s) = tank_walls_in::<D3>(min, max, d, layers).unwrap();
+        let t = 0.2;
+        // The shell: (1.4 x 0.9 x 0.7) minus the inside (1 x 0.5 x 0.5), in cells.
+        let shell = (14 * 9 * 7) - (10 * 5 * 5);
+        assert_eq!(s.len(), shell);
+        let cells: std::collections::BTreeSet<[i64; 3]> = p
+            .chunks(3)
+            .map(|q| std::array::from_fn(|a| ((q[a] - min[a] + t) / d - 0.5).round() as i64))
+            .collect();
+        assert_eq!(cells.len(), shell, "no particle twice");
+        assert!(p.chunks(3).all(|q| {
+            let inside = (0..3).all(|a| q[a] > min[a] && q[a] < max[a]);
+            !inside && q[2] < max[2] && (0..2).all(|a| q[a] > min[a] - t && q[a] < max[a] + t)
+        }));
+        // 2-D is the instance of the generic code, as before.
+        assert_eq!(
+            tank_walls([0.0, 0.0], [1.0, 1.0], 0.1, 3).unwrap(),
+            tank_walls_in::<D2>([0.0, 0.0], [1.0, 1.0], 0.1, 3).unwrap()
+        );
     }
 
     /// The cells of graded walls: every one inside the ring [min - depth_built, max) minus the

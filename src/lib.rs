@@ -67,6 +67,7 @@ pub mod operators;
 pub mod parallel;
 mod particles;
 pub mod ppe;
+pub mod space;
 pub mod step;
 pub mod taylor_green;
 pub mod walls;
@@ -78,4 +79,5 @@ pub use operators::{
     evaluate, Derivative, FallbackReport, OperatorOrder, OperatorSettings, Stencils, TaylorWeight,
 };
 pub use particles::{ParticleKind, ParticleSet, PeriodicBox, MAX_COORDINATE, SPACING_RANGE};
+pub use space::{Space, D2, D3};
 pub use step::{EnergyBudget, Solver, SolverSettings, SolverStats};

@@ -15,39 +15,45 @@ use crate::error::{Error, Result};
 use crate::mr::{Smoothing, SmoothingRule};
 use crate::parallel::{counts_to_offsets, for_each_row_mut};
 use crate::particles::{ParticleSet, PeriodicBox};
+use crate::space::{Space, D2};
 
 /// One neighbour j of a particle i, with the separation x_ij = r_j - r_i (minimum image).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Neighbour {
+pub struct Neighbour<S: Space = D2> {
     /// Index of the neighbour.
     pub j: usize,
-    /// x component of r_j - r_i.
-    pub dx: f64,
-    /// y component of r_j - r_i.
-    pub dy: f64,
+    /// The separation r_j - r_i (x, y[, z]).
+    pub dx: S::Vector,
     /// Distance |r_j - r_i|.
     pub r: f64,
 }
 
 /// Neighbour lists of every particle in compressed-row form, with the buffers to rebuild them.
 #[derive(Debug, Clone, Default)]
-pub struct NeighbourList {
+pub struct NeighbourList<S: Space = D2> {
     rule: Option<SmoothingRule>,
     offsets: Vec<usize>,
-    entries: Vec<Neighbour>,
+    entries: Vec<Neighbour<S>>,
     counts: Vec<usize>,
-    grid: CellGrid,
+    grid: CellGrid<S>,
     /// One buffer per block of [`BLOCK`] particles, filled in a single parallel pass.
-    blocks: Vec<Vec<Neighbour>>,
+    blocks: Vec<Vec<Neighbour<S>>>,
     block_offsets: Vec<usize>,
 }
 
 /// Particles per block of the single-pass build.
 const BLOCK: usize = 512;
 
-impl NeighbourList {
-    /// An empty list; call [`NeighbourList::build`] to fill it.
+impl NeighbourList<D2> {
+    /// An empty 2-D list; call [`NeighbourList::build`] to fill it.
     pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+impl<S: Space> NeighbourList<S> {
+    /// An empty list in S's dimension.
+    pub fn empty() -> Self {
         Self::default()
     }
 
@@ -57,7 +63,7 @@ impl NeighbourList {
     /// not be unique).
     pub fn build(
         &mut self,
-        particles: &ParticleSet,
+        particles: &ParticleSet<S>,
         smoothing: &Smoothing,
         rule: SmoothingRule,
     ) -> Result<()> {
@@ -126,7 +132,7 @@ impl NeighbourList {
 
     /// The neighbours of particle i.
     #[inline]
-    pub fn of(&self, i: usize) -> &[Neighbour] {
+    pub fn of(&self, i: usize) -> &[Neighbour<S>] {
         &self.entries[self.offsets[i]..self.offsets[i + 1]]
     }
 
@@ -136,7 +142,7 @@ impl NeighbourList {
     }
 
     /// Every entry, row after row.
-    pub fn entries(&self) -> &[Neighbour] {
+    pub fn entries(&self) -> &[Neighbour<S>] {
         &self.entries
     }
 
@@ -146,50 +152,68 @@ impl NeighbourList {
     }
 }
 
+/// The pairs for `rule` at the current positions of `particles`, from `grid` rebuilt for them
+/// (for kernel sums and list-free fits: a grid scan costs less than re-reading stored lists with
+/// recomputed separations). Every phase of a step gets its pairs here.
+pub fn grid_pairs<'a, S: Space>(
+    rule: SmoothingRule,
+    grid: &'a mut CellGrid<S>,
+    particles: &'a ParticleSet<S>,
+    smoothing: &'a Smoothing,
+) -> Result<GridPairs<'a, S>> {
+    grid.rebuild(particles, smoothing, rule)?;
+    Ok(GridPairs {
+        grid,
+        particles,
+        smoothing,
+        rule,
+    })
+}
+
 /// Visits the neighbours of a particle at the particles' current positions (for kernel sums and
 /// list-free operators).
-pub trait PairVisitor: Sync {
+pub trait PairVisitor<S: Space = D2>: Sync {
     /// Calls `f` for each neighbour of particle i, in a fixed order.
-    fn visit<G: FnMut(Neighbour)>(&self, i: usize, f: G);
+    fn visit<G: FnMut(Neighbour<S>)>(&self, i: usize, f: G);
 }
 
 /// The pairs of a [`NeighbourList`] built at nearby positions, with the separations recomputed
 /// at the current ones (pairs that moved apart stay listed; kernels vanish beyond their support).
 #[derive(Debug, Clone, Copy)]
-pub struct ListPairs<'a> {
+pub struct ListPairs<'a, S: Space = D2> {
     /// The lists.
-    pub list: &'a NeighbourList,
+    pub list: &'a NeighbourList<S>,
     /// The particles at their current positions.
-    pub particles: &'a ParticleSet,
+    pub particles: &'a ParticleSet<S>,
 }
 
-impl PairVisitor for ListPairs<'_> {
+impl<S: Space> PairVisitor<S> for ListPairs<'_, S> {
     #[inline]
-    fn visit<G: FnMut(Neighbour)>(&self, i: usize, mut f: G) {
+    fn visit<G: FnMut(Neighbour<S>)>(&self, i: usize, mut f: G) {
         for nb in self.list.of(i) {
-            let [dx, dy] = self.particles.separation(i, nb.j);
-            let r = (dx * dx + dy * dy).sqrt();
-            f(Neighbour { j: nb.j, dx, dy, r });
+            let dx = self.particles.separation(i, nb.j);
+            let r = S::norm2(&dx).sqrt();
+            f(Neighbour { j: nb.j, dx, r });
         }
     }
 }
 
 /// The exact pairs of a [`CellGrid`] built at the current positions.
 #[derive(Debug, Clone, Copy)]
-pub struct GridPairs<'a> {
+pub struct GridPairs<'a, S: Space = D2> {
     /// The grid (built for `rule` at the particles' current positions).
-    pub grid: &'a CellGrid,
+    pub grid: &'a CellGrid<S>,
     /// The particles.
-    pub particles: &'a ParticleSet,
+    pub particles: &'a ParticleSet<S>,
     /// Their smoothing lengths.
     pub smoothing: &'a Smoothing,
     /// The smoothing rule of the pairs.
     pub rule: SmoothingRule,
 }
 
-impl PairVisitor for GridPairs<'_> {
+impl<S: Space> PairVisitor<S> for GridPairs<'_, S> {
     #[inline]
-    fn visit<G: FnMut(Neighbour)>(&self, i: usize, f: G) {
+    fn visit<G: FnMut(Neighbour<S>)>(&self, i: usize, f: G) {
         self.grid
             .visit(self.particles, self.smoothing, self.rule, i, f);
     }
@@ -205,9 +229,9 @@ pub struct OnlyPairs<'a, V> {
     pub keep: &'a [bool],
 }
 
-impl<V: PairVisitor> PairVisitor for OnlyPairs<'_, V> {
+impl<S: Space, V: PairVisitor<S>> PairVisitor<S> for OnlyPairs<'_, V> {
     #[inline]
-    fn visit<G: FnMut(Neighbour)>(&self, i: usize, mut f: G) {
+    fn visit<G: FnMut(Neighbour<S>)>(&self, i: usize, mut f: G) {
         if self.keep.is_empty() {
             self.pairs.visit(i, f);
         } else {
@@ -222,9 +246,8 @@ impl<V: PairVisitor> PairVisitor for OnlyPairs<'_, V> {
 
 /// A particle as stored in its cell: raw coordinates, smoothing length and index.
 #[derive(Debug, Clone, Copy, Default)]
-struct CellEntry {
-    x: f64,
-    y: f64,
+struct CellEntry<S: Space> {
+    at: S::Vector,
     h: f64,
     j: usize,
 }
@@ -232,18 +255,18 @@ struct CellEntry {
 /// A uniform grid of cells holding copies of the particles in cell order (counting sort,
 /// rebuilt for each set of positions), for neighbour lists and for list-free passes.
 #[derive(Debug, Clone, Default)]
-pub struct CellGrid {
+pub struct CellGrid<S: Space = D2> {
     rule: Option<SmoothingRule>,
-    origin: [f64; 2],
-    cell_size: [f64; 2],
-    cells: [usize; 2],
-    periodic: Option<PeriodicBox>,
-    periodic_axes: [bool; 2],
+    origin: S::Vector,
+    cell_size: S::Vector,
+    cells: S::Counts,
+    periodic: Option<PeriodicBox<S>>,
+    periodic_axes: S::Flags,
     cell_start: Vec<usize>,
-    entries: Vec<CellEntry>,
+    entries: Vec<CellEntry<S>>,
     /// Each particle's position relative to the origin (wrapped into the box when periodic).
-    local: Vec<[f64; 2]>,
-    particle_cell: Vec<[usize; 2]>,
+    local: Vec<S::Vector>,
+    particle_cell: Vec<S::Counts>,
     fill: Vec<usize>,
 }
 
@@ -253,10 +276,27 @@ const MAX_CELLS_PER_PARTICLE: usize = 4;
 /// Cells per smallest cut-off: finer cells let the scan follow the circle of each particle.
 const CELLS_PER_CUTOFF: f64 = 2.0;
 
-impl CellGrid {
-    /// An empty grid; call [`CellGrid::rebuild`].
+impl CellGrid<D2> {
+    /// An empty 2-D grid; call [`CellGrid::rebuild`].
     pub fn new() -> Self {
         Self::default()
+    }
+}
+
+impl<S: Space> CellGrid<S> {
+    /// An empty grid in S's dimension.
+    pub fn empty() -> Self {
+        Self::default()
+    }
+
+    /// The linear index of a cell (x fastest, then y, then z).
+    #[inline]
+    fn linear(&self, c: &S::Counts) -> usize {
+        let mut index = 0;
+        for d in (0..S::D).rev() {
+            index = index * self.cells[d] + c[d];
+        }
+        index
     }
 
     /// Sorts the particles into cells for pairs under `rule` (reusing the buffers).
@@ -264,7 +304,7 @@ impl CellGrid {
     /// Fails when a periodic box is too small for the largest cut-off.
     pub fn rebuild(
         &mut self,
-        particles: &ParticleSet,
+        particles: &ParticleSet<S>,
         smoothing: &Smoothing,
         rule: SmoothingRule,
     ) -> Result<()> {
@@ -273,17 +313,22 @@ impl CellGrid {
         // Under either rule no pair reaches further than 2 h_large.
         let max_cut = 2.0 * smoothing.h_large();
         let pbox = particles.periodic().copied();
-        let periodic = [0, 1].map(|d| pbox.is_some_and(|b| b.is_periodic(d)));
+        let periodic = S::flags(|d| pbox.is_some_and(|b| b.is_periodic(d)));
         // Along an axis that is not periodic the grid spans the particles' bounding box.
-        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        if !(periodic[0] && periodic[1]) {
-            for (&x, &y) in particles.x().iter().zip(particles.y()) {
-                lo = [lo[0].min(x), lo[1].min(y)];
-                hi = [hi[0].max(x), hi[1].max(y)];
+        let (mut lo, mut hi) = (
+            S::vector(|_| f64::INFINITY),
+            S::vector(|_| f64::NEG_INFINITY),
+        );
+        for d in 0..S::D {
+            if !periodic[d] {
+                for &x in particles.coord(d) {
+                    lo[d] = lo[d].min(x);
+                    hi[d] = hi[d].max(x);
+                }
             }
         }
-        let (mut origin, mut extent) = ([0.0; 2], [0.0; 2]);
-        for d in 0..2 {
+        let (mut origin, mut extent) = (S::Vector::default(), S::Vector::default());
+        for d in 0..S::D {
             match pbox {
                 Some(b) if periodic[d] => {
                     let len = b.lengths()[d];
@@ -305,7 +350,7 @@ impl CellGrid {
         let max_cells = (MAX_CELLS_PER_PARTICLE * n).max(64);
         let mut size = min_cut / CELLS_PER_CUTOFF;
         loop {
-            let cells = [0, 1].map(|d| {
+            let cells = S::counts(|d| {
                 let c = (extent[d] / size).floor();
                 if periodic[d] {
                     (c as usize).max(1)
@@ -313,9 +358,13 @@ impl CellGrid {
                     c as usize + 1
                 }
             });
-            if cells[0].saturating_mul(cells[1]) <= max_cells {
+            let total = cells
+                .as_ref()
+                .iter()
+                .try_fold(1usize, |acc, &c| acc.checked_mul(c));
+            if total.is_some_and(|t| t <= max_cells) {
                 self.cells = cells;
-                self.cell_size = [0, 1].map(|d| {
+                self.cell_size = S::vector(|d| {
                     if periodic[d] {
                         extent[d] / cells[d] as f64
                     } else {
@@ -326,25 +375,24 @@ impl CellGrid {
             }
             size *= 2.0;
         }
-        let ncell = self.cells[0] * self.cells[1];
+        let ncell = S::product(&self.cells);
         self.cell_start.clear();
         self.cell_start.resize(ncell + 1, 0);
         self.particle_cell.clear();
         self.local.clear();
         for i in 0..n {
-            let (mut x, mut y) = (particles.x()[i], particles.y()[i]);
-            if let Some(b) = &self.periodic {
-                x = b.wrap(x, 0);
-                y = b.wrap(y, 1);
-            }
-            let (lx, ly) = (x - origin[0], y - origin[1]);
-            let c = [
-                ((lx / self.cell_size[0]).floor().max(0.0) as usize).min(self.cells[0] - 1),
-                ((ly / self.cell_size[1]).floor().max(0.0) as usize).min(self.cells[1] - 1),
-            ];
-            self.local.push([lx, ly]);
+            let at = match &self.periodic {
+                Some(_) => particles.wrapped(i),
+                None => particles.position(i),
+            };
+            let l = S::vector(|d| at[d] - origin[d]);
+            let c = S::counts(|d| {
+                ((l[d] / self.cell_size[d]).floor().max(0.0) as usize).min(self.cells[d] - 1)
+            });
+            self.local.push(l);
             self.particle_cell.push(c);
-            self.cell_start[c[1] * self.cells[0] + c[0] + 1] += 1;
+            let cell = self.linear(&c);
+            self.cell_start[cell + 1] += 1;
         }
         for c in 0..ncell {
             self.cell_start[c + 1] += self.cell_start[c];
@@ -353,12 +401,11 @@ impl CellGrid {
         self.entries.resize(n, CellEntry::default());
         self.fill.clear();
         self.fill.extend_from_slice(&self.cell_start[..ncell]);
-        let (xs, ys, h) = (particles.x(), particles.y(), smoothing.h());
-        for (i, c) in self.particle_cell.iter().enumerate() {
-            let cell = c[1] * self.cells[0] + c[0];
+        let h = smoothing.h();
+        for i in 0..n {
+            let cell = self.linear(&self.particle_cell[i]);
             self.entries[self.fill[cell]] = CellEntry {
-                x: xs[i],
-                y: ys[i],
+                at: particles.position(i),
                 h: h[i],
                 j: i,
             };
@@ -392,12 +439,13 @@ impl CellGrid {
     }
 
     /// Calls `visit` for every neighbour of particle i (r_ij < 2 h_ij under the grid's rule),
-    /// in a fixed order: cell rows bottom to top, cells left to right, particles in a cell by
-    /// index. Only the cells the circle of i's largest cut-off touches are scanned.
+    /// in a fixed order: cell layers bottom to top (3-D), rows bottom to top, cells left to
+    /// right, particles in a cell by index. Only the cells the sphere (circle) of i's largest
+    /// cut-off touches are scanned.
     #[inline]
-    pub fn visit<F: FnMut(Neighbour)>(
+    pub fn visit<F: FnMut(Neighbour<S>)>(
         &self,
-        particles: &ParticleSet,
+        particles: &ParticleSet<S>,
         smoothing: &Smoothing,
         rule: SmoothingRule,
         i: usize,
@@ -405,66 +453,94 @@ impl CellGrid {
     ) {
         debug_assert_eq!(self.rule, Some(rule), "grid built for another rule");
         let reach = smoothing.max_cutoff_of(rule, i);
-        let [lx, ly] = self.local[i];
-        let (y0, y1) = self.span(ly, reach, 1);
-        let (nx, ny) = (self.cells[0] as isize, self.cells[1] as isize);
-        let (xi, yi) = (particles.x()[i], particles.y()[i]);
+        let local = self.local[i];
+        let at_i = particles.position(i);
         let hi = smoothing.h()[i];
         let large_cut = 2.0 * smoothing.h_large();
         // Squared cut-offs carry a small margin so that the exact test r < cut decides.
         let margin = 1.0 + 1e-12;
         let periodic = self.periodic.as_ref();
-        let cy = self.cell_size[1];
-        for row in y0..=y1 {
-            // The vertical gap between i and the row's cells bounds the row's reach.
-            let bottom = row as f64 * cy;
-            let gap = if ly < bottom {
-                bottom - ly
-            } else if ly > bottom + cy {
-                ly - bottom - cy
+        let nx = self.cells[0] as isize;
+        let ny = self.cells[1] as isize;
+        // The gap between i and a slab of cells [bottom, bottom + size) along one axis.
+        let gap = |at: f64, bottom: f64, size: f64| {
+            if at < bottom {
+                bottom - at
+            } else if at > bottom + size {
+                at - bottom - size
             } else {
                 0.0
-            };
-            if gap >= reach {
-                continue;
             }
-            let half = (reach * reach - gap * gap).sqrt();
-            let (x0, x1) = self.span(lx, half, 0);
-            let base = row.rem_euclid(ny) as usize * self.cells[0];
-            // The scanned cells as up to two contiguous runs of the row (a periodic row wraps),
-            // in the order of the unwrapped cell index.
-            let runs = if x0 < 0 {
-                [(x0 + nx, nx - 1), (0, x1)]
-            } else if x1 >= nx {
-                [(x0, nx - 1), (0, x1 - nx)]
-            } else {
-                [(x0, x1), (1, 0)]
-            };
-            for (a, b) in runs {
-                if a > b {
+        };
+        // Along z (3-D only) the layers the sphere touches, each with the radius of its cut.
+        let (z0, z1) = if S::D == 3 {
+            self.span(local[2], reach, 2)
+        } else {
+            (0, 0)
+        };
+        for layer in z0..=z1 {
+            let (layer_reach, layer_base) = if S::D == 3 {
+                let g = gap(
+                    local[2],
+                    layer as f64 * self.cell_size[2],
+                    self.cell_size[2],
+                );
+                if g >= reach {
                     continue;
                 }
-                let (from, to) = (base + a as usize, base + b as usize);
-                for e in &self.entries[self.cell_start[from]..self.cell_start[to + 1]] {
-                    if e.j == i {
+                let nz = self.cells[2] as isize;
+                (
+                    (reach * reach - g * g).sqrt(),
+                    layer.rem_euclid(nz) as usize * self.cells[1],
+                )
+            } else {
+                (reach, 0)
+            };
+            let (y0, y1) = self.span(local[1], layer_reach, 1);
+            let cy = self.cell_size[1];
+            for row in y0..=y1 {
+                // The vertical gap between i and the row's cells bounds the row's reach.
+                let g = gap(local[1], row as f64 * cy, cy);
+                if g >= layer_reach {
+                    continue;
+                }
+                let half = (layer_reach * layer_reach - g * g).sqrt();
+                let (x0, x1) = self.span(local[0], half, 0);
+                let base = (layer_base + row.rem_euclid(ny) as usize) * self.cells[0];
+                // The scanned cells as up to two contiguous runs of the row (a periodic row
+                // wraps), in the order of the unwrapped cell index.
+                let runs = if x0 < 0 {
+                    [(x0 + nx, nx - 1), (0, x1)]
+                } else if x1 >= nx {
+                    [(x0, nx - 1), (0, x1 - nx)]
+                } else {
+                    [(x0, x1), (1, 0)]
+                };
+                for (a, b) in runs {
+                    if a > b {
                         continue;
                     }
-                    let (mut dx, mut dy) = (e.x - xi, e.y - yi);
-                    if let Some(b) = periodic {
-                        dx = b.minimum_image(dx, 0);
-                        dy = b.minimum_image(dy, 1);
-                    }
-                    let cut = match rule {
-                        SmoothingRule::Large => large_cut,
-                        SmoothingRule::PairMean => hi + e.h,
-                    };
-                    let r2 = dx * dx + dy * dy;
-                    if r2 >= cut * cut * margin {
-                        continue;
-                    }
-                    let r = r2.sqrt();
-                    if r < cut {
-                        visit(Neighbour { j: e.j, dx, dy, r });
+                    let (from, to) = (base + a as usize, base + b as usize);
+                    for e in &self.entries[self.cell_start[from]..self.cell_start[to + 1]] {
+                        if e.j == i {
+                            continue;
+                        }
+                        let dx = match periodic {
+                            Some(b) => S::vector(|d| b.minimum_image(e.at[d] - at_i[d], d)),
+                            None => S::vector(|d| e.at[d] - at_i[d]),
+                        };
+                        let cut = match rule {
+                            SmoothingRule::Large => large_cut,
+                            SmoothingRule::PairMean => hi + e.h,
+                        };
+                        let r2 = S::norm2(&dx);
+                        if r2 >= cut * cut * margin {
+                            continue;
+                        }
+                        let r = r2.sqrt();
+                        if r < cut {
+                            visit(Neighbour { j: e.j, dx, r });
+                        }
                     }
                 }
             }

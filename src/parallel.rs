@@ -85,6 +85,58 @@ where
     );
 }
 
+/// Particles per task of [`update_vectors`].
+const VECTOR_BLOCK: usize = 1024;
+
+/// Updates a per-particle vector field stored as one column per axis (`columns`, D of them, of
+/// equal length) in parallel: `f(i, &mut v_i, &mut extra_i)` gets particle i's vector (read from
+/// the columns and written back after the call) and its own item of `extra` (empty, or one per
+/// particle); returns the sum of what `f` returns. Each particle is handled by one task.
+pub fn update_vectors<S, T, F>(columns: &mut [Vec<f64>], extra: &mut [T], f: F) -> usize
+where
+    S: crate::space::Space,
+    T: Send,
+    F: Fn(usize, &mut S::Vector, Option<&mut T>) -> usize + Sync,
+{
+    assert_eq!(columns.len(), S::D, "one column per axis");
+    let n = columns[0].len();
+    assert!(
+        columns.iter().all(|c| c.len() == n) && (extra.is_empty() || extra.len() == n),
+        "columns and items must have one entry per particle"
+    );
+    let blocks = n.div_ceil(VECTOR_BLOCK);
+    let mut parts: Vec<(Vec<&mut [f64]>, Option<&mut [T]>)> = (0..blocks)
+        .map(|_| (Vec::with_capacity(S::D), None))
+        .collect();
+    for column in columns.iter_mut() {
+        for (b, chunk) in column.chunks_mut(VECTOR_BLOCK).enumerate() {
+            parts[b].0.push(chunk);
+        }
+    }
+    if !extra.is_empty() {
+        for (b, chunk) in extra.chunks_mut(VECTOR_BLOCK).enumerate() {
+            parts[b].1 = Some(chunk);
+        }
+    }
+    use rayon::prelude::*;
+    parts
+        .par_iter_mut()
+        .enumerate()
+        .map(|(b, (slices, items))| {
+            let mut total = 0;
+            for k in 0..slices[0].len() {
+                let mut v = S::vector(|d| slices[d][k]);
+                let item = items.as_mut().map(|items| &mut items[k]);
+                total += f(b * VECTOR_BLOCK + k, &mut v, item);
+                for d in 0..S::D {
+                    slices[d][k] = v[d];
+                }
+            }
+            total
+        })
+        .sum()
+}
+
 /// Turns per-row counts into offsets (an exclusive prefix sum with the total appended).
 pub fn counts_to_offsets(counts: &[usize], offsets: &mut Vec<usize>) {
     offsets.clear();

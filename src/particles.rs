@@ -1,11 +1,12 @@
-//! Particle sets: 2D positions, one spacing and one kind (fluid or wall) per particle, with an
-//! optional periodic box (periodic along one axis or both).
+//! Particle sets: positions in D dimensions, one spacing and one kind (fluid or wall) per
+//! particle, with an optional periodic box (periodic along some of its axes).
 //!
 //! The set is a structure of arrays. A particle's spacing d_i is its initial lattice spacing; its
-//! volume is V_i = d_i^2 and its smoothing length h_i = k d_i (see [`crate::mr::Smoothing`]).
+//! volume is V_i = d_i^D and its smoothing length h_i = k d_i (see [`crate::mr::Smoothing`]).
 //! Particles keep the order in which they were added.
 
 use crate::error::{Error, Result};
+use crate::space::{Space, D2};
 
 /// The kind of a particle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -34,37 +35,38 @@ impl ParticleKind {
     }
 }
 
-/// An axis-aligned box [x_min, x_max) x [y_min, y_max), periodic along one axis or both.
+/// An axis-aligned box [x_min, x_max) x [y_min, y_max) (x [z_min, z_max) in 3-D), periodic
+/// along some of its axes.
 ///
 /// Along a periodic axis distances are taken by the minimum-image convention and positions
 /// outside the box are treated as their periodic images (no ghost particles are made); along an
 /// axis that is not periodic the bounds are ignored.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PeriodicBox {
-    /// Lower corner (x_min, y_min).
-    pub min: [f64; 2],
-    /// Upper corner (x_max, y_max).
-    pub max: [f64; 2],
-    /// Whether each axis (x, y) is periodic.
-    pub axes: [bool; 2],
+pub struct PeriodicBox<S: Space = D2> {
+    /// Lower corner (x_min, y_min[, z_min]).
+    pub min: S::Vector,
+    /// Upper corner (x_max, y_max[, z_max]).
+    pub max: S::Vector,
+    /// Whether each axis (x, y[, z]) is periodic.
+    pub axes: S::Flags,
 }
 
-impl PeriodicBox {
-    /// A box periodic in both directions; the extent must be finite and positive in both.
-    pub fn new(min: [f64; 2], max: [f64; 2]) -> Result<Self> {
-        Self::with_axes([true, true], min, max)
+impl<S: Space> PeriodicBox<S> {
+    /// A box periodic along every axis; the extent must be finite and positive along each.
+    pub fn new(min: S::Vector, max: S::Vector) -> Result<Self> {
+        Self::with_axes(S::flags(|_| true), min, max)
     }
 
     /// A box periodic along the axes flagged in `axes` (at least one); the extent must be finite
-    /// and positive along each periodic axis, the other axis's bounds are ignored.
-    pub fn with_axes(axes: [bool; 2], min: [f64; 2], max: [f64; 2]) -> Result<Self> {
-        if !axes[0] && !axes[1] {
+    /// and positive along each periodic axis, the other axes' bounds are ignored.
+    pub fn with_axes(axes: S::Flags, min: S::Vector, max: S::Vector) -> Result<Self> {
+        if !axes.as_ref().iter().any(|&a| a) {
             return Err(Error::InvalidArgument(
                 "a periodic box must be periodic along at least one axis".into(),
             ));
         }
         let (mut min, mut max) = (min, max);
-        for d in 0..2 {
+        for d in 0..S::D {
             if !axes[d] {
                 (min[d], max[d]) = (0.0, 1.0);
                 continue;
@@ -90,9 +92,9 @@ impl PeriodicBox {
         self.axes[dim]
     }
 
-    /// Side lengths (L_x, L_y) (meaningless along an axis that is not periodic).
-    pub fn lengths(&self) -> [f64; 2] {
-        [self.max[0] - self.min[0], self.max[1] - self.min[1]]
+    /// Side lengths (L_x, L_y[, L_z]) (meaningless along an axis that is not periodic).
+    pub fn lengths(&self) -> S::Vector {
+        S::vector(|d| self.max[d] - self.min[d])
     }
 
     /// The minimum image of a separation vector component along direction `dim` (the component
@@ -139,22 +141,35 @@ pub const SPACING_RANGE: (f64, f64) = (1e-12, 1e12);
 
 /// A set of particles: positions, spacings and kinds, in insertion order.
 #[derive(Debug, Clone, Default, PartialEq)]
-pub struct ParticleSet {
-    x: Vec<f64>,
-    y: Vec<f64>,
+pub struct ParticleSet<S: Space = D2> {
+    coords: S::Columns,
     spacing: Vec<f64>,
     kind: Vec<ParticleKind>,
     walls: usize,
-    periodic: Option<PeriodicBox>,
+    periodic: Option<PeriodicBox<S>>,
 }
 
-impl ParticleSet {
-    /// An empty, non-periodic set.
+impl ParticleSet<D2> {
+    /// An empty, non-periodic 2-D set (`ParticleSet::<D3>::empty()` makes a 3-D one).
     pub fn new() -> Self {
         Self::default()
     }
 
-    /// Appends fluid particles from interleaved positions `[x0, y0, x1, y1, ...]` and spacings.
+    /// Mutable positions (x, y), for the time stepper; spacings never change.
+    pub fn positions_mut(&mut self) -> (&mut [f64], &mut [f64]) {
+        let [x, y] = &mut self.coords;
+        (x, y)
+    }
+}
+
+impl<S: Space> ParticleSet<S> {
+    /// An empty, non-periodic set in S's dimension.
+    pub fn empty() -> Self {
+        Self::default()
+    }
+
+    /// Appends fluid particles from interleaved positions (D per particle: `[x0, y0, x1, y1,
+    /// ...]` in 2-D, `[x0, y0, z0, ...]` in 3-D) and spacings.
     ///
     /// Every coordinate must be finite and every spacing finite and positive; on error nothing is
     /// added.
@@ -170,21 +185,26 @@ impl ParticleSet {
         positions: &[f64],
         spacing: &[f64],
     ) -> Result<()> {
-        if positions.len() != 2 * spacing.len() {
+        if positions.len() != S::D * spacing.len() {
             return Err(Error::LengthMismatch {
-                what: "positions (2 per particle)",
-                expected: 2 * spacing.len(),
+                what: if S::D == 2 {
+                    "positions (2 per particle)"
+                } else {
+                    "positions (3 per particle)"
+                },
+                expected: S::D * spacing.len(),
                 actual: positions.len(),
             });
         }
         let base = self.len();
-        for (k, (p, &d)) in positions.chunks_exact(2).zip(spacing).enumerate() {
-            if !(p[0].abs() <= MAX_COORDINATE && p[1].abs() <= MAX_COORDINATE) {
+        for (k, (p, &d)) in positions.chunks_exact(S::D).zip(spacing).enumerate() {
+            if !p.iter().all(|c| c.abs() <= MAX_COORDINATE) {
+                let shown: Vec<String> = p.iter().map(|c| c.to_string()).collect();
                 return Err(Error::InvalidParticle {
                     index: base + k,
                     reason: format!(
-                        "position ({}, {}) is not finite or beyond +-{MAX_COORDINATE:e}",
-                        p[0], p[1]
+                        "position ({}) is not finite or beyond +-{MAX_COORDINATE:e}",
+                        shown.join(", ")
                     ),
                 });
             }
@@ -198,11 +218,9 @@ impl ParticleSet {
                 });
             }
         }
-        self.x.reserve(spacing.len());
-        self.y.reserve(spacing.len());
-        for p in positions.chunks_exact(2) {
-            self.x.push(p[0]);
-            self.y.push(p[1]);
+        for (axis, column) in self.coords.as_mut().iter_mut().enumerate() {
+            column.reserve(spacing.len());
+            column.extend(positions.chunks_exact(S::D).map(|p| p[axis]));
         }
         self.spacing.extend_from_slice(spacing);
         self.kind.resize(self.spacing.len(), kind);
@@ -240,12 +258,12 @@ impl ParticleSet {
     }
 
     /// Makes the set periodic along the box's axes (or non-periodic with `None`).
-    pub fn set_periodic(&mut self, periodic: Option<PeriodicBox>) {
+    pub fn set_periodic(&mut self, periodic: Option<PeriodicBox<S>>) {
         self.periodic = periodic;
     }
 
     /// The periodic box, if any.
-    pub fn periodic(&self) -> Option<&PeriodicBox> {
+    pub fn periodic(&self) -> Option<&PeriodicBox<S>> {
         self.periodic.as_ref()
     }
 
@@ -259,14 +277,26 @@ impl ParticleSet {
         self.spacing.is_empty()
     }
 
+    /// The coordinates along axis `axis` (0 x, 1 y, 2 z).
+    #[inline]
+    pub fn coord(&self, axis: usize) -> &[f64] {
+        &self.coords.as_ref()[axis]
+    }
+
+    /// Every axis's coordinates (x, y[, z]).
+    #[inline]
+    pub fn coords(&self) -> &[Vec<f64>] {
+        self.coords.as_ref()
+    }
+
     /// x coordinates.
     pub fn x(&self) -> &[f64] {
-        &self.x
+        self.coord(0)
     }
 
     /// y coordinates.
     pub fn y(&self) -> &[f64] {
-        &self.y
+        self.coord(1)
     }
 
     /// Spacings d_i.
@@ -274,31 +304,37 @@ impl ParticleSet {
         &self.spacing
     }
 
-    /// Mutable positions (x, y), for the time stepper; spacings never change.
-    pub fn positions_mut(&mut self) -> (&mut [f64], &mut [f64]) {
-        (&mut self.x, &mut self.y)
+    /// Mutable coordinates (one column per axis), for the time stepper; spacings never change.
+    pub fn coords_mut(&mut self) -> &mut [Vec<f64>] {
+        self.coords.as_mut()
+    }
+
+    /// Particle i's position as stored (unwrapped).
+    #[inline]
+    pub fn position(&self, i: usize) -> S::Vector {
+        let c = self.coords.as_ref();
+        S::vector(|d| c[d][i])
     }
 
     /// Particle i's position, wrapped into the box in a periodic set (as read back through the
     /// C ABI and written to output files; the solver itself keeps unwrapped positions).
     #[inline]
-    pub fn wrapped(&self, i: usize) -> [f64; 2] {
+    pub fn wrapped(&self, i: usize) -> S::Vector {
+        let c = self.coords.as_ref();
         match &self.periodic {
-            Some(b) => [b.wrap(self.x[i], 0), b.wrap(self.y[i], 1)],
-            None => [self.x[i], self.y[i]],
+            Some(b) => S::vector(|d| b.wrap(c[d][i], d)),
+            None => S::vector(|d| c[d][i]),
         }
     }
 
     /// The separation x_ij = r_j - r_i, by minimum image in a periodic set.
     #[inline]
-    pub fn separation(&self, i: usize, j: usize) -> [f64; 2] {
-        let mut dx = self.x[j] - self.x[i];
-        let mut dy = self.y[j] - self.y[i];
-        if let Some(b) = &self.periodic {
-            dx = b.minimum_image(dx, 0);
-            dy = b.minimum_image(dy, 1);
+    pub fn separation(&self, i: usize, j: usize) -> S::Vector {
+        let c = self.coords.as_ref();
+        match &self.periodic {
+            Some(b) => S::vector(|d| b.minimum_image(c[d][j] - c[d][i], d)),
+            None => S::vector(|d| c[d][j] - c[d][i]),
         }
-        [dx, dy]
     }
 }
 
@@ -321,14 +357,14 @@ mod tests {
 
     #[test]
     fn minimum_image_and_wrap() {
-        let b = PeriodicBox::new([0.0, -1.0], [1.0, 1.0]).unwrap();
+        let b = PeriodicBox::<D2>::new([0.0, -1.0], [1.0, 1.0]).unwrap();
         assert!((b.minimum_image(0.9, 0) + 0.1).abs() < 1e-15);
         assert!((b.minimum_image(-0.6, 0) - 0.4).abs() < 1e-15);
         assert!((b.minimum_image(1.5, 1) + 0.5).abs() < 1e-15);
         assert!((b.wrap(-0.25, 0) - 0.75).abs() < 1e-15);
         assert!((b.wrap(3.25, 0) - 0.25).abs() < 1e-15);
         assert!(b.wrap(-1e-300, 0) < 1.0);
-        assert!(PeriodicBox::new([0.0, 0.0], [0.0, 1.0]).is_err());
-        assert!(PeriodicBox::new([0.0, 0.0], [f64::INFINITY, 1.0]).is_err());
+        assert!(PeriodicBox::<D2>::new([0.0, 0.0], [0.0, 1.0]).is_err());
+        assert!(PeriodicBox::<D2>::new([0.0, 0.0], [f64::INFINITY, 1.0]).is_err());
     }
 }

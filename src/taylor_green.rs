@@ -77,7 +77,7 @@ impl TaylorGreen {
     /// The figures of merit of a solver's state against the exact solution at its time.
     pub fn figures(&self, solver: &Solver, band_half_width: f64) -> FiguresOfMerit {
         let p = solver.particles();
-        let (u, v) = solver.velocity();
+        let (u, v) = (&solver.velocity()[0], &solver.velocity()[1]);
         figures_of_merit(
             self,
             p,

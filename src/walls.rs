@@ -18,36 +18,38 @@ use crate::error::{Error, Result};
 use crate::kernel::{dw_dr_over_r, w};
 use crate::mr::{Smoothing, SmoothingRule};
 use crate::neighbours::{CellGrid, GridPairs, Neighbour, PairVisitor};
+use crate::parallel::update_vectors;
 use crate::particles::{ParticleKind, ParticleSet};
+use crate::space::{Space, D2};
 
 /// The geometry of a set's wall particles, computed once (walls translate rigidly, so it does
 /// not change).
 #[derive(Debug, Clone, Default)]
-pub struct WallGeometry {
+pub struct WallGeometry<S: Space = D2> {
     /// Unit normal of the wall surface, pointing out of the wall, at each surface-layer wall
     /// particle (zero elsewhere).
-    normal: Vec<[f64; 2]>,
+    normal: Vec<S::Vector>,
     /// Whether each particle is a wall particle on a wall surface: the place one spacing out
     /// along its normal holds no wall particle (none of its spacing or finer within half its
     /// spacing, none coarser within half that one's cell diagonal).
     surface: Vec<bool>,
     /// The normal of the nearest surface-layer particle, at every wall particle.
-    facing: Vec<[f64; 2]>,
+    facing: Vec<S::Vector>,
 }
 
 /// The cell grid of the largest smoothing length over `particles`.
-fn large_grid(particles: &ParticleSet, smoothing: &Smoothing) -> Result<CellGrid> {
-    let mut grid = CellGrid::new();
+fn large_grid<S: Space>(particles: &ParticleSet<S>, smoothing: &Smoothing) -> Result<CellGrid<S>> {
+    let mut grid = CellGrid::empty();
     grid.rebuild(particles, smoothing, SmoothingRule::Large)?;
     Ok(grid)
 }
 
 /// The pairs within 2 h_large on `grid`.
-fn large_pairs<'a>(
-    grid: &'a CellGrid,
-    particles: &'a ParticleSet,
+fn large_pairs<'a, S: Space>(
+    grid: &'a CellGrid<S>,
+    particles: &'a ParticleSet<S>,
     smoothing: &'a Smoothing,
-) -> GridPairs<'a> {
+) -> GridPairs<'a, S> {
     GridPairs {
         grid,
         particles,
@@ -56,7 +58,7 @@ fn large_pairs<'a>(
     }
 }
 
-impl WallGeometry {
+impl WallGeometry<D2> {
     /// The geometry of a set without walls (the phases' unit tests).
     #[cfg(test)]
     pub(crate) const NONE: WallGeometry = WallGeometry {
@@ -64,22 +66,25 @@ impl WallGeometry {
         surface: Vec::new(),
         facing: Vec::new(),
     };
+}
 
+impl<S: Space> WallGeometry<S> {
     /// The geometry of `particles`' walls (empty when there is none).
-    pub fn new(particles: &ParticleSet, smoothing: &Smoothing) -> Result<Self> {
+    pub fn new(particles: &ParticleSet<S>, smoothing: &Smoothing) -> Result<Self> {
         let n = particles.len();
+        let zero = S::Vector::default();
         if particles.wall_count() == 0 {
             return Ok(Self {
-                normal: vec![[0.0; 2]; n],
+                normal: vec![zero; n],
                 surface: vec![false; n],
-                facing: vec![[0.0; 2]; n],
+                facing: vec![zero; n],
             });
         }
         let grid = large_grid(particles, smoothing)?;
         let pairs = large_pairs(&grid, particles, smoothing);
         let spacing = particles.spacing();
         let h = smoothing.h();
-        let mut normal = vec![[0.0; 2]; n];
+        let mut normal = vec![zero; n];
         let mut surface = vec![false; n];
         normal
             .par_iter_mut()
@@ -90,36 +95,37 @@ impl WallGeometry {
                     return;
                 }
                 // Minus the wall's own concentration gradient: it points out of the wall.
-                let mut g = [0.0; 2];
+                let mut g = S::Vector::default();
                 pairs.visit(i, |nb| {
                     if !particles.is_fluid(nb.j) {
-                        let f = spacing[nb.j] * spacing[nb.j] * dw_dr_over_r(nb.r, h[i]);
-                        g[0] += f * nb.dx;
-                        g[1] += f * nb.dy;
+                        let f = S::volume(spacing[nb.j]) * dw_dr_over_r::<S>(nb.r, h[i]);
+                        for a in 0..S::D {
+                            g[a] += f * nb.dx[a];
+                        }
                     }
                 });
-                let len = g[0].hypot(g[1]);
+                let len = S::length(&g);
                 if len.is_nan() || len <= 1e-9 / h[i] {
                     return;
                 }
-                let nrm = [g[0] / len, g[1] / len];
+                let nrm = S::vector(|a| g[a] / len);
                 // On the surface when the place one spacing out along the normal is free of wall:
                 // within half a spacing of a wall particle of this spacing or finer, or within
                 // the cell of a coarser one (half its diagonal). Inside a wall whose layers change
                 // spacing, the concentration gradient does not vanish where they meet, so the
                 // normal there points anywhere, and the place it gives lies in a coarse cell.
-                let q = [nrm[0] * spacing[i], nrm[1] * spacing[i]];
+                let q = S::vector(|a| nrm[a] * spacing[i]);
                 let mut covered = false;
                 pairs.visit(i, |nb| {
                     if particles.is_fluid(nb.j) {
                         return;
                     }
                     let radius = if spacing[nb.j] > spacing[i] {
-                        std::f64::consts::FRAC_1_SQRT_2 * spacing[nb.j]
+                        HALF_DIAGONAL[S::D - 2] * spacing[nb.j]
                     } else {
                         0.5 * spacing[i]
                     };
-                    if (nb.dx - q[0]).hypot(nb.dy - q[1]) < radius {
+                    if S::length(&S::vector(|a| nb.dx[a] - q[a])) < radius {
                         covered = true;
                     }
                 });
@@ -130,13 +136,13 @@ impl WallGeometry {
             });
         // Deeper layers take the normal of the nearest surface-layer particle (the direction in
         // which the wall faces the fluid there).
-        let facing: Vec<[f64; 2]> = (0..n)
+        let facing: Vec<S::Vector> = (0..n)
             .into_par_iter()
             .map(|i| {
                 if particles.is_fluid(i) || surface[i] {
                     return normal[i];
                 }
-                let mut best = (f64::INFINITY, [0.0; 2]);
+                let mut best = (f64::INFINITY, zero);
                 pairs.visit(i, |nb| {
                     if surface[nb.j] && nb.r < best.0 {
                         best = (nb.r, normal[nb.j]);
@@ -155,7 +161,7 @@ impl WallGeometry {
     /// The unit normal of the wall surface nearest to wall particle i, pointing out of the wall
     /// (zero for fluid particles and for wall particles with no surface in reach).
     #[inline]
-    pub fn facing(&self, i: usize) -> [f64; 2] {
+    pub fn facing(&self, i: usize) -> S::Vector {
         self.facing[i]
     }
 
@@ -167,7 +173,7 @@ impl WallGeometry {
 
     /// The outward unit normal at a surface-layer wall particle (zero elsewhere).
     #[inline]
-    pub fn normal(&self, i: usize) -> [f64; 2] {
+    pub fn normal(&self, i: usize) -> S::Vector {
         self.normal[i]
     }
 
@@ -175,7 +181,7 @@ impl WallGeometry {
     /// fluid particle closer than half the mean spacing to a wall particle; every wall deep
     /// enough for the widest kernel support in use (2 h_large); no wall facing along a periodic
     /// axis. Each failure names the particles or the place.
-    pub fn validate(&self, particles: &ParticleSet, smoothing: &Smoothing) -> Result<()> {
+    pub fn validate(&self, particles: &ParticleSet<S>, smoothing: &Smoothing) -> Result<()> {
         if particles.fluid_count() == 0 {
             return Err(Error::InvalidArgument(format!(
                 "the set has {} wall particles and no fluid particle: a solver needs fluid",
@@ -192,7 +198,7 @@ impl WallGeometry {
         self.check_thickness(particles, smoothing, &pairs)
     }
 
-    fn check_overlap(&self, particles: &ParticleSet, pairs: &GridPairs<'_>) -> Result<()> {
+    fn check_overlap(&self, particles: &ParticleSet<S>, pairs: &GridPairs<'_, S>) -> Result<()> {
         let d = particles.spacing();
         for i in (0..particles.len()).filter(|&i| particles.is_fluid(i)) {
             let mut hit = None;
@@ -203,9 +209,9 @@ impl WallGeometry {
                 }
             });
             if let Some((j, r, limit)) = hit {
-                let ([xi, yi], [xj, yj]) = (particles.wrapped(i), particles.wrapped(j));
+                let (at_i, at_j) = (point(&particles.wrapped(i)), point(&particles.wrapped(j)));
                 return Err(Error::InvalidArgument(format!(
-                    "fluid particle {i} at ({xi}, {yi}) and wall particle {j} at ({xj}, {yj}) \
+                    "fluid particle {i} at {at_i} and wall particle {j} at {at_j} \
                      are {r:.3e} apart, closer than half their mean spacing ({limit:.3e}): \
                      remove the fluid particles inside the wall"
                 )));
@@ -214,20 +220,20 @@ impl WallGeometry {
         Ok(())
     }
 
-    fn check_periodic_axes(&self, particles: &ParticleSet) -> Result<()> {
+    fn check_periodic_axes(&self, particles: &ParticleSet<S>) -> Result<()> {
         let Some(b) = particles.periodic() else {
             return Ok(());
         };
-        for d in (0..2).filter(|&d| b.is_periodic(d)) {
+        for d in (0..S::D).filter(|&d| b.is_periodic(d)) {
             if let Some(i) =
                 (0..particles.len()).find(|&i| self.surface[i] && self.normal[i][d].abs() > 0.5)
             {
-                let [x, y] = particles.wrapped(i);
+                let at = point(&particles.wrapped(i));
                 return Err(Error::InvalidArgument(format!(
                     "the set is periodic along {}, but a wall closes that axis: wall particle \
-                     {i} at ({x}, {y}) faces along it (make the axis non-periodic or remove \
+                     {i} at {at} faces along it (make the axis non-periodic or remove \
                      the wall)",
-                    ["x", "y"][d]
+                    ["x", "y", "z"][d]
                 )));
             }
         }
@@ -238,9 +244,9 @@ impl WallGeometry {
     /// of at least 2 h_large - d/2: the support of the first fluid particle out from it.
     fn check_thickness(
         &self,
-        particles: &ParticleSet,
+        particles: &ParticleSet<S>,
         smoothing: &Smoothing,
-        pairs: &GridPairs<'_>,
+        pairs: &GridPairs<'_, S>,
     ) -> Result<()> {
         let d = particles.spacing();
         let needed_for = |i: usize| 2.0 * smoothing.h_large() - 0.5 * d[i];
@@ -256,8 +262,8 @@ impl WallGeometry {
                     if particles.is_fluid(nb.j) {
                         return;
                     }
-                    let along = -(nb.dx * nrm[0] + nb.dy * nrm[1]);
-                    let across = (nb.dx * nrm[1] - nb.dy * nrm[0]).abs();
+                    let along = -S::dot(&nb.dx, &nrm);
+                    let across = S::off_axis(&nb.dx, &nrm);
                     if along > 0.0 && across < 0.5 * d[i].max(d[nb.j]) {
                         depth = depth.max(0.5 * d[i] + along + 0.5 * d[nb.j]);
                     }
@@ -269,10 +275,10 @@ impl WallGeometry {
             .iter()
             .find(|&&(i, depth)| depth < needed_for(i) * (1.0 - 1e-9))
         {
-            let [x, y] = particles.wrapped(i);
+            let at = point(&particles.wrapped(i));
             let layers = (needed_for(i) / d[i]).ceil();
             return Err(Error::InvalidArgument(format!(
-                "the wall at ({x}, {y}) (wall particle {i}) is {depth:.4} deep where the widest \
+                "the wall at {at} (wall particle {i}) is {depth:.4} deep where the widest \
                  kernel support needs {:.4} (2 h_large - d/2 with h_large = {:.4}): use at least \
                  {layers} layers of spacing {}",
                 needed_for(i),
@@ -286,27 +292,37 @@ impl WallGeometry {
     /// The place where the wall surface lies next to a surface-layer wall particle: half its
     /// spacing out along its normal.
     #[inline]
-    pub fn surface_point(&self, particles: &ParticleSet, i: usize) -> [f64; 2] {
+    pub fn surface_point(&self, particles: &ParticleSet<S>, i: usize) -> S::Vector {
         let (n, h) = (self.normal[i], 0.5 * particles.spacing()[i]);
-        [particles.x()[i] + h * n[0], particles.y()[i] + h * n[1]]
+        S::vector(|a| particles.coord(a)[i] + h * n[a])
     }
+}
+
+/// Half the diagonal of a particle's cell in units of its spacing: 1/sqrt 2 in 2-D, sqrt 3 / 2
+/// in 3-D (indexed by D - 2).
+const HALF_DIAGONAL: [f64; 2] = [std::f64::consts::FRAC_1_SQRT_2, 0.866_025_403_784_438_6];
+
+/// A point as "(x, y[, z])" for messages.
+fn point(p: &impl AsRef<[f64]>) -> String {
+    let parts: Vec<String> = p.as_ref().iter().map(|c| c.to_string()).collect();
+    format!("({})", parts.join(", "))
 }
 
 /// The pairs of the viscous fit: fluid neighbours as they are, surface-layer wall neighbours
 /// moved to their surface points (where the wall's velocity is the no-slip value), other wall
 /// particles left out.
-pub struct ViscousPairs<'a, V> {
+pub struct ViscousPairs<'a, V, S: Space = D2> {
     /// The pairs of the viscous rule at the current positions.
     pub pairs: &'a V,
     /// The particles.
-    pub particles: &'a ParticleSet,
+    pub particles: &'a ParticleSet<S>,
     /// The wall geometry.
-    pub walls: &'a WallGeometry,
+    pub walls: &'a WallGeometry<S>,
 }
 
-impl<V: PairVisitor> PairVisitor for ViscousPairs<'_, V> {
+impl<S: Space, V: PairVisitor<S>> PairVisitor<S> for ViscousPairs<'_, V, S> {
     #[inline]
-    fn visit<G: FnMut(Neighbour)>(&self, i: usize, mut f: G) {
+    fn visit<G: FnMut(Neighbour<S>)>(&self, i: usize, mut f: G) {
         let p = self.particles;
         self.pairs.visit(i, |nb| {
             if p.is_fluid(nb.j) {
@@ -314,12 +330,11 @@ impl<V: PairVisitor> PairVisitor for ViscousPairs<'_, V> {
             } else if self.walls.on_surface(nb.j) {
                 let n = self.walls.normal(nb.j);
                 let half = 0.5 * p.spacing()[nb.j];
-                let (dx, dy) = (nb.dx + half * n[0], nb.dy + half * n[1]);
+                let dx = S::vector(|a| nb.dx[a] + half * n[a]);
                 f(Neighbour {
                     j: nb.j,
                     dx,
-                    dy,
-                    r: dx.hypot(dy),
+                    r: S::length(&dx),
                 });
             }
         });
@@ -332,23 +347,26 @@ impl<V: PairVisitor> PairVisitor for ViscousPairs<'_, V> {
 /// tangential component of the fluid's velocity, averaged with the extrapolation weights of
 /// `rows`. A no-slip value there would put the tangential jump of a thin boundary layer into
 /// every derivative near the wall; the viscous term sees no-slip through [`ViscousPairs`].
-/// Wall particles with no fluid in reach keep their entries.
-pub fn extend_slip(rows: &WallRows, walls: &WallGeometry, [u, v]: [&mut [f64]; 2]) {
-    for i in 0..u.len() {
+/// Wall particles with no fluid in reach keep their entries. `u` holds one column per axis.
+pub fn extend_slip<S: Space>(rows: &WallRows, walls: &WallGeometry<S>, u: &mut [Vec<f64>]) {
+    for i in 0..u[0].len() {
         let (cols, weights) = rows.row(i);
         if cols.is_empty() {
             continue;
         }
         let n = walls.facing(i);
-        let (mut fu, mut fv) = (0.0, 0.0);
+        let mut fluid_u = S::Vector::default();
         for (&j, a) in cols.iter().zip(weights) {
-            fu += a * u[j as usize];
-            fv += a * v[j as usize];
+            for d in 0..S::D {
+                fluid_u[d] += a * u[d][j as usize];
+            }
         }
-        let own = u[i] * n[0] + v[i] * n[1];
-        let fluid = fu * n[0] + fv * n[1];
-        u[i] = fu + (own - fluid) * n[0];
-        v[i] = fv + (own - fluid) * n[1];
+        let own_u = S::vector(|d| u[d][i]);
+        let own = S::dot(&own_u, &n);
+        let fluid = S::dot(&fluid_u, &n);
+        for d in 0..S::D {
+            u[d][i] = fluid_u[d] + (own - fluid) * n[d];
+        }
     }
 }
 
@@ -358,17 +376,19 @@ pub fn extend_slip(rows: &WallRows, walls: &WallGeometry, [u, v]: [&mut [f64]; 2
 /// measured (docs/method.md, "Fixed constants").
 const FACING_DEPTH: f64 = 1.25;
 
-/// The most wall surfaces one particle faces at a time (two or three in a corner, each possibly
-/// from two wall particles whose strips meet at the particle); more are ignored.
-const MAX_FACED: usize = 8;
+/// Capacity of the list of faced wall surfaces: the largest [`Space::MAX_FACED`] (two or three
+/// faces in a 2-D corner, each possibly from two wall particles whose strips meet at the
+/// particle: 8; three faces in a 3-D corner, each from up to four overlapping footprints: 16);
+/// more are ignored.
+const MAX_FACED: usize = 16;
 
 /// A wall surface that a fluid particle faces.
 #[derive(Debug, Clone, Copy, Default)]
-struct Faced {
+struct Faced<S: Space> {
     /// The surface-layer wall particle.
     w: usize,
     /// Its outward normal.
-    n: [f64; 2],
+    n: S::Vector,
     /// The particle's distance along n to the surface, half a wall spacing out from w
     /// (negative inside the wall).
     distance: f64,
@@ -382,54 +402,54 @@ struct Faced {
 /// (the solver keeps unwrapped positions: a channel's fluid drifts many periods away from its
 /// walls' coordinates).
 #[inline]
-fn facing_surface(
-    walls: &WallGeometry,
-    particles: &ParticleSet,
+fn facing_surface<S: Space>(
+    walls: &WallGeometry<S>,
+    particles: &ParticleSet<S>,
     w: usize,
     d_i: f64,
-    [dx, dy]: [f64; 2],
-) -> Option<Faced> {
+    offset: S::Vector,
+) -> Option<Faced<S>> {
     if !walls.on_surface(w) {
         return None;
     }
-    let (dx, dy) = match particles.periodic() {
-        Some(b) => (b.minimum_image(dx, 0), b.minimum_image(dy, 1)),
-        None => (dx, dy),
+    let offset = match particles.periodic() {
+        Some(b) => S::vector(|a| b.minimum_image(offset[a], a)),
+        None => offset,
     };
     let d = particles.spacing();
     let n = walls.normal(w);
-    if (dx * n[1] - dy * n[0]).abs() > 0.5 * d[w] {
+    if S::off_axis(&offset, &n) > S::FOOTPRINT * d[w] {
         return None;
     }
-    let distance = dx * n[0] + dy * n[1] - 0.5 * d[w];
+    let distance = S::dot(&offset, &n) - 0.5 * d[w];
     (distance > -FACING_DEPTH * d_i.max(d[w])).then_some(Faced { w, n, distance })
 }
 
 /// Whether `face` is the far face of a thin wall that the particle is inside: it is behind
 /// `face` (negative distance) and another of `faced` opposes it with a larger distance. Two
 /// opposite faces the particle is in front of (a narrow slot between two walls) both count.
-fn is_far_face(face: &Faced, faced: &[Faced]) -> bool {
+fn is_far_face<S: Space>(face: &Faced<S>, faced: &[Faced<S>]) -> bool {
     face.distance < 0.0
         && faced
             .iter()
-            .any(|f| f.n[0] * face.n[0] + f.n[1] * face.n[1] < -0.5 && f.distance > face.distance)
+            .any(|f| S::dot(&f.n, &face.n) < -0.5 && f.distance > face.distance)
 }
 
 /// The wall surfaces fluid particle i faces among its neighbours in `pairs`, with `offset(w)`
 /// = r_i - r_w, into `out`; returns how many. The far face of a thin wall that i is inside
 /// ([`is_far_face`]) is left out: it would pull i through the wall.
-fn faced_surfaces(
-    walls: &WallGeometry,
-    particles: &ParticleSet,
-    pairs: &impl PairVisitor,
+fn faced_surfaces<S: Space>(
+    walls: &WallGeometry<S>,
+    particles: &ParticleSet<S>,
+    pairs: &impl PairVisitor<S>,
     i: usize,
-    offset: impl Fn(usize) -> [f64; 2],
-    out: &mut [Faced; MAX_FACED],
+    offset: impl Fn(usize) -> S::Vector,
+    out: &mut [Faced<S>; MAX_FACED],
 ) -> usize {
     let d_i = particles.spacing()[i];
     let mut count = 0;
     pairs.visit(i, |nb| {
-        if count < MAX_FACED {
+        if count < S::MAX_FACED {
             if let Some(f) = facing_surface(walls, particles, nb.j, d_i, offset(nb.j)) {
                 out[count] = f;
                 count += 1;
@@ -464,38 +484,39 @@ fn faced_surfaces(
 /// and the impacts where it is not (docs/method.md, deviations). `[uw, vw]` holds the walls'
 /// velocities; `pairs` may be built at other positions of the step (only the candidates count).
 #[allow(clippy::too_many_arguments)]
-pub fn stop_approach(
-    particles: &ParticleSet,
-    [x0, y0]: [&[f64]; 2],
-    walls: &WallGeometry,
-    pairs: &impl PairVisitor,
+pub fn stop_approach<S: Space>(
+    particles: &ParticleSet<S>,
+    start: &[Vec<f64>],
+    walls: &WallGeometry<S>,
+    pairs: &impl PairVisitor<S>,
     gap: f64,
     dt: f64,
-    [uw, vw]: [&[f64]; 2],
-    [u, v]: [&mut Vec<f64>; 2],
+    wall_velocity: &[Vec<f64>],
+    u: &mut [Vec<f64>],
 ) {
     let d = particles.spacing();
-    u.par_iter_mut()
-        .zip(v.par_iter_mut())
-        .enumerate()
-        .for_each(|(i, (u, v))| {
-            if !particles.is_fluid(i) {
-                return;
-            }
-            // Every wall surface i faces at the start (two of them in a corner), dry or wet.
-            let mut faced = [Faced::default(); MAX_FACED];
-            let offset = |w: usize| [x0[i] - x0[w], y0[i] - y0[w]];
-            let count = faced_surfaces(walls, particles, pairs, i, offset, &mut faced);
-            for f in &faced[..count] {
-                let (n, w) = (f.n, f.w);
-                let slowest = ((gap * d[i] - f.distance) / dt).min(0.0);
-                let un = (*u - uw[w]) * n[0] + (*v - vw[w]) * n[1];
-                if un < slowest {
-                    *u += (slowest - un) * n[0];
-                    *v += (slowest - un) * n[1];
+    update_vectors::<S, (), _>(u, &mut [], |i, u, _| {
+        if !particles.is_fluid(i) {
+            return 0;
+        }
+        // Every wall surface i faces at the start (two of them in a 2-D corner, three in 3-D),
+        // dry or wet.
+        let mut faced = [Faced::default(); MAX_FACED];
+        let offset = |w: usize| S::vector(|a| start[a][i] - start[a][w]);
+        let count = faced_surfaces(walls, particles, pairs, i, offset, &mut faced);
+        for f in &faced[..count] {
+            let (n, w) = (f.n, f.w);
+            let slowest = ((gap * d[i] - f.distance) / dt).min(0.0);
+            let relative = S::vector(|a| u[a] - wall_velocity[a][w]);
+            let un = S::dot(&relative, &n);
+            if un < slowest {
+                for a in 0..S::D {
+                    u[a] += (slowest - un) * n[a];
                 }
             }
-        });
+        }
+        0
+    });
 }
 
 /// How many times [`keep_clear`] visits a particle's wall surfaces at most (a corner needs two).
@@ -511,75 +532,74 @@ const CLEARANCE_PASSES: usize = 4;
 /// `moved` (zero for particles left alone, one per particle) for the caller to add to the
 /// positions; returns how many particles moved. `[uw, vw]` holds the walls' velocities; `pairs`
 /// must be built at `particles`' positions or near them (only the candidates count).
-pub fn keep_clear(
-    particles: &ParticleSet,
-    walls: &WallGeometry,
-    pairs: &impl PairVisitor,
+pub fn keep_clear<S: Space>(
+    particles: &ParticleSet<S>,
+    walls: &WallGeometry<S>,
+    pairs: &impl PairVisitor<S>,
     gap: f64,
-    [uw, vw]: [&[f64]; 2],
-    [u, v]: [&mut Vec<f64>; 2],
-    moved: &mut Vec<[f64; 2]>,
+    wall_velocity: &[Vec<f64>],
+    u: &mut [Vec<f64>],
+    moved: &mut Vec<S::Vector>,
 ) -> usize {
-    let (d, x, y) = (particles.spacing(), particles.x(), particles.y());
+    let (d, x) = (particles.spacing(), particles.coords());
     moved.clear();
-    moved.resize(particles.len(), [0.0; 2]);
-    moved
-        .par_iter_mut()
-        .zip(u.par_iter_mut().zip(v.par_iter_mut()))
-        .enumerate()
-        .map(|(i, (moved, (u, v)))| {
-            if !particles.is_fluid(i) {
-                return 0;
-            }
-            // The pushes accumulate, each from the position the previous one left; in a corner
-            // a push can bring the particle into the strip of a surface already visited, so
-            // the surfaces are visited again (at most CLEARANCE_PASSES times) until none pushes.
-            let mut to = [x[i], y[i]];
-            let mut faced = [Faced::default(); MAX_FACED];
-            for _ in 0..CLEARANCE_PASSES {
-                // Each push starts from where the previous one left the particle, facing tested
-                // again there. Only a particle behind a face can be inside a thin wall: for it
-                // the faces of this pass's start are listed (once, when first needed), so that
-                // the wall's far face is known (`faced_surfaces` leaves it out).
-                let from = to;
-                let mut listed: Option<usize> = None;
-                let mut pushed = false;
-                pairs.visit(i, |nb| {
-                    let w = nb.j;
-                    let offset = [to[0] - x[w], to[1] - y[w]];
-                    let Some(f) = facing_surface(walls, particles, w, d[i], offset) else {
-                        return;
-                    };
-                    if f.distance < 0.0 {
-                        let count = *listed.get_or_insert_with(|| {
-                            let offset = |w: usize| [from[0] - x[w], from[1] - y[w]];
-                            faced_surfaces(walls, particles, pairs, i, offset, &mut faced)
-                        });
-                        if is_far_face(&f, &faced[..count]) {
-                            return;
-                        }
-                    }
-                    let short = gap * d[i] - f.distance;
-                    if short <= 1e-12 * d[i] {
+    moved.resize(particles.len(), S::Vector::default());
+    update_vectors::<S, S::Vector, _>(u, moved, |i, u, moved| {
+        let moved = moved.expect("one displacement per particle");
+        if !particles.is_fluid(i) {
+            return 0;
+        }
+        // The pushes accumulate, each from the position the previous one left; in a corner a
+        // push can bring the particle into the strip of a surface already visited, so the
+        // surfaces are visited again (at most CLEARANCE_PASSES times) until none pushes.
+        let mut to = particles.position(i);
+        let mut faced = [Faced::default(); MAX_FACED];
+        for _ in 0..CLEARANCE_PASSES {
+            // Each push starts from where the previous one left the particle, facing tested
+            // again there. Only a particle behind a face can be inside a thin wall: for it the
+            // faces of this pass's start are listed (once, when first needed), so that the
+            // wall's far face is known (`faced_surfaces` leaves it out).
+            let from = to;
+            let mut listed: Option<usize> = None;
+            let mut pushed = false;
+            pairs.visit(i, |nb| {
+                let w = nb.j;
+                let offset = S::vector(|a| to[a] - x[a][w]);
+                let Some(f) = facing_surface(walls, particles, w, d[i], offset) else {
+                    return;
+                };
+                if f.distance < 0.0 {
+                    let count = *listed.get_or_insert_with(|| {
+                        let offset = |w: usize| S::vector(|a| from[a] - x[a][w]);
+                        faced_surfaces(walls, particles, pairs, i, offset, &mut faced)
+                    });
+                    if is_far_face(&f, &faced[..count]) {
                         return;
                     }
-                    pushed = true;
-                    to[0] += short * f.n[0];
-                    to[1] += short * f.n[1];
-                    let un = (*u - uw[w]) * f.n[0] + (*v - vw[w]) * f.n[1];
-                    if un < 0.0 {
-                        *u -= un * f.n[0];
-                        *v -= un * f.n[1];
-                    }
-                });
-                if !pushed {
-                    break;
                 }
+                let short = gap * d[i] - f.distance;
+                if short <= 1e-12 * d[i] {
+                    return;
+                }
+                pushed = true;
+                for a in 0..S::D {
+                    to[a] += short * f.n[a];
+                }
+                let relative = S::vector(|a| u[a] - wall_velocity[a][w]);
+                let un = S::dot(&relative, &f.n);
+                if un < 0.0 {
+                    for a in 0..S::D {
+                        u[a] -= un * f.n[a];
+                    }
+                }
+            });
+            if !pushed {
+                break;
             }
-            *moved = [to[0] - x[i], to[1] - y[i]];
-            usize::from(*moved != [0.0; 2])
-        })
-        .sum()
+        }
+        *moved = S::vector(|a| to[a] - x[a][i]);
+        usize::from(*moved != S::Vector::default())
+    })
 }
 
 /// The wall rows of the PPE: each wall particle's pressure as a linear function of the fluid
@@ -602,15 +622,15 @@ impl WallRows {
     /// alpha_wf = W_wf / sum_f W_wf and beta_w = sum_f alpha_wf rho0 (g - a_w) . (r_w - r_f).
     /// A wall particle with no fluid in reach gets an empty row and beta 0.
     #[allow(clippy::too_many_arguments)]
-    pub fn build(
+    pub fn build<S: Space>(
         &mut self,
-        particles: &ParticleSet,
+        particles: &ParticleSet<S>,
         smoothing: &Smoothing,
         rule: SmoothingRule,
-        pairs: &impl PairVisitor,
+        pairs: &impl PairVisitor<S>,
         rho0: f64,
-        gravity: [f64; 2],
-        wall_acceleration: &[[f64; 2]],
+        gravity: S::Vector,
+        wall_acceleration: &[S::Vector],
     ) {
         let n = particles.len();
         self.offsets.clear();
@@ -622,17 +642,17 @@ impl WallRows {
         for i in 0..n {
             if particles.kind(i) == ParticleKind::Wall {
                 let start = self.weights.len();
-                let a = wall_acceleration.get(i).copied().unwrap_or([0.0; 2]);
-                let (gx, gy) = (gravity[0] - a[0], gravity[1] - a[1]);
+                let a = wall_acceleration.get(i).copied().unwrap_or_default();
+                let g = S::vector(|d| gravity[d] - a[d]);
                 let (mut sum, mut lift) = (0.0, 0.0);
                 pairs.visit(i, |nb| {
                     if particles.is_fluid(nb.j) {
-                        let wij = w(nb.r, smoothing.pair(rule, i, nb.j));
+                        let wij = w::<S>(nb.r, smoothing.pair(rule, i, nb.j));
                         if wij > 0.0 {
                             self.columns.push(nb.j as u32);
                             self.weights.push(wij);
                             // r_w - r_f = -x_wf.
-                            lift -= wij * (gx * nb.dx + gy * nb.dy);
+                            lift -= wij * S::dot(&g, &nb.dx);
                             sum += wij;
                         }
                     }
@@ -700,9 +720,11 @@ mod tests {
         pairs: &impl PairVisitor,
         [u, v]: [&mut Vec<f64>; 2],
     ) -> (usize, Vec<[f64; 2]>) {
-        let zero = vec![0.0; p.len()];
+        let zero = [vec![0.0; p.len()], vec![0.0; p.len()]];
         let mut moved = Vec::new();
-        let count = keep_clear(p, g, pairs, 0.25, [&zero, &zero], [u, v], &mut moved);
+        let count = with_columns([u, v], |uv| {
+            keep_clear(p, g, pairs, 0.25, &zero, uv, &mut moved)
+        });
         (count, moved)
     }
 
@@ -713,17 +735,18 @@ mod tests {
         pairs: &impl PairVisitor,
         [u, v]: [&mut Vec<f64>; 2],
     ) {
-        let zero = vec![0.0; p.len()];
-        stop_approach(
-            p,
-            [p.x(), p.y()],
-            g,
-            pairs,
-            0.25,
-            0.01,
-            [&zero, &zero],
-            [u, v],
-        );
+        let zero = [vec![0.0; p.len()], vec![0.0; p.len()]];
+        with_columns([u, v], |uv| {
+            stop_approach(p, p.coords(), g, pairs, 0.25, 0.01, &zero, uv)
+        });
+    }
+
+    /// Runs `f` on (u, v) as one column per axis, then hands the columns back.
+    fn with_columns<R>([u, v]: [&mut Vec<f64>; 2], f: impl FnOnce(&mut [Vec<f64>]) -> R) -> R {
+        let mut uv = [std::mem::take(u), std::mem::take(v)];
+        let r = f(&mut uv);
+        [*u, *v] = uv;
+        r
     }
 
     /// The fluid particle at (x, y).
@@ -951,7 +974,11 @@ mod tests {
         let mut x0 = p.x().to_vec();
         let mut y0 = p.y().to_vec();
         let guard = |x0: &[f64], y0: &[f64], u: &mut Vec<f64>, v: &mut Vec<f64>| {
-            stop_approach(&p, [x0, y0], &g, &pairs, gap, dt, [&zero, &zero], [u, v]);
+            let zero = [zero.clone(), zero.clone()];
+            let start = [x0.to_vec(), y0.to_vec()];
+            with_columns([u, v], |uv| {
+                stop_approach(&p, &start, &g, &pairs, gap, dt, &zero, uv)
+            });
         };
         guard(&x0, &y0, &mut u, &mut v);
         // Beyond the gap at the start (0.5 d): the step ends at the gap.
@@ -1018,15 +1045,10 @@ mod tests {
         let mut v = vec![-1.0; p.len()];
         v[near] = 0.5;
         let mut moved = Vec::new();
-        let count = keep_clear(
-            &p,
-            &g,
-            &pairs,
-            gap,
-            [&zero, &zero],
-            [&mut u, &mut v],
-            &mut moved,
-        );
+        let zero = [zero.clone(), zero];
+        let count = with_columns([&mut u, &mut v], |uv| {
+            keep_clear(&p, &g, &pairs, gap, &zero, uv, &mut moved)
+        });
         assert_eq!(count, 3);
         let end = |i: usize| [p.x()[i] + moved[i][0], p.y()[i] + moved[i][1]];
         // Mid-floor the normal is vertical: straight up to the gap, the approach gone.

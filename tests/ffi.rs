@@ -558,3 +558,224 @@ fn status_names() {
         "statuses 1..=15 are all defined"
     );
 }
+
+/// A 3-D handle holding a 5 x 5 x 5 lattice of spacing 0.2.
+fn lattice_3d() -> *mut MrisphParticles {
+    let mut p = null_mut();
+    // SAFETY: valid out-pointer.
+    assert_eq!(unsafe { mrisph_particles_create_dim(3, &mut p) }, MRISPH_OK);
+    // SAFETY: live handle; a box of 1 x 1 x 1 at spacing 0.2.
+    assert_eq!(
+        unsafe {
+            mrisph_particles_add_block_3d(p, MRISPH_KIND_FLUID, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.2)
+        },
+        MRISPH_OK
+    );
+    p
+}
+
+/// The dimension is chosen at creation (2 or 3, anything else refused naming the value) and
+/// read back; today's creation is 2-D.
+#[test]
+fn dimension_is_chosen_at_creation() {
+    // SAFETY: valid and NULL pointers as each call documents.
+    unsafe {
+        for bad in [0, 1, 4, -2] {
+            let mut p = 0x10 as *mut MrisphParticles;
+            expect_failure(
+                mrisph_particles_create_dim(bad, &mut p),
+                MRISPH_ERROR_INVALID_ARGUMENT,
+                "mrisph_particles_create_dim",
+                &format!("dim = {bad}"),
+            );
+            assert!(p.is_null(), "out is set to NULL first");
+        }
+        expect_failure(
+            mrisph_particles_create_dim(3, null_mut()),
+            MRISPH_ERROR_NULL_POINTER,
+            "mrisph_particles_create_dim",
+            "out",
+        );
+        let p2 = lattice();
+        let p3 = lattice_3d();
+        let mut dim = 0;
+        assert_eq!(mrisph_particles_dim(p2, &mut dim), MRISPH_OK);
+        assert_eq!(dim, 2);
+        assert_eq!(mrisph_particles_dim(p3, &mut dim), MRISPH_OK);
+        assert_eq!(dim, 3);
+        expect_failure(
+            mrisph_particles_dim(p3, null_mut()),
+            MRISPH_ERROR_NULL_POINTER,
+            "mrisph_particles_dim",
+            "dim",
+        );
+        expect_failure(
+            mrisph_particles_dim(null(), &mut dim),
+            MRISPH_ERROR_NULL_POINTER,
+            "mrisph_particles_dim",
+            "particle set handle",
+        );
+        assert_eq!(len(p3), 125);
+        let mut pos = vec![0.0; 375];
+        assert_eq!(
+            mrisph_particles_get_positions(p3, pos.as_mut_ptr(), 375),
+            MRISPH_OK
+        );
+        assert_eq!(&pos[..6], &[0.1, 0.1, 0.1, 0.30000000000000004, 0.1, 0.1]);
+        assert_eq!(pos[374], 0.9);
+        mrisph_particles_destroy(p2);
+        mrisph_particles_destroy(p3);
+    }
+}
+
+/// Arrays of a 3-D set carry 3 values per particle (a Hessian 6): a 2-D width is refused; a
+/// function whose arguments are 2-D by nature refuses a 3-D set naming its 3-D counterpart,
+/// and back.
+#[test]
+fn three_d_arrays_and_functions_are_checked() {
+    // SAFETY: buffers as long as the lengths passed.
+    unsafe {
+        let p = lattice_3d();
+        let n = 125;
+        let mut buf = vec![0.0; 6 * n];
+        expect_failure(
+            mrisph_particles_get_positions(p, buf.as_mut_ptr(), 2 * n),
+            MRISPH_ERROR_BUFFER_SIZE,
+            "mrisph_particles_get_positions",
+            "needs exactly 375",
+        );
+        let phi: Vec<f64> = (0..n).map(|k| k as f64).collect();
+        expect_failure(
+            mrisph_gradient(
+                p,
+                MRISPH_MR_HYBRID,
+                MRISPH_OPERATOR_HIGH_ORDER,
+                phi.as_ptr(),
+                n,
+                buf.as_mut_ptr(),
+                2 * n,
+            ),
+            MRISPH_ERROR_BUFFER_SIZE,
+            "mrisph_gradient",
+            "output buffer",
+        );
+        expect_failure(
+            mrisph_hessian(
+                p,
+                MRISPH_MR_HYBRID,
+                MRISPH_OPERATOR_HIGH_ORDER,
+                phi.as_ptr(),
+                n,
+                buf.as_mut_ptr(),
+                3 * n,
+            ),
+            MRISPH_ERROR_BUFFER_SIZE,
+            "mrisph_hessian",
+            "output buffer",
+        );
+        // A quadratic's Hessian, xx, yy, zz, xy, xz, yz, on an interior particle.
+        let quad: Vec<f64> = {
+            let mut pos = vec![0.0; 3 * n];
+            assert_eq!(
+                mrisph_particles_get_positions(p, pos.as_mut_ptr(), 3 * n),
+                MRISPH_OK
+            );
+            pos.chunks(3)
+                .map(|r| r[0] * r[0] + 2.0 * r[1] * r[2] + 0.5 * r[2] * r[2])
+                .collect()
+        };
+        let status = mrisph_hessian(
+            p,
+            MRISPH_MR_HYBRID,
+            MRISPH_OPERATOR_HIGH_ORDER,
+            quad.as_ptr(),
+            n,
+            buf.as_mut_ptr(),
+            6 * n,
+        );
+        assert_eq!(status, MRISPH_OK, "{}", last_error());
+        let centre = 2 + 5 * 2 + 25 * 2;
+        let h = &buf[6 * centre..6 * centre + 6];
+        for (got, want) in h.iter().zip([2.0, 0.0, 1.0, 0.0, 0.0, 2.0]) {
+            assert!((got - want).abs() < 1e-8, "Hessian {h:?}");
+        }
+        // A 3-D set takes 3 values per particle when particles are added.
+        let three = [0.5, 0.5, 2.0, 0.6, 0.5, 2.0];
+        assert_eq!(
+            mrisph_particles_add(p, 2, three.as_ptr(), [0.2, 0.2].as_ptr()),
+            MRISPH_OK
+        );
+        assert_eq!(len(p), n + 2);
+        expect_failure(
+            mrisph_particles_add_block(p, MRISPH_KIND_FLUID, 0.0, 0.0, 1.0, 1.0, 0.1),
+            MRISPH_ERROR_UNSUPPORTED,
+            "mrisph_particles_add_block",
+            "mrisph_particles_add_block_3d",
+        );
+        expect_failure(
+            mrisph_particles_add_tank_walls(p, 0.0, 0.0, 1.0, 1.0, 0.1, 3),
+            MRISPH_ERROR_UNSUPPORTED,
+            "mrisph_particles_add_tank_walls",
+            "mrisph_particles_add_tank_walls_3d",
+        );
+        expect_failure(
+            mrisph_particles_set_periodic(p, 0.0, 0.0, 1.0, 1.0),
+            MRISPH_ERROR_UNSUPPORTED,
+            "mrisph_particles_set_periodic",
+            "mrisph_particles_set_periodic_3d",
+        );
+        expect_failure(
+            mrisph_particles_set_periodic_axes(p, 1, 0, 0.0, 0.0, 1.0, 1.0),
+            MRISPH_ERROR_UNSUPPORTED,
+            "mrisph_particles_set_periodic_axes",
+            "mrisph_particles_set_periodic_axes_3d",
+        );
+        expect_failure(
+            mrisph_particles_set_periodic_axes_3d(p, 0, 0, 2, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "mrisph_particles_set_periodic_axes_3d",
+            "periodic_z = 2",
+        );
+        assert_eq!(
+            mrisph_particles_set_periodic_axes_3d(p, 0, 0, 1, 0.0, 0.0, 0.0, 1.0, 1.0, 3.0),
+            MRISPH_OK
+        );
+        assert_eq!(
+            mrisph_particles_set_periodic_3d(p, 0.0, 0.0, 0.0, 1.0, 1.0, 3.0),
+            MRISPH_OK
+        );
+        assert_eq!(len(p), n + 2, "the refusals added nothing");
+        let p2 = lattice();
+        expect_failure(
+            mrisph_particles_add_block_3d(p2, MRISPH_KIND_FLUID, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.1),
+            MRISPH_ERROR_UNSUPPORTED,
+            "mrisph_particles_add_block_3d",
+            "mrisph_particles_add_block",
+        );
+        expect_failure(
+            mrisph_particles_add_tank_walls_3d(p2, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.1, 3),
+            MRISPH_ERROR_UNSUPPORTED,
+            "mrisph_particles_add_tank_walls_3d",
+            "2-D",
+        );
+        expect_failure(
+            mrisph_particles_set_periodic_3d(p2, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0),
+            MRISPH_ERROR_UNSUPPORTED,
+            "mrisph_particles_set_periodic_3d",
+            "mrisph_particles_set_periodic",
+        );
+        assert_eq!(len(p2), 100);
+        // Tank walls in 3-D: a 1 x 1 x 1 inside at 0.25 with 2 layers, five walls: the bottom
+        // 8 x 8 x 2, across x 2 x 8 x 4 each, across y 4 x 2 x 4 each.
+        let mut t = null_mut();
+        assert_eq!(mrisph_particles_create_dim(3, &mut t), MRISPH_OK);
+        assert_eq!(
+            mrisph_particles_add_tank_walls_3d(t, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.25, 2),
+            MRISPH_OK
+        );
+        assert_eq!(len(t), 8 * 8 * 2 + 2 * (2 * 8 * 4) + 2 * (4 * 2 * 4));
+        mrisph_particles_destroy(t);
+        mrisph_particles_destroy(p);
+        mrisph_particles_destroy(p2);
+    }
+}

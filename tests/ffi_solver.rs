@@ -483,3 +483,131 @@ fn log_callback_routes_messages() {
     assert_eq!(log[1].0, MRISPH_LOG_ERROR);
     assert!(log[1].1.contains("did not converge"), "{}", log[1].1);
 }
+
+/// A 3-D solver on a 5 x 5 x 5 lattice (spacing 0.2), non-periodic, at rest.
+fn solver_3d() -> *mut MrisphSolver {
+    let (mut p, mut s) = (null_mut(), null_mut());
+    // SAFETY: valid out-pointers and a live handle.
+    unsafe {
+        assert_eq!(mrisph_particles_create_dim(3, &mut p), MRISPH_OK);
+        assert_eq!(
+            mrisph_particles_add_block_3d(p, MRISPH_KIND_FLUID, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.2),
+            MRISPH_OK
+        );
+        let status = mrisph_solver_create(p, &mut s);
+        assert_eq!(status, MRISPH_OK, "{}", common::last_error());
+        mrisph_particles_destroy(p);
+    }
+    s
+}
+
+/// A 3-D solver's fields carry 3 values per particle; its dimension is read back; a checkpoint
+/// keeps the dimension, and one of the other dimension is refused naming both (2-D as 3-D and
+/// back), while the plain load takes the file's.
+#[test]
+fn three_d_fields_and_checkpoints() {
+    let dir = std::env::temp_dir().join(format!("mrisph-ffi-3d-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = |name: &str| std::ffi::CString::new(dir.join(name).to_str().unwrap()).unwrap();
+    let (p2, p3) = (path("two.ckpt"), path("three.ckpt"));
+    // SAFETY: buffers as long as the lengths passed; live handles.
+    unsafe {
+        let s3 = solver_3d();
+        let (s2, n2) = tg_solver();
+        let mut dim = 0;
+        assert_eq!(mrisph_solver_dim(s3, &mut dim), MRISPH_OK);
+        assert_eq!(dim, 3);
+        assert_eq!(mrisph_solver_dim(s2, &mut dim), MRISPH_OK);
+        assert_eq!(dim, 2);
+        expect(
+            mrisph_solver_dim(s3, null_mut()),
+            MRISPH_ERROR_NULL_POINTER,
+            "dim",
+        );
+        let mut len = 0;
+        assert_eq!(
+            mrisph_solver_field_len(s3, MRISPH_FIELD_VELOCITY, &mut len),
+            MRISPH_OK
+        );
+        assert_eq!(len, 375);
+        assert_eq!(
+            mrisph_solver_field_len(s3, MRISPH_FIELD_PRESSURE, &mut len),
+            MRISPH_OK
+        );
+        assert_eq!(len, 125);
+        let mut buf = vec![0.0; 375];
+        expect(
+            mrisph_solver_set_field(s3, MRISPH_FIELD_VELOCITY, buf.as_ptr(), 250),
+            MRISPH_ERROR_BUFFER_SIZE,
+            "needs exactly 375",
+        );
+        let w: Vec<f64> = (0..375)
+            .map(|k| if k % 3 == 2 { 1e-3 } else { 0.0 })
+            .collect();
+        assert_eq!(
+            mrisph_solver_set_field(s3, MRISPH_FIELD_VELOCITY, w.as_ptr(), 375),
+            MRISPH_OK
+        );
+        assert_eq!(
+            mrisph_solver_get_field(s3, MRISPH_FIELD_VELOCITY, buf.as_mut_ptr(), 375),
+            MRISPH_OK
+        );
+        assert_eq!(buf, w);
+        assert_eq!(
+            mrisph_solver_get_field(s3, MRISPH_FIELD_POSITION, buf.as_mut_ptr(), 375),
+            MRISPH_OK
+        );
+        assert_eq!(&buf[..3], &[0.1, 0.1, 0.1]);
+        assert_eq!(
+            mrisph_solver_save(s3, p3.as_ptr()),
+            MRISPH_OK,
+            "{}",
+            common::last_error()
+        );
+        assert_eq!(
+            mrisph_solver_save(s2, p2.as_ptr()),
+            MRISPH_OK,
+            "{}",
+            common::last_error()
+        );
+        let mut loaded = 0x10 as *mut MrisphSolver;
+        expect(
+            mrisph_solver_load_dim(p2.as_ptr(), 3, &mut loaded),
+            MRISPH_ERROR_CHECKPOINT,
+            "the checkpoint is 2-D, but a 3-D solver",
+        );
+        assert!(loaded.is_null());
+        expect(
+            mrisph_solver_load_dim(p3.as_ptr(), 2, &mut loaded),
+            MRISPH_ERROR_CHECKPOINT,
+            "the checkpoint is 3-D, but a 2-D solver",
+        );
+        expect(
+            mrisph_solver_load_dim(p3.as_ptr(), 4, &mut loaded),
+            MRISPH_ERROR_INVALID_ARGUMENT,
+            "dim = 4",
+        );
+        for (file, want) in [(&p2, 2), (&p3, 3)] {
+            assert_eq!(mrisph_solver_load(file.as_ptr(), &mut loaded), MRISPH_OK);
+            assert_eq!(mrisph_solver_dim(loaded, &mut dim), MRISPH_OK);
+            assert_eq!(dim, want);
+            mrisph_solver_destroy(loaded);
+            assert_eq!(
+                mrisph_solver_load_dim(file.as_ptr(), want, &mut loaded),
+                MRISPH_OK
+            );
+            mrisph_solver_destroy(loaded);
+        }
+        assert_eq!(mrisph_solver_load(p3.as_ptr(), &mut loaded), MRISPH_OK);
+        assert_eq!(
+            mrisph_solver_get_field(loaded, MRISPH_FIELD_VELOCITY, buf.as_mut_ptr(), 375),
+            MRISPH_OK
+        );
+        assert_eq!(buf, w, "the 3-D checkpoint keeps w");
+        mrisph_solver_destroy(loaded);
+        let _ = n2;
+        mrisph_solver_destroy(s2);
+        mrisph_solver_destroy(s3);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -40,6 +40,8 @@ struct World {
     buf: Vec<f64>,
     lattice: Vec<f64>,
     spacing: Vec<f64>,
+    lattice3: Vec<f64>,
+    spacing3: Vec<f64>,
     garbage: [u64; 8],
     particles: Vec<*mut MrisphParticles>,
     solvers: Vec<*mut MrisphSolver>,
@@ -62,6 +64,14 @@ impl World {
             buf: vec![0.5; 3000],
             lattice,
             spacing: vec![0.1; 100],
+            // A 5 x 5 x 5 lattice of spacing 0.2 for 3-D sets.
+            lattice3: (0..375)
+                .map(|k| {
+                    let (i, axis) = (k / 3, k % 3);
+                    0.1 + 0.2 * ([i % 5, i / 5 % 5, i / 25][axis] as f64)
+                })
+                .collect(),
+            spacing3: vec![0.2; 125],
             garbage: [0; 8],
             particles: Vec::new(),
             solvers: Vec::new(),
@@ -141,7 +151,7 @@ impl World {
     /// handles are live, NULL, destroyed, garbage or of another kind, all of which the ABI must
     /// refuse or handle.
     unsafe fn call(&mut self) -> (&'static str, i32) {
-        let which = self.rng.below(46);
+        let which = self.rng.below(54);
         let (d, i, len) = (self.double(), self.int(), self.len());
         let p = self.particles_handle();
         let s = self.solver_handle();
@@ -480,6 +490,109 @@ impl World {
                         "mrisph_solver_advance",
                         mrisph_solver_advance(s, self.double(), &options, out),
                     )
+                }
+                45 => {
+                    // 2 or 3 mostly, else a dimension that does not exist.
+                    let dim = [2, 3, 2, 3, 0, 1, 4, -1, i32::MIN][self.rng.below(9)];
+                    let mut h = null_mut();
+                    let st = mrisph_particles_create_dim(dim, &mut h);
+                    if st == MRISPH_OK {
+                        let mut got = 0;
+                        assert_eq!(mrisph_particles_dim(h, &mut got), MRISPH_OK);
+                        assert_eq!(got, dim);
+                        if dim == 3 {
+                            let (pos, sp) = (self.lattice3.as_ptr(), self.spacing3.as_ptr());
+                            mrisph_particles_add(h, 125, pos, sp);
+                        } else {
+                            let (pos, sp) = (self.lattice.as_ptr(), self.spacing.as_ptr());
+                            mrisph_particles_add(h, 100, pos, sp);
+                        }
+                        self.particles.push(h);
+                    } else {
+                        assert!(h.is_null());
+                    }
+                    ("mrisph_particles_create_dim", st)
+                }
+                46 => (
+                    "mrisph_particles_dim",
+                    mrisph_particles_dim(p, if i < 0 { null_mut() } else { &mut out_i }),
+                ),
+                47 => (
+                    "mrisph_solver_dim",
+                    mrisph_solver_dim(s, if i < 0 { null_mut() } else { &mut out_i }),
+                ),
+                48 => {
+                    let (x_max, h) = (self.double(), self.double());
+                    (
+                        "mrisph_particles_add_block_3d",
+                        mrisph_particles_add_block_3d(
+                            p,
+                            i.rem_euclid(3),
+                            d,
+                            0.0,
+                            0.0,
+                            x_max,
+                            0.2,
+                            0.4,
+                            h,
+                        ),
+                    )
+                }
+                49 => {
+                    let (x_max, h) = (self.double(), self.double());
+                    (
+                        "mrisph_particles_add_tank_walls_3d",
+                        mrisph_particles_add_tank_walls_3d(
+                            p,
+                            d,
+                            0.0,
+                            0.0,
+                            x_max,
+                            0.2,
+                            0.2,
+                            h,
+                            len % 4,
+                        ),
+                    )
+                }
+                50 => {
+                    let x_max = self.double();
+                    let (fy, fz) = (self.int().rem_euclid(3), self.int().rem_euclid(3));
+                    (
+                        "mrisph_particles_set_periodic_axes_3d",
+                        mrisph_particles_set_periodic_axes_3d(
+                            p,
+                            i.rem_euclid(3),
+                            fy,
+                            fz,
+                            d,
+                            0.0,
+                            0.0,
+                            x_max,
+                            1.0,
+                            1.0,
+                        ),
+                    )
+                }
+                51 => {
+                    let x_max = self.double();
+                    (
+                        "mrisph_particles_set_periodic_3d",
+                        mrisph_particles_set_periodic_3d(p, d, 0.0, 0.0, x_max, 1.0, 1.0),
+                    )
+                }
+                52 => {
+                    let path = self.path();
+                    let dim = [2, 3, 0, 4][self.rng.below(4)];
+                    let mut h = null_mut();
+                    let st = mrisph_solver_load_dim(path, dim, &mut h);
+                    if st == MRISPH_OK {
+                        let mut got = 0;
+                        assert_eq!(mrisph_solver_dim(h, &mut got), MRISPH_OK);
+                        assert_eq!(got, dim);
+                        self.solvers.push(h);
+                    }
+                    ("mrisph_solver_load_dim", st)
                 }
                 _ => {
                     let path = self.path();

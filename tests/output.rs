@@ -136,3 +136,63 @@ fn fortran_module_is_regenerated_from_the_header() {
     }
     assert!(committed.contains("integer(c_int), value :: parameter"));
 }
+
+/// PNG maps draw the plane: the coordinates of a 3-D set are refused as unsupported.
+#[test]
+fn png_maps_refuse_3d_sets() {
+    use mrisph::space::{D2, D3};
+    let mut set = mrisph::ParticleSet::<D3>::empty();
+    set.add(&[0.5, 0.5, 0.5], &[0.1]).unwrap();
+    let err = mrisph::io::png::panel_coordinates(&set).unwrap_err();
+    assert!(matches!(err, mrisph::Error::Unsupported(_)), "{err}");
+    assert!(err.to_string().contains("3-D"), "{err}");
+    let mut plane = mrisph::ParticleSet::<D2>::empty();
+    plane.add(&[0.25, 0.75], &[0.1]).unwrap();
+    let (x, y) = mrisph::io::png::panel_coordinates(&plane).unwrap();
+    assert_eq!((x, y), (&[0.25][..], &[0.75][..]));
+}
+
+/// The values of a named Float64 array of a `.vtp` file written with appended raw data.
+fn vtp_array(file: &[u8], name: &str) -> Vec<f64> {
+    let text = String::from_utf8_lossy(file);
+    let at = text
+        .find(&format!("Name=\"{name}\""))
+        .expect("array present");
+    let offset: usize = text[at..]
+        .split("offset=\"")
+        .nth(1)
+        .and_then(|s| s.split('"').next())
+        .and_then(|s| s.parse().ok())
+        .expect("offset");
+    let marker = "<AppendedData encoding=\"raw\">\n   _";
+    let data = text.find(marker).expect("appended data") + marker.len();
+    let start = data + offset;
+    let bytes = u64::from_le_bytes(file[start..start + 8].try_into().unwrap()) as usize;
+    file[start + 8..start + 8 + bytes]
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+        .collect()
+}
+
+/// VTK files of a 3-D solver carry its z coordinates and the third velocity component.
+#[test]
+fn vtk_writes_3d_points() {
+    use mrisph::space::D3;
+    let mut set = mrisph::ParticleSet::<D3>::empty();
+    let (pos, spacing) =
+        mrisph::layout::block_in::<D3>([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], 0.2).unwrap();
+    set.add(&pos, &spacing).unwrap();
+    let mut solver = mrisph::step::Solver::new(&set).unwrap();
+    let w: Vec<f64> = (0..3 * spacing.len())
+        .map(|k| if k % 3 == 2 { 0.5 } else { 0.0 })
+        .collect();
+    solver.set_velocity(&w).unwrap();
+    let dir = std::env::temp_dir().join(format!("mrisph-vtk3-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("three.vtp");
+    mrisph::io::vtk::write_vtp(&path, &solver).unwrap();
+    let file = std::fs::read(&path).unwrap();
+    assert_eq!(vtp_array(&file, "Points"), pos);
+    assert_eq!(vtp_array(&file, "velocity"), w);
+    let _ = std::fs::remove_dir_all(&dir);
+}

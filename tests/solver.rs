@@ -16,7 +16,7 @@ fn tg_solver(mode: MrMode) -> Solver {
 }
 
 fn snapshot(s: &Solver) -> Vec<u64> {
-    let (u, v) = s.velocity();
+    let (u, v) = (&s.velocity()[0], &s.velocity()[1]);
     let p = s.particles();
     [p.x(), p.y(), u, v, s.pressure(), s.density(), &[s.time()]]
         .iter()
@@ -268,7 +268,7 @@ fn settings_and_time_step_are_validated() {
 
 /// The fluid's kinetic energy sum_i rho0 d_i^2 |u_i|^2 / 2, computed here independently.
 fn kinetic_energy(s: &Solver) -> f64 {
-    let (u, v) = s.velocity();
+    let (u, v) = (&s.velocity()[0], &s.velocity()[1]);
     let d = s.particles().spacing();
     let sum: f64 = (0..u.len())
         .map(|i| d[i] * d[i] * (u[i] * u[i] + v[i] * v[i]))

@@ -110,7 +110,7 @@ fn viscous_decay_at_re_100() {
     let dt: f64 = 0.15 * 0.02;
     let steps = (0.5 / dt).round() as usize;
     let max_speed = |s: &Solver| {
-        let (u, v) = s.velocity();
+        let (u, v) = (&s.velocity()[0], &s.velocity()[1]);
         u.iter()
             .zip(v)
             .map(|(a, b)| (a * a + b * b).sqrt())
@@ -153,7 +153,7 @@ fn ppe_position_fraction_removes_the_first_order_energy_loss() {
     let loss_per_second = |theta: f64| {
         let mut s = solver(&tg, &p, MrMode::Hybrid);
         s.set_parameter(code, theta).unwrap();
-        let (u, v) = s.velocity();
+        let (u, v) = (&s.velocity()[0], &s.velocity()[1]);
         let d = s.particles().spacing();
         let e0: f64 = (0..u.len())
             .map(|i| 0.5 * tg.density * d[i] * d[i] * (u[i] * u[i] + v[i] * v[i]))

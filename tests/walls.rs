@@ -429,7 +429,7 @@ fn version_2_checkpoints_are_still_read() {
     v2_payload.extend_from_slice(&payload[threads_at..]);
     let v2 = dir.join("v2.ckpt");
     write_checkpoint_file(&v2, 2, &v2_payload);
-    let loaded = mrisph::io::checkpoint::load(&v2).unwrap();
+    let loaded = mrisph::io::checkpoint::load::<mrisph::D2>(&v2).unwrap();
     assert_eq!(loaded.particles().fluid_count(), n);
     assert_eq!(loaded.particles().periodic(), s.particles().periodic());
     assert_eq!(state_bits(&loaded), state_bits(&s));
@@ -483,7 +483,7 @@ fn version_3_checkpoints_are_still_read() {
     v3_payload.extend_from_slice(&trimmed[threads_at..]);
     let v3 = dir.join("v3.ckpt");
     write_checkpoint_file(&v3, 3, &v3_payload);
-    let loaded = mrisph::io::checkpoint::load(&v3).unwrap();
+    let loaded = mrisph::io::checkpoint::load::<mrisph::D2>(&v3).unwrap();
     assert_eq!(state_bits(&loaded), state_bits(&s));
     assert_eq!(loaded.stats().steps, 1);
     assert_eq!(loaded.stats().energy, mrisph::EnergyBudget::default());
@@ -516,14 +516,14 @@ fn checkpoints_before_the_per_mode_filter_keep_the_variable_modes_filter() {
     let (old, _) = without_parameters_from(&payload, 36, 0.03);
     let path = dir.join("before.ckpt");
     write_checkpoint_file(&path, 4, &old);
-    let loaded = mrisph::io::checkpoint::load(&path).unwrap();
+    let loaded = mrisph::io::checkpoint::load::<mrisph::D2>(&path).unwrap();
     assert_eq!(loaded.settings().hyperviscosity_variable, 0.02);
     assert_eq!(loaded.settings().hyperviscosity, 0.02);
     assert_eq!(loaded.settings().hyperviscosity_fixed, 0.0);
     assert_eq!(loaded.mode(), MrMode::Variable);
     assert_eq!(state_bits(&loaded), state_bits(&s));
     // A current file keeps its own value.
-    let current = mrisph::io::checkpoint::load(&dir.join("current.ckpt")).unwrap();
+    let current = mrisph::io::checkpoint::load::<mrisph::D2>(&dir.join("current.ckpt")).unwrap();
     assert_eq!(current.settings().hyperviscosity_variable, 0.03);
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -621,7 +621,7 @@ fn moving_walls_end_the_step_where_their_velocity_takes_them() {
                 "theta {theta}, wall {i}"
             );
         }
-        let (u, v) = s.velocity();
+        let (u, v) = (&s.velocity()[0], &s.velocity()[1]);
         assert!(
             (0..p.len()).all(|i| p.is_fluid(i) || (u[i], v[i]) == (wall_u[0], wall_u[1])),
             "theta {theta}: the walls keep their velocity"

@@ -484,7 +484,7 @@ fn walls(c: &Common, cases: &[WallCase], n: usize) -> Result<(), String> {
                     Box::new(|s| vec![("front_over_a", dam_break::front(s))])
                 } else {
                     Box::new(|s| {
-                        let (u, v) = s.velocity();
+                        let (u, v) = (&s.velocity()[0], &s.velocity()[1]);
                         let max = u
                             .iter()
                             .zip(v)

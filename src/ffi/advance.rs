@@ -4,6 +4,7 @@
 use std::ffi::{c_int, c_void};
 use std::mem::size_of;
 
+use super::dim::dims;
 use super::solver::{MrisphSolver, MRISPH_LOG_ERROR, MRISPH_LOG_INFO, MRISPH_LOG_WARNING};
 use super::{caller_struct_size, guard, handles, Failure, MRISPH_OK};
 use crate::step::{Advance, AdvancePolicy, AdvanceReport, Progress, StopReason};
@@ -249,9 +250,8 @@ pub unsafe extern "C" fn mrisph_solver_advance(
         written = Some(c_report(&AdvanceReport::empty(f64::NAN), MRISPH_OK));
         // SAFETY: by contract. The handle is borrowed afresh for each step and no borrow is
         // held while `on_step` runs, which reads the solver through the same handle.
-        let time = unsafe { handles::get(handles::Kind::Solver, s)? }
-            .solver
-            .time();
+        let h = unsafe { handles::get::<MrisphSolver>(handles::Kind::Solver, s)? };
+        let time = dims!(&h.solver, solver => solver.time());
         written = Some(c_report(&AdvanceReport::empty(time), MRISPH_OK));
         let o = if options.is_null() {
             default_options()
@@ -271,14 +271,14 @@ pub unsafe extern "C" fn mrisph_solver_advance(
         let mut run = {
             // SAFETY: as above.
             let h = unsafe { handles::get(handles::Kind::Solver, s)? };
-            Advance::new(&h.solver, t_end, &policy)?
+            dims!(&h.solver, solver => Advance::new(solver, t_end, &policy))?
         };
         loop {
             let retries_before = run.report().retries;
             let progress = {
                 // SAFETY: as above; this borrow ends before `on_step` is called.
                 let h = unsafe { handles::get_mut(handles::Kind::Solver, s)? };
-                let progress = run.step(&mut h.solver);
+                let progress = dims!(&mut h.solver, solver => run.step(solver));
                 written = Some(c_report(run.report(), MRISPH_OK));
                 log_progress(h, &progress, run.report(), retries_before);
                 progress.map_err(|e| {
@@ -337,7 +337,7 @@ fn log_progress(
     }
     match progress {
         Ok(Progress::Stepped) => {
-            let st = h.solver.stats();
+            let st = dims!(&h.solver, solver => solver.stats());
             if st.last_fallbacks > 0 {
                 h.log(MRISPH_LOG_WARNING, || {
                     format!(
@@ -350,7 +350,7 @@ fn log_progress(
                 format!(
                     "step {} t = {:.6e} s: PPE {} iterations, relative residual {:.2e}",
                     st.steps,
-                    h.solver.time(),
+                    dims!(&h.solver, solver => solver.time()),
                     st.last_ppe_iterations,
                     st.last_ppe_residual
                 )
@@ -358,7 +358,10 @@ fn log_progress(
         }
         Ok(Progress::Stopped(_)) => {}
         Err(e) => h.log(MRISPH_LOG_ERROR, || {
-            format!("step at t = {:.6e} s failed: {e}", h.solver.time())
+            format!(
+                "step at t = {:.6e} s failed: {e}",
+                dims!(&h.solver, solver => solver.time())
+            )
         }),
     }
 }

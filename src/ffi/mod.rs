@@ -27,6 +27,7 @@
 // Markdown heading would read badly in the C header, which carries these comments.
 #![allow(clippy::missing_safety_doc)]
 
+mod dim;
 mod handles;
 mod particles;
 mod operators;
@@ -55,7 +56,7 @@ pub use solver::*;
 /// Major version of the library (semantic versioning).
 pub const MRISPH_VERSION_MAJOR: c_int = 0;
 /// Minor version of the library.
-pub const MRISPH_VERSION_MINOR: c_int = 3;
+pub const MRISPH_VERSION_MINOR: c_int = 4;
 /// Patch version of the library.
 pub const MRISPH_VERSION_PATCH: c_int = 0;
 /// ABI version of this header: for 0.x releases the minor version, from 1.0 on 1000 times the
@@ -64,7 +65,7 @@ pub const MRISPH_VERSION_PATCH: c_int = 0;
 /// with it the soname (`libmrisph.so.0.MINOR`, from 1.0 on `libmrisph.so.MAJOR`). Pass it to
 /// `mrisph_check_abi` at start-up to make sure the loaded library is the one the program was
 /// compiled for.
-pub const MRISPH_ABI_VERSION: c_int = 3;
+pub const MRISPH_ABI_VERSION: c_int = 4;
 
 /// Success.
 pub const MRISPH_OK: c_int = 0;
@@ -101,8 +102,10 @@ pub const MRISPH_ERROR_PPE_DIVERGED: c_int = 11;
 /// A checkpoint file is truncated, corrupted (checksum), of another format version, or not a
 /// checkpoint at all.
 pub const MRISPH_ERROR_CHECKPOINT: c_int = 12;
-/// The library was built without the feature the call needs (PNG output without the `png`
-/// cargo feature).
+/// The call is not available here: the library was built without the feature it needs (PNG
+/// output without the `png` cargo feature), or the handle is of the other dimension than the
+/// call's arguments (a 2-D function on a 3-D set and back; the message names the function to
+/// use instead), or the output does not exist in 3-D (PNG maps).
 pub const MRISPH_ERROR_UNSUPPORTED: c_int = 13;
 /// A fluid particle would leave the domain the walls enclose (beyond their bounding box by more
 /// than `MRISPH_PARAM_DOMAIN_MARGIN` of its size); the step was not taken.

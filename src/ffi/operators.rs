@@ -2,6 +2,7 @@
 
 use std::ffi::c_int;
 
+use super::dim::dims;
 use super::particles::{particles_ref, MrisphParticles};
 use super::{
     guard, input_slice, output_slice, write_out, Failure, MRISPH_MR_FIXED, MRISPH_MR_HYBRID,
@@ -59,15 +60,16 @@ unsafe fn derivative(
         let phi = unsafe { input_slice(phi, n, "phi")? };
         // SAFETY: contract of the exported function.
         let out = unsafe { output_slice(out, out_len, "out")? };
-        handle
-            .pool
-            .install(|| evaluate(&handle.set, &handle.settings, mode, order, kind, phi, out))?;
+        handle.pool.install(|| {
+            dims!(&handle.set, set => evaluate(set, &handle.settings, mode, order, kind, phi, out))
+        })?;
         Ok(())
     })
 }
 
 /// Gradient of the field `phi` (n values, one per particle in the order added) into `out`
-/// (`out_len` = 2n values: d/dx, d/dy of particle 0, then particle 1, ...).
+/// (`out_len` = D n values, D the set's dimension: d/dx, d/dy (, d/dz) of particle 0, then
+/// particle 1, ...).
 ///
 /// `mr_mode` (`MRISPH_MR_*`) selects the pair smoothing length: h_large in fixed mode, the pair
 /// mean in variable and hybrid modes. `operator_order` is `MRISPH_OPERATOR_ZEROTH_ORDER` or
@@ -78,7 +80,7 @@ unsafe fn derivative(
 /// Errors: MRISPH_ERROR_NULL_POINTER (`p`, `phi` or `out`), MRISPH_ERROR_INVALID_HANDLE,
 /// MRISPH_ERROR_INVALID_ARGUMENT (unknown codes, an empty set, a non-finite `phi` value, a
 /// periodic box too small, a misaligned buffer), MRISPH_ERROR_BUFFER_SIZE (`n` is not the
-/// particle count or `out_len` not 2n).
+/// particle count or `out_len` not D n).
 ///
 /// Safety: `p` must be NULL or a live handle; `phi` NULL or n readable doubles; `out` NULL or
 /// `out_len` writable doubles.
@@ -141,12 +143,13 @@ pub unsafe extern "C" fn mrisph_laplacian(
     }
 }
 
-/// Hessian of the field `phi` (n values) into `out` (`out_len` = 3n values: d2/dx2, d2/dxdy,
-/// d2/dy2 per particle). High order only: `MRISPH_OPERATOR_ZEROTH_ORDER` gives
+/// Hessian of the field `phi` (n values) into `out`: in 2-D `out_len` = 3n values, d2/dx2,
+/// d2/dxdy, d2/dy2 per particle (as before 3-D sets existed); in 3-D `out_len` = 6n values,
+/// d2/dx2, d2/dy2, d2/dz2, d2/dxdy, d2/dxdz, d2/dydz per particle. High order only: `MRISPH_OPERATOR_ZEROTH_ORDER` gives
 /// `MRISPH_ERROR_INVALID_ARGUMENT`. Otherwise as for `mrisph_gradient`.
 ///
 /// Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT,
-/// MRISPH_ERROR_BUFFER_SIZE (`out_len` not 3n), as for `mrisph_gradient`.
+/// MRISPH_ERROR_BUFFER_SIZE (`out_len` not 3n in 2-D, 6n in 3-D), as for `mrisph_gradient`.
 ///
 /// Safety: as for `mrisph_gradient`.
 #[no_mangle]
@@ -194,20 +197,22 @@ pub unsafe extern "C" fn mrisph_stencil_fallbacks(
         // SAFETY: contract of this function.
         let handle = unsafe { particles_ref(p)? };
         let mode = self::mr_mode(mr_mode)?;
-        if handle.set.is_empty() {
+        if dims!(&handle.set, set => set.is_empty()) {
             return Err(Failure::invalid("the particle set is empty"));
         }
         let report = handle.pool.install(|| {
-            let smoothing = Smoothing::new(handle.set.spacing(), handle.settings.smoothing_ratio)?;
-            let mut stencils = Stencils::new();
-            stencils.build(
-                &handle.set,
-                &smoothing,
-                mode.derivative_rule(),
-                OperatorOrder::Second,
-                &handle.settings,
-            )?;
-            crate::Result::Ok(stencils.fallbacks())
+            dims!(&handle.set, set => {
+                let smoothing = Smoothing::new(set.spacing(), handle.settings.smoothing_ratio)?;
+                let mut stencils = Stencils::empty();
+                stencils.build(
+                    set,
+                    &smoothing,
+                    mode.derivative_rule(),
+                    OperatorOrder::Second,
+                    &handle.settings,
+                )?;
+                crate::Result::Ok(stencils.fallbacks())
+            })
         })?;
         if !first_order.is_null() {
             // SAFETY: non-null and writable by contract.

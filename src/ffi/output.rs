@@ -3,6 +3,7 @@
 use std::ffi::{c_char, c_int, CStr};
 use std::path::PathBuf;
 
+use super::dim::dims;
 use super::handles::{self, Kind};
 use super::solver::{solver_ref, MrisphSolver};
 use super::{guard, input_slice, write_out, Failure};
@@ -13,8 +14,9 @@ pub const MRISPH_COLOUR_MAP_DIVERGING: c_int = 0;
 /// Colour map: viridis, for magnitudes.
 pub const MRISPH_COLOUR_MAP_SEQUENTIAL: c_int = 1;
 
-/// One panel of a PNG map (`mrisph_write_png`): `n` particles with interleaved positions
-/// (2n values), spacings (n) and the values to colour (n). An element of an array, so it carries
+/// One panel of a PNG map (`mrisph_write_png`): `n` particles of the plane with interleaved
+/// positions (2n values: PNG maps are 2-D only; a 3-D host passes the two coordinates of its
+/// view), spacings (n) and the values to colour (n). An element of an array, so it carries
 /// no size: its layout is fixed within an ABI version.
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
@@ -53,8 +55,9 @@ pub(crate) unsafe fn c_path(path: *const c_char) -> Result<PathBuf, Failure> {
 }
 
 /// Writes the solver's particles and fields to an XML PolyData file (`.vtp`: one vertex per
-/// particle, positions of a periodic set wrapped into the box; point arrays velocity, pressure,
-/// density, spacing, smoothing_length, id), written atomically. The time is added to the
+/// particle, positions of a periodic set wrapped into the box, z = 0 in 2-D; point arrays
+/// velocity (3 components, w = 0 in 2-D), pressure, density, spacing, smoothing_length, id,
+/// kind, free_surface), written atomically. The time is added to the
 /// "output" phase of the stats.
 ///
 /// Errors: MRISPH_ERROR_NULL_POINTER (`s` or `path`), MRISPH_ERROR_INVALID_HANDLE,
@@ -72,7 +75,7 @@ pub unsafe extern "C" fn mrisph_solver_write_vtk(
         let h = unsafe { solver_ref(s)? };
         // SAFETY: by contract.
         let path = unsafe { c_path(path)? };
-        write_vtp(&path, &h.solver)?;
+        dims!(&h.solver, solver => write_vtp(&path, solver))?;
         Ok(())
     })
 }
@@ -121,7 +124,7 @@ pub unsafe extern "C" fn mrisph_vtk_series_write(
         let series = unsafe { handles::get_mut(Kind::VtkSeries, series)? };
         // SAFETY: by contract.
         let h = unsafe { solver_ref(s)? };
-        series.series.write(&h.solver)?;
+        dims!(&h.solver, solver => series.series.write(solver))?;
         Ok(())
     })
 }
@@ -156,7 +159,7 @@ pub unsafe extern "C" fn mrisph_vtk_series_destroy(series: *mut MrisphVtkSeries)
     unsafe { handles::destroy(Kind::VtkSeries, series) };
 }
 
-/// Writes a PNG map of `n_panels` particle fields side by side (each particle a square of 1.4
+/// Writes a PNG map of `n_panels` particle fields of the plane side by side (each particle a square of 1.4
 /// times its spacing, centred on it, a fixed colour scale [min, max] shared by every panel, a
 /// colour bar with five labelled ticks and `label` above it). `colour_map` is
 /// `MRISPH_COLOUR_MAP_DIVERGING` or `MRISPH_COLOUR_MAP_SEQUENTIAL`; `panel_px` (64 to 4096) is

@@ -105,8 +105,10 @@ pub const MRISPH_PARAM_SHIFTING_VELOCITY_CORRECTION: c_int = 24;
 pub const MRISPH_PARAM_FREE_SURFACE: c_int = 25;
 
 /// Parameter: the divergence of position below which a fluid particle is a free-surface candidate
-/// (2 in the fluid's interior, about 1 on a flat surface; a candidate is on the surface when
-/// nothing lies one smoothing length out along its normal) (default 1.75; accepted (0, 2)).
+/// (D in the fluid's interior, about D - 1 on a flat surface; a candidate is on the surface when
+/// nothing lies one smoothing length out along its normal); the default is 1.75 for a 2-D solver
+/// and 2.75 for a 3-D one, and a 2-D solver refuses values of 2 or more (default 1.75; accepted (0,
+/// 3)).
 pub const MRISPH_PARAM_FREE_SURFACE_THRESHOLD: c_int = 26;
 
 /// Parameter: how far beyond the walls' bounding box, as a fraction of its size, a fluid particle
@@ -174,6 +176,10 @@ pub const MRISPH_PARAM_HYPERVISCOSITY_VARIABLE: c_int = 36;
 /// loses its period; 0.05 keeps it oscillating (period 2.3 % long) but raises the channel's error
 /// to 4.5e-2 (default 0; accepted [0, 0.5]).
 pub const MRISPH_PARAM_HYPERVISCOSITY_FIXED: c_int = 37;
+
+/// Parameter: body force per unit mass, z component, in m/s^2 (3-D sets only: a 2-D solver refuses
+/// a non-zero value) (default 0; accepted (-inf, inf)).
+pub const MRISPH_PARAM_GRAVITY_Z: c_int = 38;
 
 /// Smoothing-length choice: as the MR mode's table says.
 pub const MRISPH_SMOOTHING_MODE: c_int = 0;

@@ -3,16 +3,21 @@
 
 use std::ffi::{c_char, c_int, c_void, CString};
 
+use super::dim::{dims, dims_map, Dims};
 use super::handles::{self, Kind};
 use super::operators::mr_mode;
 use super::particles::particles_ref;
 use super::{expect_len, guard, input_slice, output_slice, write_out, Failure};
+use crate::space::{D2, D3};
 use crate::step::{parameter, ParameterKind, Solver, SolverSettings};
 
-/// Field: positions, 2 values per particle (x, y). In a periodic set they are read back
-/// wrapped into the box.
+/// A solver of either dimension.
+pub(crate) type AnySolver = Dims<Solver<D2>, Solver<D3>>;
+
+/// Field: positions, D values per particle (x, y in 2-D; x, y, z in 3-D). In a periodic set
+/// they are read back wrapped into the box.
 pub const MRISPH_FIELD_POSITION: c_int = 0;
-/// Field: velocity, 2 values per particle (u, v).
+/// Field: velocity, D values per particle (u, v in 2-D; u, v, w in 3-D).
 pub const MRISPH_FIELD_VELOCITY: c_int = 1;
 /// Field: pressure, 1 value per particle (zero volume-weighted mean after a step).
 pub const MRISPH_FIELD_PRESSURE: c_int = 2;
@@ -45,10 +50,11 @@ pub const MRISPH_LOG_INFO: c_int = 2;
 pub type MrisphLogCallback =
     Option<unsafe extern "C" fn(level: c_int, message: *const c_char, user_data: *mut c_void)>;
 
-/// An opaque ISPH solver: its own copy of the particles, their fields, the settings, the
-/// statistics and a thread pool of its own.
+/// An opaque ISPH solver: its dimension (that of the particle set it was created from, or of
+/// its checkpoint), its own copy of the particles, their fields, the settings, the statistics
+/// and a thread pool of its own.
 pub struct MrisphSolver {
-    pub(crate) solver: Solver,
+    pub(crate) solver: AnySolver,
     log: MrisphLogCallback,
     log_user_data: *mut c_void,
     log_level: c_int,
@@ -56,7 +62,7 @@ pub struct MrisphSolver {
 
 impl MrisphSolver {
     /// A handle around a solver, with logging off.
-    pub(crate) fn new(solver: Solver) -> Self {
+    pub(crate) fn new(solver: AnySolver) -> Self {
         Self {
             solver,
             log: None,
@@ -203,13 +209,16 @@ pub unsafe extern "C" fn mrisph_solver_create(
         unsafe { write_out(out, std::ptr::null_mut(), "out")? };
         // SAFETY: by contract.
         let particles = unsafe { particles_ref(p)? };
-        let mut solver = Solver::new(&particles.set)?;
-        let settings = SolverSettings {
-            operators: particles.settings,
-            ..*solver.settings()
-        };
-        solver.set_settings(settings)?;
-        solver.set_threads(particles.threads)?;
+        let solver = dims_map!(&particles.set, set => {
+            let mut solver = Solver::new(set)?;
+            let settings = SolverSettings {
+                operators: particles.settings,
+                ..*solver.settings()
+            };
+            solver.set_settings(settings)?;
+            solver.set_threads(particles.threads)?;
+            solver
+        });
         let handle = handles::publish(Kind::Solver, Box::new(MrisphSolver::new(solver)))?;
         // SAFETY: checked non-null above.
         unsafe { *out = handle };
@@ -229,6 +238,22 @@ pub unsafe extern "C" fn mrisph_solver_destroy(s: *mut MrisphSolver) {
     unsafe { handles::destroy(Kind::Solver, s) };
 }
 
+/// Stores the solver's dimension (2 or 3: that of the particle set it was created from, or of
+/// the checkpoint it was loaded from) in `*dim`.
+///
+/// Errors: MRISPH_ERROR_NULL_POINTER (`s` or `dim`), MRISPH_ERROR_INVALID_HANDLE.
+///
+/// Safety: `s` must be NULL or a live solver handle; `dim` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn mrisph_solver_dim(s: *const MrisphSolver, dim: *mut c_int) -> c_int {
+    guard("mrisph_solver_dim", || {
+        // SAFETY: by contract.
+        let h = unsafe { solver_ref(s)? };
+        // SAFETY: by contract.
+        unsafe { write_out(dim, h.solver.dim(), "dim") }
+    })
+}
+
 /// Sets the MR mode (`MRISPH_MR_FIXED`, `MRISPH_MR_VARIABLE` or `MRISPH_MR_HYBRID`).
 ///
 /// Errors: MRISPH_ERROR_NULL_POINTER, MRISPH_ERROR_INVALID_HANDLE, MRISPH_ERROR_INVALID_ARGUMENT
@@ -240,7 +265,8 @@ pub unsafe extern "C" fn mrisph_solver_set_mr_mode(s: *mut MrisphSolver, mr_mode
     guard("mrisph_solver_set_mr_mode", || {
         // SAFETY: by contract.
         let h = unsafe { solver_mut(s)? };
-        h.solver.set_mode(self::mr_mode(mr_mode)?);
+        let mode = self::mr_mode(mr_mode)?;
+        dims!(&mut h.solver, solver => solver.set_mode(mode));
         Ok(())
     })
 }
@@ -257,7 +283,7 @@ pub unsafe extern "C" fn mrisph_solver_set_threads(s: *mut MrisphSolver, threads
     guard("mrisph_solver_set_threads", || {
         // SAFETY: by contract.
         let h = unsafe { solver_mut(s)? };
-        h.solver.set_threads(threads)?;
+        dims!(&mut h.solver, solver => solver.set_threads(threads))?;
         Ok(())
     })
 }
@@ -281,7 +307,7 @@ pub unsafe extern "C" fn mrisph_solver_set_parameter(
     guard("mrisph_solver_set_parameter", || {
         // SAFETY: by contract.
         let h = unsafe { solver_mut(s)? };
-        h.solver.set_parameter(parameter, value)?;
+        dims!(&mut h.solver, solver => solver.set_parameter(parameter, value))?;
         Ok(())
     })
 }
@@ -302,7 +328,7 @@ pub unsafe extern "C" fn mrisph_solver_get_parameter(
     guard("mrisph_solver_get_parameter", || {
         // SAFETY: by contract.
         let h = unsafe { solver_ref(s)? };
-        let v = h.solver.parameter(parameter)?;
+        let v = dims!(&h.solver, solver => solver.parameter(parameter))?;
         // SAFETY: by contract.
         unsafe { write_out(value, v, "value") }
     })
@@ -343,7 +369,7 @@ pub unsafe extern "C" fn mrisph_solver_set_int_parameter(
         // SAFETY: by contract.
         let h = unsafe { solver_mut(s)? };
         let p = integral_parameter(parameter)?;
-        h.solver.set_parameter(p.code, f64::from(value))?;
+        dims!(&mut h.solver, solver => solver.set_parameter(p.code, f64::from(value)))?;
         Ok(())
     })
 }
@@ -365,7 +391,7 @@ pub unsafe extern "C" fn mrisph_solver_get_int_parameter(
         // SAFETY: by contract.
         let h = unsafe { solver_ref(s)? };
         let p = integral_parameter(parameter)?;
-        let v = (p.get)(h.solver.settings());
+        let v = (p.get)(dims!(&h.solver, solver => solver.settings()));
         if !(f64::from(c_int::MIN)..=f64::from(c_int::MAX)).contains(&v) {
             return Err(Failure::invalid(format!(
                 "MRISPH_PARAM_{} = {v} does not fit an int: use mrisph_solver_get_parameter",
@@ -377,10 +403,10 @@ pub unsafe extern "C" fn mrisph_solver_get_int_parameter(
     })
 }
 
-/// Values per particle of a field code.
-fn field_width(field: c_int) -> Result<usize, Failure> {
+/// Values per particle of a field code in `dim` dimensions.
+fn field_width(field: c_int, dim: usize) -> Result<usize, Failure> {
     match field {
-        MRISPH_FIELD_POSITION | MRISPH_FIELD_VELOCITY => Ok(2),
+        MRISPH_FIELD_POSITION | MRISPH_FIELD_VELOCITY => Ok(dim),
         MRISPH_FIELD_PRESSURE
         | MRISPH_FIELD_DENSITY
         | MRISPH_FIELD_SPACING
@@ -393,7 +419,8 @@ fn field_width(field: c_int) -> Result<usize, Failure> {
     }
 }
 
-/// Stores the number of values of a field (particles times its width) in `*len`.
+/// Stores the number of values of a field (particles times its width: D for positions and
+/// velocities, 1 for the others) in `*len`.
 ///
 /// Errors: MRISPH_ERROR_NULL_POINTER (`s` or `len`), MRISPH_ERROR_INVALID_HANDLE,
 /// MRISPH_ERROR_INVALID_ARGUMENT (an unknown field).
@@ -408,15 +435,16 @@ pub unsafe extern "C" fn mrisph_solver_field_len(
     guard("mrisph_solver_field_len", || {
         // SAFETY: by contract.
         let h = unsafe { solver_ref(s)? };
-        let width = field_width(field)?;
+        let width = field_width(field, h.solver.dim() as usize)?;
+        let n = dims!(&h.solver, solver => solver.len());
         // SAFETY: by contract.
-        unsafe { write_out(len, width * h.solver.len(), "len") }
+        unsafe { write_out(len, width * n, "len") }
     })
 }
 
 /// Copies a field into `out` (`len` must equal `mrisph_solver_field_len`), particles in the
-/// order they were added; 2-component fields are interleaved (x0, y0, x1, y1, ...). Positions
-/// of a periodic set are wrapped into the box.
+/// order they were added; D-component fields are interleaved (x0, y0, x1, y1, ... in 2-D; x0,
+/// y0, z0, x1, ... in 3-D). Positions of a periodic set are wrapped into the box.
 ///
 /// Errors: MRISPH_ERROR_NULL_POINTER (`s`, or `out` with `len` > 0), MRISPH_ERROR_INVALID_HANDLE,
 /// MRISPH_ERROR_INVALID_ARGUMENT (an unknown field, a misaligned `out`), MRISPH_ERROR_BUFFER_SIZE
@@ -433,46 +461,48 @@ pub unsafe extern "C" fn mrisph_solver_get_field(
     guard("mrisph_solver_get_field", || {
         // SAFETY: by contract.
         let h = unsafe { solver_ref(s)? };
-        let solver = &h.solver;
-        let width = field_width(field)?;
-        expect_len("out", len, width * solver.len())?;
-        // SAFETY: by contract.
-        let out = unsafe { output_slice(out, len, "out")? };
-        let p = solver.particles();
-        match field {
-            MRISPH_FIELD_POSITION => {
-                for (i, o) in out.chunks_exact_mut(2).enumerate() {
-                    o.copy_from_slice(&p.wrapped(i));
+        dims!(&h.solver, solver => {
+            let width = field_width(field, h.solver.dim() as usize)?;
+            expect_len("out", len, width * solver.len())?;
+            // SAFETY: by contract.
+            let out = unsafe { output_slice(out, len, "out")? };
+            let p = solver.particles();
+            match field {
+                MRISPH_FIELD_POSITION => {
+                    for (i, o) in out.chunks_exact_mut(width).enumerate() {
+                        o.copy_from_slice(p.wrapped(i).as_ref());
+                    }
+                }
+                MRISPH_FIELD_VELOCITY => {
+                    let velocity = solver.velocity();
+                    for (i, o) in out.chunks_exact_mut(width).enumerate() {
+                        for (value, column) in o.iter_mut().zip(velocity) {
+                            *value = column[i];
+                        }
+                    }
+                }
+                MRISPH_FIELD_PRESSURE => out.copy_from_slice(solver.pressure()),
+                MRISPH_FIELD_DENSITY => out.copy_from_slice(solver.density()),
+                MRISPH_FIELD_SPACING => out.copy_from_slice(p.spacing()),
+                MRISPH_FIELD_KIND => {
+                    for (o, kind) in out.iter_mut().zip(p.kinds()) {
+                        *o = f64::from(kind.code());
+                    }
+                }
+                MRISPH_FIELD_FREE_SURFACE => {
+                    for (o, &flag) in out.iter_mut().zip(solver.free_surface()) {
+                        *o = if flag { 1.0 } else { 0.0 };
+                    }
+                }
+                _ => {
+                    let k = solver.settings().operators.smoothing_ratio;
+                    for (o, d) in out.iter_mut().zip(p.spacing()) {
+                        *o = k * d;
+                    }
                 }
             }
-            MRISPH_FIELD_VELOCITY => {
-                let (u, v) = solver.velocity();
-                for (o, (x, y)) in out.chunks_exact_mut(2).zip(u.iter().zip(v)) {
-                    o[0] = *x;
-                    o[1] = *y;
-                }
-            }
-            MRISPH_FIELD_PRESSURE => out.copy_from_slice(solver.pressure()),
-            MRISPH_FIELD_DENSITY => out.copy_from_slice(solver.density()),
-            MRISPH_FIELD_SPACING => out.copy_from_slice(p.spacing()),
-            MRISPH_FIELD_KIND => {
-                for (o, kind) in out.iter_mut().zip(p.kinds()) {
-                    *o = f64::from(kind.code());
-                }
-            }
-            MRISPH_FIELD_FREE_SURFACE => {
-                for (o, &flag) in out.iter_mut().zip(solver.free_surface()) {
-                    *o = if flag { 1.0 } else { 0.0 };
-                }
-            }
-            _ => {
-                let k = solver.settings().operators.smoothing_ratio;
-                for (o, d) in out.iter_mut().zip(p.spacing()) {
-                    *o = k * d;
-                }
-            }
-        }
-        Ok(())
+            Ok(())
+        })
     })
 }
 
@@ -498,7 +528,7 @@ pub unsafe extern "C" fn mrisph_solver_set_field(
     guard("mrisph_solver_set_field", || {
         // SAFETY: by contract.
         let h = unsafe { solver_mut(s)? };
-        let width = field_width(field)?;
+        let width = field_width(field, h.solver.dim() as usize)?;
         if matches!(
             field,
             MRISPH_FIELD_DENSITY
@@ -513,15 +543,17 @@ pub unsafe extern "C" fn mrisph_solver_set_field(
                  when particles are added; the flags by the step)",
             ));
         }
-        expect_len("values", len, width * h.solver.len())?;
-        // SAFETY: by contract.
-        let values = unsafe { input_slice(values, len, "values")? };
-        match field {
-            MRISPH_FIELD_POSITION => h.solver.set_positions(values)?,
-            MRISPH_FIELD_VELOCITY => h.solver.set_velocity(values)?,
-            _ => h.solver.set_pressure(values)?,
-        }
-        Ok(())
+        dims!(&mut h.solver, solver => {
+            expect_len("values", len, width * solver.len())?;
+            // SAFETY: by contract.
+            let values = unsafe { input_slice(values, len, "values")? };
+            match field {
+                MRISPH_FIELD_POSITION => solver.set_positions(values)?,
+                MRISPH_FIELD_VELOCITY => solver.set_velocity(values)?,
+                _ => solver.set_pressure(values)?,
+            }
+            Ok(())
+        })
     })
 }
 
@@ -544,10 +576,11 @@ pub unsafe extern "C" fn mrisph_solver_step(s: *mut MrisphSolver, dt: f64) -> c_
     guard("mrisph_solver_step", || {
         // SAFETY: by contract.
         let h = unsafe { solver_mut(s)? };
-        let result = h.solver.step(dt);
+        let result = dims!(&mut h.solver, solver => solver.step(dt));
+        let time = dims!(&h.solver, solver => solver.time());
         match &result {
             Ok(()) => {
-                let st = h.solver.stats();
+                let st = dims!(&h.solver, solver => solver.stats());
                 if st.last_fallbacks > 0 {
                     h.log(MRISPH_LOG_WARNING, || {
                         format!(
@@ -559,15 +592,12 @@ pub unsafe extern "C" fn mrisph_solver_step(s: *mut MrisphSolver, dt: f64) -> c_
                 h.log(MRISPH_LOG_INFO, || {
                     format!(
                         "step {} t = {:.6e} s: PPE {} iterations, relative residual {:.2e}",
-                        st.steps,
-                        h.solver.time(),
-                        st.last_ppe_iterations,
-                        st.last_ppe_residual
+                        st.steps, time, st.last_ppe_iterations, st.last_ppe_residual
                     )
                 });
             }
             Err(e) => h.log(MRISPH_LOG_ERROR, || {
-                format!("step at t = {:.6e} s failed: {e}", h.solver.time())
+                format!("step at t = {time:.6e} s failed: {e}")
             }),
         }
         result?;
@@ -629,7 +659,7 @@ pub unsafe extern "C" fn mrisph_solver_suggest_dt(
         if dt.is_null() {
             return Err(Failure::null("dt"));
         }
-        let value = h.solver.suggest_dt(cfl)?;
+        let value = dims!(&h.solver, solver => solver.suggest_dt(cfl))?;
         // SAFETY: by contract.
         unsafe { write_out(dt, value, "dt") }
     })
@@ -646,7 +676,7 @@ pub unsafe extern "C" fn mrisph_solver_time(s: *const MrisphSolver, t: *mut f64)
         // SAFETY: by contract.
         let h = unsafe { solver_ref(s)? };
         // SAFETY: by contract.
-        unsafe { write_out(t, h.solver.time(), "t") }
+        unsafe { write_out(t, dims!(&h.solver, solver => solver.time()), "t") }
     })
 }
 
@@ -678,7 +708,7 @@ pub unsafe extern "C" fn mrisph_solver_get_stats(
                 &STATS_LAYOUTS,
             )?
         };
-        let st = h.solver.stats();
+        let st = dims!(&h.solver, solver => solver.stats());
         let t = st.times;
         let stats = MrisphStats {
             size,

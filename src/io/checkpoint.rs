@@ -3,11 +3,16 @@
 //! checkpoint intact.
 //!
 //! Layout (little endian): magic `MRISPHCK`, format version (u32), payload length (u64), the
-//! payload, then the CRC-32 (IEEE) of everything after the magic. The payload of version 4
-//! holds the particles (positions, spacings, kinds, periodic axes and box), velocity, pressure,
+//! payload, then the CRC-32 (IEEE) of everything after the magic. The payload of version 5
+//! holds the dimension D (u8: 2 or 3), the particles (D coordinate columns, spacings, kinds,
+//! D periodic axis flags and the box's D lower and D upper bounds), velocity (D columns),
+//! pressure,
 //! time, MR mode, every parameter of the settings table as (code u32, value f64) pairs, the
 //! statistics (with the kinetic-energy budget since version 4) and the thread count: a run continued from a checkpoint is bitwise identical to one that never
-//! stopped. The density is not stored: it is the kernel sum of the positions. A parameter
+//! stopped. The density is not stored: it is the kernel sum of the positions. A file is loaded
+//! only as its own dimension ([`load`] of a 2-D file as 3-D, and back, is refused naming both;
+//! [`dimension`] tells a file's). Version 4 files (the layout of version 5 without the
+//! dimension: 2-D) are still read, as 2-D. A parameter
 //! missing from a file (written before the parameter existed) keeps its default; an unknown
 //! code, or a code given twice, is refused. Not stored: the walls' velocity of the step before
 //! (the first step after a load sees no wall acceleration, as the first step of a run does;
@@ -27,13 +32,16 @@ use super::write_atomically;
 use crate::error::{Error, Result};
 use crate::mr::MrMode;
 use crate::particles::{ParticleKind, ParticleSet, PeriodicBox};
+use crate::space::Space;
 use crate::step::{
     parameter, EnergyBudget, PhaseTimes, Solver, SolverSettings, SolverStats, PARAMETERS,
 };
 
 const MAGIC: &[u8; 8] = b"MRISPHCK";
 /// The format version this build writes and reads.
-pub(crate) const FORMAT_VERSION: u32 = 4;
+pub(crate) const FORMAT_VERSION: u32 = 5;
+/// The first format version that records the dimension (older files are 2-D).
+const FIRST_WITH_DIMENSION: u32 = 5;
 /// The oldest format version this build still reads.
 const OLDEST_READABLE: u32 = 2;
 
@@ -143,20 +151,22 @@ fn mode_code(mode: MrMode) -> u8 {
 
 /// Writes the solver's state to `path` atomically, adding the time it took to the solver's
 /// output time.
-pub fn save(solver: &Solver, path: &Path) -> Result<()> {
+pub fn save<S: Space>(solver: &Solver<S>, path: &Path) -> Result<()> {
     let start = std::time::Instant::now();
     let result = save_state(solver, path);
     solver.record_output_time(start.elapsed().as_secs_f64());
     result
 }
 
-fn save_state(solver: &Solver, path: &Path) -> Result<()> {
+fn save_state<S: Space>(solver: &Solver<S>, path: &Path) -> Result<()> {
     let mut w = Writer::default();
     let p = solver.particles();
     let n = p.len();
+    w.u8(S::D as u8);
     w.u64(n as u64);
-    w.slice(p.x());
-    w.slice(p.y());
+    for column in p.coords() {
+        w.slice(column);
+    }
     w.slice(p.spacing());
     for kind in p.kinds() {
         w.u8(*kind as u8);
@@ -165,15 +175,17 @@ fn save_state(solver: &Solver, path: &Path) -> Result<()> {
         Some(b) => {
             // Code 2: per-axis flags, then the box (code 1, both axes, is read from version 2).
             w.u8(2);
-            w.u8(u8::from(b.axes[0]));
-            w.u8(u8::from(b.axes[1]));
-            w.slice(&[b.min[0], b.min[1], b.max[0], b.max[1]]);
+            for &axis in b.axes.as_ref() {
+                w.u8(u8::from(axis));
+            }
+            w.slice(b.min.as_ref());
+            w.slice(b.max.as_ref());
         }
         None => w.u8(0),
     }
-    let (u, v) = solver.velocity();
-    w.slice(u);
-    w.slice(v);
+    for column in solver.velocity() {
+        w.slice(column);
+    }
     w.slice(solver.pressure());
     w.f64(solver.time());
     w.u8(mode_code(solver.mode()));
@@ -266,15 +278,22 @@ fn payload<'a>(path: &Path, data: &'a [u8]) -> Result<(u32, &'a [u8])> {
 }
 
 /// Reads the particles of a payload.
-fn read_particles(r: &mut Reader<'_>, version: u32) -> std::result::Result<ParticleSet, String> {
+fn read_particles<S: Space>(
+    r: &mut Reader<'_>,
+    version: u32,
+) -> std::result::Result<ParticleSet<S>, String> {
     let n = r.u64()? as usize;
     if n == 0 || n > r.data.len() / 8 {
         return Err(format!("implausible particle count {n}"));
     }
-    let (x, y, spacing) = (r.vec(n)?, r.vec(n)?, r.vec(n)?);
-    let mut positions = Vec::with_capacity(2 * n);
+    let mut columns = Vec::with_capacity(S::D);
+    for _ in 0..S::D {
+        columns.push(r.vec(n)?);
+    }
+    let spacing = r.vec(n)?;
+    let mut positions = Vec::with_capacity(S::D * n);
     for i in 0..n {
-        positions.extend([x[i], y[i]]);
+        positions.extend(columns.iter().map(|c| c[i]));
     }
     let mut kinds = vec![ParticleKind::Fluid; n];
     if version >= 3 {
@@ -284,7 +303,7 @@ fn read_particles(r: &mut Reader<'_>, version: u32) -> std::result::Result<Parti
                 .ok_or_else(|| format!("particle {i}: unknown kind code {code}"))?;
         }
     }
-    let mut particles = ParticleSet::new();
+    let mut particles = ParticleSet::<S>::empty();
     // Runs of one kind keep the stored order.
     let mut start = 0;
     while start < n {
@@ -292,7 +311,7 @@ fn read_particles(r: &mut Reader<'_>, version: u32) -> std::result::Result<Parti
         particles
             .add_kind(
                 kinds[start],
-                &positions[2 * start..2 * end],
+                &positions[S::D * start..S::D * end],
                 &spacing[start..end],
             )
             .map_err(|e| e.to_string())?;
@@ -300,32 +319,36 @@ fn read_particles(r: &mut Reader<'_>, version: u32) -> std::result::Result<Parti
     }
     let axes = match r.u8()? {
         0 => None,
-        1 => Some([true, true]),
+        1 => Some(S::flags(|_| true)),
         2 if version >= 3 => {
-            let flags = [r.u8()?, r.u8()?];
+            let flags = r.take(S::D)?.to_vec();
             if flags.iter().any(|&f| f > 1) {
                 return Err(format!("invalid periodic axis flags {flags:?}"));
             }
-            Some([flags[0] == 1, flags[1] == 1])
+            Some(S::flags(|d| flags[d] == 1))
         }
         c => return Err(format!("unknown periodicity code {c}")),
     };
     if let Some(axes) = axes {
-        let b = r.vec(4)?;
+        let b = r.vec(2 * S::D)?;
+        let (min, max) = (S::vector(|d| b[d]), S::vector(|d| b[S::D + d]));
         particles.set_periodic(Some(
-            PeriodicBox::with_axes(axes, [b[0], b[1]], [b[2], b[3]]).map_err(|e| e.to_string())?,
+            PeriodicBox::with_axes(axes, min, max).map_err(|e| e.to_string())?,
         ));
     }
     Ok(particles)
 }
 
 /// Reads the (code, value) parameter pairs into settings, each checked against the table.
-fn read_settings(r: &mut Reader<'_>, version: u32) -> std::result::Result<SolverSettings, String> {
+fn read_settings<S: Space>(
+    r: &mut Reader<'_>,
+    version: u32,
+) -> std::result::Result<SolverSettings, String> {
     let count = r.u64()?;
     if count > 4096 {
         return Err(format!("implausible parameter count {count}"));
     }
-    let mut settings = SolverSettings::default();
+    let mut settings = SolverSettings::for_space::<S>();
     if version < 4 {
         // Written before the PPE position fraction existed: continue with the study's PPE
         // positions, as the run was computed (a file that names the code still overrides it).
@@ -399,18 +422,55 @@ fn read_stats(r: &mut Reader<'_>, version: u32) -> std::result::Result<SolverSta
     })
 }
 
-/// Reads a checkpoint into a solver (with the stored thread count).
-pub fn load(path: &Path) -> Result<Solver> {
-    let data = std::fs::read(path).map_err(|e| Error::Io {
+/// The file's bytes.
+fn read_file(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|e| Error::Io {
         path: path.display().to_string(),
         reason: format!("cannot read: {e}"),
-    })?;
+    })
+}
+
+/// The dimension a payload records (2 before the format recorded it), read from `r`.
+fn read_dimension(r: &mut Reader<'_>, version: u32) -> std::result::Result<usize, String> {
+    if version < FIRST_WITH_DIMENSION {
+        return Ok(2);
+    }
+    match r.u8()? {
+        d @ (2 | 3) => Ok(usize::from(d)),
+        d => Err(format!("unknown dimension {d} (2 or 3 expected)")),
+    }
+}
+
+/// The dimension (2 or 3) of the checkpoint at `path`, after the checks of its frame that
+/// [`load`] makes (signature, version, length, checksum): the instance of [`load`] to call.
+pub fn dimension(path: &Path) -> Result<usize> {
+    let data = read_file(path)?;
     let (version, data) = payload(path, &data)?;
     let mut r = Reader { data, pos: 0 };
-    let mut parse = || -> std::result::Result<Solver, String> {
-        let particles = read_particles(&mut r, version)?;
+    read_dimension(&mut r, version).map_err(|reason| corrupt(path, reason))
+}
+
+/// Reads a checkpoint into a solver of dimension S (with the stored thread count); a file of
+/// the other dimension is refused, naming both.
+pub fn load<S: Space>(path: &Path) -> Result<Solver<S>> {
+    let data = read_file(path)?;
+    let (version, data) = payload(path, &data)?;
+    let mut r = Reader { data, pos: 0 };
+    let mut parse = || -> std::result::Result<Solver<S>, String> {
+        let dim = read_dimension(&mut r, version)?;
+        if dim != S::D {
+            return Err(format!(
+                "the checkpoint is {dim}-D, but a {} solver was asked for (load it as {dim}-D)",
+                S::NAME
+            ));
+        }
+        let particles = read_particles::<S>(&mut r, version)?;
         let n = particles.len();
-        let (u, v, pressure) = (r.vec(n)?, r.vec(n)?, r.vec(n)?);
+        let mut velocity = S::Columns::default();
+        for column in velocity.as_mut() {
+            *column = r.vec(n)?;
+        }
+        let pressure = r.vec(n)?;
         let time = r.f64()?;
         let mode = match r.u8()? {
             0 => MrMode::Fixed,
@@ -418,20 +478,14 @@ pub fn load(path: &Path) -> Result<Solver> {
             2 => MrMode::Hybrid,
             c => return Err(format!("unknown MR mode code {c}")),
         };
-        let settings = read_settings(&mut r, version)?;
+        let settings = read_settings::<S>(&mut r, version)?;
         let stats = read_stats(&mut r, version)?;
         let threads = r.u64()? as usize;
         if r.pos != r.data.len() {
             return Err("trailing bytes after the payload".into());
         }
         Solver::from_parts(
-            particles,
-            [u, v, pressure],
-            time,
-            mode,
-            settings,
-            stats,
-            threads,
+            particles, velocity, pressure, time, mode, settings, stats, threads,
         )
         .map_err(|e| e.to_string())
     };

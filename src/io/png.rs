@@ -26,6 +26,21 @@ pub struct Panel<'a> {
     pub values: &'a [f64],
 }
 
+/// The x and y coordinates of a particle set for a [`Panel`]: PNG maps draw the plane, so a
+/// 3-D set is refused with [`Error::Unsupported`] (write VTK for ParaView instead).
+pub fn panel_coordinates<S: crate::space::Space>(
+    set: &crate::particles::ParticleSet<S>,
+) -> Result<(&[f64], &[f64])> {
+    if S::D != 2 {
+        return Err(Error::Unsupported(format!(
+            "PNG maps of a {} particle set (PNG maps draw the plane: write VTK files for \
+             ParaView instead)",
+            S::NAME
+        )));
+    }
+    Ok((set.coord(0), set.coord(1)))
+}
+
 /// The colour map of a picture.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ColourMap {

@@ -1,7 +1,8 @@
 //! VTK XML PolyData output (`.vtp`, one vertex per particle) and `.pvd` time series.
 //!
 //! Arrays are stored as raw little-endian appended data (header type UInt64), which VTK 9 and
-//! ParaView read directly. Point data: velocity (3 components, z = 0), pressure, density,
+//! ParaView read directly. Points have 3 components (z = 0 in 2-D). Point data: velocity (3
+//! components, w = 0 in 2-D), pressure, density,
 //! spacing, smoothing_length, id (the particle's index in insertion order), kind (0 fluid, 1
 //! wall) and free_surface (1 on flagged particles).
 
@@ -10,6 +11,7 @@ use std::path::{Path, PathBuf};
 
 use super::write_atomically;
 use crate::error::{Error, Result};
+use crate::space::Space;
 use crate::step::Solver;
 
 /// One named array of the file.
@@ -66,25 +68,32 @@ impl Array<'_> {
 
 /// Writes the solver's particles and fields to a `.vtp` file (atomically; positions of a
 /// periodic set wrapped into the box), adding the time it took to the solver's output time.
-pub fn write_vtp(path: &Path, solver: &Solver) -> Result<()> {
+pub fn write_vtp<S: Space>(path: &Path, solver: &Solver<S>) -> Result<()> {
     let start = std::time::Instant::now();
     let result = solver.install(|| write_fields(path, solver));
     solver.record_output_time(start.elapsed().as_secs_f64());
     result
 }
 
-fn write_fields(path: &Path, solver: &Solver) -> Result<()> {
+/// The 3 components of a point or vector of S (z = 0 in 2-D).
+fn three<S: Space>(v: impl Fn(usize) -> f64) -> [f64; 3] {
+    std::array::from_fn(|d| if d < S::D { v(d) } else { 0.0 })
+}
+
+fn write_fields<S: Space>(path: &Path, solver: &Solver<S>) -> Result<()> {
     let p = solver.particles();
     let n = p.len();
-    let (u, v) = solver.velocity();
+    let velocity = solver.velocity();
     let k = solver.settings().operators.smoothing_ratio;
     let points: Vec<f64> = (0..n)
         .flat_map(|i| {
-            let [x, y] = p.wrapped(i);
-            [x, y, 0.0]
+            let r = p.wrapped(i);
+            three::<S>(|d| r[d])
         })
         .collect();
-    let velocity: Vec<f64> = (0..n).flat_map(|i| [u[i], v[i], 0.0]).collect();
+    let velocity: Vec<f64> = (0..n)
+        .flat_map(|i| three::<S>(|d| velocity[d][i]))
+        .collect();
     let point_data = [
         Array::Float64 {
             name: "velocity",
@@ -243,7 +252,7 @@ impl VtkSeries {
 
     /// Writes the solver's state as the next file of the series and updates the index.
     /// Returns the path of the `.vtp` file written.
-    pub fn write(&mut self, solver: &Solver) -> Result<PathBuf> {
+    pub fn write<S: Space>(&mut self, solver: &Solver<S>) -> Result<PathBuf> {
         let file = format!("{}_{:06}.vtp", self.stem, self.entries.len());
         let path = self.pvd.with_file_name(&file);
         write_vtp(&path, solver)?;

@@ -3,8 +3,9 @@
 //!
 //! Every operator is a stencil: L phi_i = sum_j c_ij (phi_j - phi_i). A [`Stencils`] holds, for one
 //! smoothing rule, each particle's neighbour indices and one coefficient row per pair with the
-//! five derivatives (d/dx, d/dy, d2/dx2, d2/dxdy, d2/dy2), in blocks of consecutive particles.
-//! The Laplacian's coefficient is c_xx + c_yy. Stencils are built once and applied to any number
+//! first and second derivatives (2-D: d/dx, d/dy, d2/dx2, d2/dxdy, d2/dy2; 3-D: the nine of
+//! [`Space::Coeffs`]), in blocks of consecutive particles. The Laplacian's coefficient is
+//! c_xx + c_yy (+ c_zz). Stencils are built once and applied to any number
 //! of fields; [`fused_derivatives`] fits fields directly, without storing a stencil, for
 //! operators used once per set of positions.
 
@@ -17,6 +18,7 @@ use crate::error::{Error, Result};
 use crate::mr::{MrMode, Smoothing, SmoothingRule};
 use crate::neighbours::{CellGrid, Neighbour, PairVisitor};
 use crate::particles::ParticleSet;
+use crate::space::{laplacian_of, Space, D2};
 
 /// The order of a differential operator: the order requested of a stencil, and the order a
 /// particle's stencil actually reached (lower where its moment matrix is deficient).
@@ -123,15 +125,15 @@ impl FallbackReport {
 /// negativity exceeds `negativity` (requested, not a fallback: the report keeps Second).
 #[cold]
 #[inline(never)]
-fn near_surface_row(
-    input: &StencilInput<'_>,
+fn near_surface_row<S: Space>(
+    input: &StencilInput<'_, S>,
     i: usize,
-    neighbours: &[Neighbour],
-    row: &mut [Coefficients],
+    neighbours: &[Neighbour<S>],
+    row: &mut [S::Coeffs],
     negativity: f64,
     info: (OperatorOrder, f64),
 ) -> (OperatorOrder, f64) {
-    if laplacian_negativity(row) <= negativity {
+    if laplacian_negativity::<S>(row) <= negativity {
         return info;
     }
     let first = taylor::build_row(input, i, neighbours, row, OperatorOrder::First);
@@ -141,10 +143,10 @@ fn near_surface_row(
 /// The negativity of a second-order row's Laplacian weights c_ij = d2/dx2 + d2/dy2
 /// coefficients: sum of the negative weights' magnitudes over the net weight sum (infinite when
 /// the negative ones dominate). 0 for a row of an M-matrix.
-fn laplacian_negativity(row: &[Coefficients]) -> f64 {
+fn laplacian_negativity<S: Space>(row: &[S::Coeffs]) -> f64 {
     let (mut positive, mut negative) = (0.0, 0.0);
     for c in row {
-        let l = c[2] + c[4];
+        let l = laplacian_of::<S>(c);
         if l > 0.0 {
             positive += l;
         } else {
@@ -170,8 +172,8 @@ const FUSED_BLOCK: usize = 256;
 /// per set of positions. Where `active` is not empty, only the particles it flags are fitted
 /// (the others get zeros and count as no fallback).
 #[allow(clippy::too_many_arguments)]
-pub fn fused_derivatives<const F: usize, const K: usize, V, C>(
-    particles: &ParticleSet,
+pub fn fused_derivatives<S: Space, const F: usize, const K: usize, V, C>(
+    particles: &ParticleSet<S>,
     smoothing: &Smoothing,
     rule: SmoothingRule,
     settings: &OperatorSettings,
@@ -183,8 +185,8 @@ pub fn fused_derivatives<const F: usize, const K: usize, V, C>(
     active: &[bool],
 ) -> FallbackReport
 where
-    V: PairVisitor,
-    C: Fn([Coefficients; F]) -> [f64; K] + Sync,
+    V: PairVisitor<S>,
+    C: Fn([S::Coeffs; F]) -> [f64; K] + Sync,
 {
     let n = particles.len();
     assert_eq!(out.len(), K * n, "output length must match the particles");
@@ -222,23 +224,24 @@ where
     FallbackReport::from_rows(rows, OperatorOrder::Second)
 }
 
-/// One stencil coefficient row: weights of (phi_j - phi_i) for d/dx, d/dy, d2/dx2, d2/dxdy, d2/dy2.
-pub type Coefficients = [f64; 5];
+/// One stencil coefficient row: weights of (phi_j - phi_i) for the first and second derivatives
+/// in the order of [`Space::Coeffs`] (2-D: d/dx, d/dy, d2/dx2, d2/dxdy, d2/dy2).
+pub type Coefficients<S = D2> = <S as Space>::Coeffs;
 
 /// Particles per block: stencils are built, stored and applied block by block.
 pub(crate) const BLOCK: usize = 256;
 
 /// The stencils of one block of consecutive particles.
 #[derive(Debug, Clone, Default)]
-struct Block {
+struct Block<S: Space> {
     /// Row offsets within the block (one more than its particles).
     offsets: Vec<usize>,
     /// The neighbour of each coefficient row.
     columns: Vec<u32>,
-    coefficients: Vec<Coefficients>,
+    coefficients: Vec<S::Coeffs>,
     rows: Vec<(OperatorOrder, f64)>,
     /// A particle's neighbours while its row is computed.
-    scratch: Vec<Neighbour>,
+    scratch: Vec<Neighbour<S>>,
 }
 
 /// Stencils of every particle for one smoothing rule and operator order.
@@ -247,12 +250,12 @@ struct Block {
 /// scratch buffer, its row is computed from it, and only neighbour indices and coefficients are
 /// kept, in blocks of consecutive particles (the unit of parallel work).
 #[derive(Debug, Clone, Default)]
-pub struct Stencils {
+pub struct Stencils<S: Space = D2> {
     order: Option<OperatorOrder>,
     rule: Option<SmoothingRule>,
     len: usize,
-    blocks: Vec<Block>,
-    grid: CellGrid,
+    blocks: Vec<Block<S>>,
+    grid: CellGrid<S>,
     rows: Vec<(OperatorOrder, f64)>,
     levels: Vec<OperatorOrder>,
     conditions: Vec<f64>,
@@ -260,16 +263,23 @@ pub struct Stencils {
 }
 
 /// Everything a per-particle stencil builder reads.
-pub(crate) struct StencilInput<'a> {
-    pub particles: &'a ParticleSet,
+pub(crate) struct StencilInput<'a, S: Space = D2> {
+    pub particles: &'a ParticleSet<S>,
     pub smoothing: &'a Smoothing,
     pub rule: SmoothingRule,
     pub settings: &'a OperatorSettings,
 }
 
-impl Stencils {
-    /// Empty stencils; call [`Stencils::build`].
+impl Stencils<D2> {
+    /// Empty 2-D stencils; call [`Stencils::build`].
     pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+impl<S: Space> Stencils<S> {
+    /// Empty stencils in S's dimension.
+    pub fn empty() -> Self {
         Self::default()
     }
 
@@ -279,7 +289,7 @@ impl Stencils {
     /// with more particles than 32-bit neighbour indices address.
     pub fn build(
         &mut self,
-        particles: &ParticleSet,
+        particles: &ParticleSet<S>,
         smoothing: &Smoothing,
         rule: SmoothingRule,
         order: OperatorOrder,
@@ -306,7 +316,7 @@ impl Stencils {
     #[allow(clippy::too_many_arguments)]
     pub fn build_for(
         &mut self,
-        particles: &ParticleSet,
+        particles: &ParticleSet<S>,
         smoothing: &Smoothing,
         rule: SmoothingRule,
         order: OperatorOrder,
@@ -361,7 +371,7 @@ impl Stencils {
                     let start = block.coefficients.len();
                     block
                         .coefficients
-                        .resize(start + block.scratch.len(), [0.0; 5]);
+                        .resize(start + block.scratch.len(), S::Coeffs::default());
                     let row = &mut block.coefficients[start..];
                     let near = near_surface.get(i).copied().unwrap_or(false);
                     let info = match order {
@@ -431,14 +441,14 @@ impl Stencils {
     }
 
     /// Block b's row offsets (local), neighbour indices and coefficient rows.
-    pub(crate) fn block(&self, b: usize) -> (&[usize], &[u32], &[Coefficients]) {
+    pub(crate) fn block(&self, b: usize) -> (&[usize], &[u32], &[S::Coeffs]) {
         let block = &self.blocks[b];
         (&block.offsets, &block.columns, &block.coefficients)
     }
 
     /// Particle i's neighbour indices and their coefficient rows.
     #[inline]
-    pub fn row(&self, i: usize) -> (&[u32], &[Coefficients]) {
+    pub fn row(&self, i: usize) -> (&[u32], &[S::Coeffs]) {
         let block = &self.blocks[i / BLOCK];
         let k = i % BLOCK;
         let (lo, hi) = (block.offsets[k], block.offsets[k + 1]);
@@ -450,8 +460,8 @@ impl Stencils {
         &self.levels
     }
 
-    /// Each particle's moment-matrix condition number (1-norm of the scaled 5 x 5 matrix, of
-    /// the 2 x 2 one for first-order stencils; infinite when singular, NaN for zeroth-order
+    /// Each particle's moment-matrix condition number (1-norm of the scaled 5 x 5 matrix in
+    /// 2-D, 9 x 9 in 3-D, of the D x D one for first-order stencils; infinite when singular, NaN for zeroth-order
     /// stencils).
     pub fn conditions(&self) -> &[f64] {
         &self.conditions
@@ -463,7 +473,7 @@ impl Stencils {
     }
 
     /// The cell grid of the last build (for the particles' positions and the stencils' rule).
-    pub fn grid(&self) -> &CellGrid {
+    pub fn grid(&self) -> &CellGrid<S> {
         &self.grid
     }
 
@@ -472,7 +482,7 @@ impl Stencils {
     #[inline]
     fn for_each_row<F>(&self, out: &mut [f64], width: usize, f: F)
     where
-        F: Fn(usize, &[u32], &[Coefficients], &mut [f64]) + Sync,
+        F: Fn(usize, &[u32], &[S::Coeffs], &mut [f64]) + Sync,
     {
         out.par_chunks_mut(width * BLOCK)
             .zip(self.blocks.par_iter())
@@ -490,12 +500,12 @@ impl Stencils {
             });
     }
 
-    /// Gradient of phi into `out` = [dx0, dy0, dx1, dy1, ...].
+    /// Gradient of phi into `out` = [dx0, dy0, (dz0,) dx1, ...] (D values per particle).
     pub fn gradient(&self, phi: &[f64], out: &mut [f64]) {
-        self.check(phi, out, 2);
-        self.for_each_row(out, 2, |i, cols, c, g| {
-            let v = apply(phi, i, cols, c, [0, 1]);
-            g.copy_from_slice(&v);
+        self.check(phi, out, S::D);
+        let rows: S::Counts = S::counts(|d| d);
+        self.for_each_row(out, S::D, |i, cols, c, g| {
+            apply::<S>(phi, i, cols, c, rows.as_ref(), g);
         });
     }
 
@@ -506,7 +516,7 @@ impl Stencils {
             let phi_i = phi[i];
             let mut sum = 0.0;
             for (&j, c) in cols.iter().zip(c) {
-                sum += (c[2] + c[4]) * (phi[j as usize] - phi_i);
+                sum += laplacian_of::<S>(c) * (phi[j as usize] - phi_i);
             }
             l[0] = sum;
         });
@@ -526,27 +536,34 @@ impl Stencils {
         });
     }
 
-    /// Hessian of phi into `out` = [xx0, xy0, yy0, xx1, ...]. Meaningful for second-order
-    /// stencils; a particle on a fallback gets the Morris Laplacian split evenly on the
-    /// diagonal.
+    /// Hessian of phi into `out`, D (D + 1) / 2 values per particle in the order of
+    /// [`Space::HESSIAN`] (2-D: xx, xy, yy; 3-D: xx, yy, zz, xy, xz, yz). Meaningful for
+    /// second-order stencils; a particle on a fallback gets the Morris Laplacian split evenly
+    /// on the diagonal.
     pub fn hessian(&self, phi: &[f64], out: &mut [f64]) {
-        self.check(phi, out, 3);
-        self.for_each_row(out, 3, |i, cols, c, hs| {
-            let v = apply(phi, i, cols, c, [2, 3, 4]);
-            hs.copy_from_slice(&v);
+        let width = S::HESSIAN.len();
+        self.check(phi, out, width);
+        self.for_each_row(out, width, |i, cols, c, hs| {
+            apply::<S>(phi, i, cols, c, S::HESSIAN, hs);
         });
     }
 
-    /// Divergence of the vector field (u, v) into `out`.
-    pub fn divergence(&self, u: &[f64], v: &[f64], out: &mut [f64]) {
-        self.check(u, out, 1);
-        self.check(v, out, 1);
+    /// Divergence of the vector field (one column per axis: u, v[, w]) into `out`.
+    pub fn divergence(&self, u: &[&[f64]], out: &mut [f64]) {
+        assert_eq!(u.len(), S::D, "one velocity column per axis");
+        for column in u {
+            self.check(column, out, 1);
+        }
         self.for_each_row(out, 1, |i, cols, c, d| {
-            let (ui, vi) = (u[i], v[i]);
+            let ui: S::Vector = S::vector(|a| u[a][i]);
             let mut sum = 0.0;
             for (&j, c) in cols.iter().zip(c) {
                 let j = j as usize;
-                sum += c[0] * (u[j] - ui) + c[1] * (v[j] - vi);
+                let mut t = c[0] * (u[0][j] - ui[0]);
+                for a in 1..S::D {
+                    t += c[a] * (u[a][j] - ui[a]);
+                }
+                sum += t;
             }
             d[0] = sum;
         });
@@ -566,52 +583,53 @@ impl Stencils {
     }
 }
 
-/// sum_j c_ij[r] (phi_j - phi_i) for the coefficient rows r.
+/// sum_j c_ij[r] (phi_j - phi_i) for the coefficient rows r, into `acc`.
 #[inline]
-fn apply<const K: usize>(
+fn apply<S: Space>(
     phi: &[f64],
     i: usize,
     cols: &[u32],
-    coefficients: &[Coefficients],
-    rows: [usize; K],
-) -> [f64; K] {
+    coefficients: &[S::Coeffs],
+    rows: &[usize],
+    acc: &mut [f64],
+) {
     let phi_i = phi[i];
-    let mut acc = [0.0; K];
+    acc.fill(0.0);
     for (&j, c) in cols.iter().zip(coefficients) {
         let d = phi[j as usize] - phi_i;
-        for (a, &r) in acc.iter_mut().zip(&rows) {
+        for (a, &r) in acc.iter_mut().zip(rows) {
             *a += c[r] * d;
         }
     }
-    acc
 }
 
 /// The derivative a one-shot evaluation computes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Derivative {
-    /// (d/dx, d/dy): two values per particle.
+    /// (d/dx, d/dy[, d/dz]): D values per particle.
     Gradient,
-    /// d2/dx2 + d2/dy2: one value per particle.
+    /// d2/dx2 + d2/dy2 [+ d2/dz2]: one value per particle.
     Laplacian,
-    /// (d2/dx2, d2/dxdy, d2/dy2): three values per particle; second order only.
+    /// The Hessian: 3 values per particle in 2-D (xx, xy, yy), 6 in 3-D (xx, yy, zz, xy, xz,
+    /// yz); second order only.
     Hessian,
 }
 
 impl Derivative {
-    /// Values per particle in the output.
-    pub fn width(self) -> usize {
+    /// Values per particle in the output, in `dim` dimensions (2 or 3).
+    pub fn width(self, dim: usize) -> usize {
         match self {
-            Derivative::Gradient => 2,
+            Derivative::Gradient => dim,
             Derivative::Laplacian => 1,
-            Derivative::Hessian => 3,
+            Derivative::Hessian => dim * (dim + 1) / 2,
         }
     }
 }
 
 /// Builds the stencils of `mode`'s derivative rule and evaluates one derivative of `phi` into
 /// `out` (values in particle order). Validates every input first; on error `out` is untouched.
-pub fn evaluate(
-    particles: &ParticleSet,
+pub fn evaluate<S: Space>(
+    particles: &ParticleSet<S>,
     settings: &OperatorSettings,
     mode: MrMode,
     order: OperatorOrder,
@@ -630,10 +648,10 @@ pub fn evaluate(
             actual: phi.len(),
         });
     }
-    if out.len() != derivative.width() * n {
+    if out.len() != derivative.width(S::D) * n {
         return Err(Error::LengthMismatch {
             what: "output buffer",
-            expected: derivative.width() * n,
+            expected: derivative.width(S::D) * n,
             actual: out.len(),
         });
     }
@@ -650,7 +668,7 @@ pub fn evaluate(
     }
     settings.validate()?;
     let smoothing = Smoothing::new(particles.spacing(), settings.smoothing_ratio)?;
-    let mut stencils = Stencils::new();
+    let mut stencils = Stencils::<S>::empty();
     stencils.build(
         particles,
         &smoothing,

@@ -242,6 +242,20 @@ impl Default for AmgSettings {
     }
 }
 
+impl AmgSettings {
+    /// The settings for a PPE in `dimension` dimensions: the defaults in 2-D; in 3-D the
+    /// strength threshold hypre recommends for 3-D Laplacians (0.5 against 0.25) and a dense-row
+    /// limit that keeps the pair-mean rows (about 80 entries at k = 1.3) on the fine filter.
+    pub(crate) fn for_dimension(dimension: usize) -> Self {
+        let mut s = Self::default();
+        if dimension == 3 {
+            s.strength = 0.5;
+            s.dense_row = 150;
+        }
+        s
+    }
+}
+
 /// How the coarsest level is solved in a V-cycle.
 #[derive(Debug, Default)]
 enum CoarseSolve {

@@ -28,6 +28,7 @@ use amg::{Amg, AmgSettings};
 use krylov::{bicgstab, BicgstabWork, Operator, Outcome, Preconditioner};
 
 use crate::operators::{Stencils, BLOCK};
+use crate::space::{laplacian_of, Space};
 use crate::walls::WallRows;
 
 /// The boundary rows of the PPE: free-surface (Dirichlet) particles and wall particles.
@@ -154,6 +155,9 @@ pub struct PpeMatrix {
     /// s of the boundary rows' scaling.
     row_scale: f64,
     inverse_diagonal: Vec<f64>,
+    /// The space dimension of the stencils the matrix was assembled from (it selects the
+    /// multigrid settings).
+    dimension: usize,
 }
 
 impl PpeMatrix {
@@ -164,21 +168,22 @@ impl PpeMatrix {
 
     /// Assembles A from the Laplacian rows of `stencils`, with `volumes` as constraint weights
     /// (every particle a fluid particle, no free surface).
-    pub fn assemble(&mut self, stencils: &Stencils, volumes: &[f64]) {
+    pub fn assemble<S: Space>(&mut self, stencils: &Stencils<S>, volumes: &[f64]) {
         let mut no_rhs = [];
         self.assemble_with(stencils, volumes, &Boundaries::default(), &mut no_rhs);
     }
 
     /// Assembles A with its boundary rows, and sets the right-hand side of those rows in `rhs`
     /// (0 on the free surface, s beta_w at walls; `rhs` may be empty without boundaries).
-    pub fn assemble_with(
+    pub fn assemble_with<S: Space>(
         &mut self,
-        stencils: &Stencils,
+        stencils: &Stencils<S>,
         volumes: &[f64],
         boundaries: &Boundaries<'_>,
         rhs: &mut [f64],
     ) {
         let n = stencils.len();
+        self.dimension = S::D;
         self.diagonal.clear();
         self.diagonal.resize(n, 0.0);
         self.blocks
@@ -199,7 +204,7 @@ impl PpeMatrix {
                     block.columns.extend_from_slice(columns);
                     block
                         .values
-                        .extend(coefficients.iter().map(|c| c[2] + c[4]));
+                        .extend(coefficients.iter().map(|c| laplacian_of::<S>(c)));
                     for (k, d) in diagonal.iter_mut().enumerate() {
                         *d = -block.values[offsets[k]..offsets[k + 1]].iter().sum::<f64>();
                     }
@@ -215,7 +220,7 @@ impl PpeMatrix {
                         let (lo, hi) = (offsets[k], offsets[k + 1]);
                         let mut sum = 0.0;
                         for (&j, c) in columns[lo..hi].iter().zip(&coefficients[lo..hi]) {
-                            let v = c[2] + c[4];
+                            let v = laplacian_of::<S>(c);
                             sum += v;
                             if !bd.is_dirichlet(j as usize) {
                                 block.columns.push(j);
@@ -364,7 +369,7 @@ impl PpeMatrix {
             &self.ones,
             &self.weights,
             self.shift,
-            &AmgSettings::default(),
+            &AmgSettings::for_dimension(self.dimension),
         );
     }
 

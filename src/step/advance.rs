@@ -33,6 +33,7 @@ use std::ops::ControlFlow;
 
 use super::Solver;
 use crate::error::{Error, Result};
+use crate::space::Space;
 
 /// A remainder to `t_end` of at most this fraction of the step is taken as reached (not
 /// public: cbindgen would put a public constant into the C header).
@@ -238,7 +239,7 @@ pub struct Advance {
 
 impl Advance {
     /// A run of `solver` to `t_end` (finite, not before the solver's time) under `policy`.
-    pub fn new(solver: &Solver, t_end: f64, policy: &AdvancePolicy) -> Result<Self> {
+    pub fn new<S: Space>(solver: &Solver<S>, t_end: f64, policy: &AdvancePolicy) -> Result<Self> {
         policy.validate()?;
         if !(t_end.is_finite() && t_end >= solver.time()) {
             return Err(Error::InvalidArgument(format!(
@@ -272,7 +273,7 @@ impl Advance {
 
     /// Takes one accepted step (with its retries), or says why the run is over. On an error
     /// the run is over too (`stop` = `Error`) and the solver is at its last accepted step.
-    pub fn step(&mut self, solver: &mut Solver) -> Result<Progress> {
+    pub fn step<S: Space>(&mut self, solver: &mut Solver<S>) -> Result<Progress> {
         if let Some(reason) = self.stopped {
             return Ok(Progress::Stopped(reason));
         }
@@ -284,7 +285,7 @@ impl Advance {
         result
     }
 
-    fn try_step(&mut self, solver: &mut Solver) -> Result<Progress> {
+    fn try_step<S: Space>(&mut self, solver: &mut Solver<S>) -> Result<Progress> {
         let t = solver.time();
         if t >= self.t_end {
             return Ok(self.finish(StopReason::ReachedEnd));
@@ -346,7 +347,7 @@ impl Advance {
     }
 }
 
-impl Solver {
+impl<S: Space> Solver<S> {
     /// Steps the flow to `t_end` under `policy` (module documentation), calling `on_step`
     /// after every accepted step (`ControlFlow::Break` stops the run there). Returns the
     /// report, whose `stop` says whether the run reached `t_end`, the host stopped it, it blew
@@ -357,7 +358,7 @@ impl Solver {
         &mut self,
         t_end: f64,
         policy: &AdvancePolicy,
-        mut on_step: impl FnMut(&Solver) -> ControlFlow<()>,
+        mut on_step: impl FnMut(&Solver<S>) -> ControlFlow<()>,
     ) -> std::result::Result<AdvanceReport, Box<AdvanceError>> {
         let mut run = Advance::new(self, t_end, policy).map_err(|error| {
             Box::new(AdvanceError {

@@ -7,26 +7,29 @@ use super::{InFlight, StepInput};
 use crate::error::{Error, Result};
 use crate::operators::FallbackReport;
 use crate::ppe::PpeReport;
+use crate::space::Space;
 
 /// Refuses a predicted velocity that moves some particle further than `max_cfl` of its spacing
 /// in one step (a NaN velocity counts as infinitely fast).
-pub(crate) fn check_cfl(input: &StepInput<'_>, flight: &InFlight) -> Result<()> {
-    check_speeds(input, [&flight.u_star, &flight.v_star])
+pub(crate) fn check_cfl<S: Space>(input: &StepInput<'_, S>, flight: &InFlight<S>) -> Result<()> {
+    check_speeds(input, flight.u_star.as_ref())
 }
 
 /// Refuses a corrected velocity u^{n+1} that would carry some particle further than `max_cfl`
 /// of its spacing in one step: a projection that had to accelerate a particle that much (a
 /// degenerate pressure field) is not taken.
-pub(crate) fn check_corrected(input: &StepInput<'_>, flight: &InFlight) -> Result<()> {
-    check_speeds(input, [&flight.u_new, &flight.v_new])
+pub(crate) fn check_corrected<S: Space>(
+    input: &StepInput<'_, S>,
+    flight: &InFlight<S>,
+) -> Result<()> {
+    check_speeds(input, flight.u_new.as_ref())
 }
 
-fn check_speeds(input: &StepInput<'_>, [u, v]: [&[f64]; 2]) -> Result<()> {
+fn check_speeds<S: Space>(input: &StepInput<'_, S>, u: &[Vec<f64>]) -> Result<()> {
     let dt = input.dt;
     let (mut cfl, mut fastest) = (0.0, 0);
-    let velocities = u.iter().zip(v);
-    for (i, ((us, vs), d)) in velocities.zip(input.particles.spacing()).enumerate() {
-        let c = dt * (us * us + vs * vs).sqrt() / d;
+    for (i, d) in input.particles.spacing().iter().enumerate() {
+        let c = dt * S::norm2(&S::vector(|a| u[a][i])).sqrt() / d;
         let c = if c.is_nan() { f64::INFINITY } else { c };
         if c > cfl {
             (cfl, fastest) = (c, i);
@@ -45,7 +48,10 @@ fn check_speeds(input: &StepInput<'_>, [u, v]: [&[f64]; 2]) -> Result<()> {
 
 /// Refuses a step on which more than the accepted fraction of the particles fell back to a
 /// lower-order stencil in any of the step's stencil families.
-pub(crate) fn check_fallbacks(input: &StepInput<'_>, reports: &[FallbackReport]) -> Result<()> {
+pub(crate) fn check_fallbacks<S: Space>(
+    input: &StepInput<'_, S>,
+    reports: &[FallbackReport],
+) -> Result<()> {
     let n = input.particles.len();
     let limit = input.settings.max_fallback_fraction;
     for report in reports {
@@ -64,7 +70,7 @@ pub(crate) fn check_fallbacks(input: &StepInput<'_>, reports: &[FallbackReport])
 }
 
 /// Refuses a PPE solve that diverged or missed its tolerance.
-pub(crate) fn check_ppe(input: &StepInput<'_>, report: &PpeReport) -> Result<()> {
+pub(crate) fn check_ppe<S: Space>(input: &StepInput<'_, S>, report: &PpeReport) -> Result<()> {
     if report.diverged {
         return Err(Error::PpeDiverged {
             iterations: report.iterations,
@@ -86,32 +92,34 @@ pub(crate) fn check_ppe(input: &StepInput<'_>, report: &PpeReport) -> Result<()>
 /// Refuses a step that takes a fluid particle out of the domain the walls enclose: beyond the
 /// walls' bounding box, along each axis that is not periodic, by more than the domain margin
 /// times the box's size (sets with walls only).
-pub(crate) fn check_domain(input: &StepInput<'_>, flight: &InFlight) -> Result<()> {
+pub(crate) fn check_domain<S: Space>(input: &StepInput<'_, S>, flight: &InFlight<S>) -> Result<()> {
     if input.fluid.is_empty() {
         return Ok(());
     }
     let p = &flight.star;
-    let periodic = [0, 1].map(|d| p.periodic().is_some_and(|b| b.is_periodic(d)));
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    let periodic = S::flags(|d| p.periodic().is_some_and(|b| b.is_periodic(d)));
+    let (mut lo, mut hi) = (
+        S::vector(|_| f64::INFINITY),
+        S::vector(|_| f64::NEG_INFINITY),
+    );
     for i in (0..p.len()).filter(|&i| !input.fluid[i]) {
-        let q = [p.x()[i], p.y()[i]];
-        for d in 0..2 {
+        let q = p.position(i);
+        for d in 0..S::D {
             lo[d] = lo[d].min(q[d]);
             hi[d] = hi[d].max(q[d]);
         }
     }
     let m = input.settings.domain_margin;
-    let bounds = [0, 1].map(|d| {
-        let size = (hi[d] - lo[d]).max(p.spacing()[0]);
-        [lo[d] - m * size, hi[d] + m * size]
-    });
+    let size = S::vector(|d| (hi[d] - lo[d]).max(p.spacing()[0]));
+    let lower = S::vector(|d| lo[d] - m * size[d]);
+    let upper = S::vector(|d| hi[d] + m * size[d]);
     for i in (0..p.len()).filter(|&i| input.fluid[i]) {
-        let q = [p.x()[i], p.y()[i]];
-        if (0..2).any(|d| !periodic[d] && !(bounds[d][0]..=bounds[d][1]).contains(&q[d])) {
+        let q = p.position(i);
+        if (0..S::D).any(|d| !periodic[d] && !(lower[d]..=upper[d]).contains(&q[d])) {
             return Err(Error::LeftDomain {
                 index: i,
-                position: q,
-                bounds: [[bounds[0][0], bounds[1][0]], [bounds[0][1], bounds[1][1]]],
+                position: q.as_ref().to_vec(),
+                bounds: [lower.as_ref().to_vec(), upper.as_ref().to_vec()],
             });
         }
     }
@@ -119,14 +127,10 @@ pub(crate) fn check_domain(input: &StepInput<'_>, flight: &InFlight) -> Result<(
 }
 
 /// Refuses non-finite pressure, velocity or positions in the in-flight state.
-pub(crate) fn check_finite(flight: &InFlight) -> Result<()> {
-    let fields: [(&'static str, &[f64]); 5] = [
-        ("pressure", &flight.pressure),
-        ("velocity", &flight.u_new),
-        ("velocity", &flight.v_new),
-        ("position", flight.star.x()),
-        ("position", flight.star.y()),
-    ];
+pub(crate) fn check_finite<S: Space>(flight: &InFlight<S>) -> Result<()> {
+    let fields = std::iter::once(("pressure", &flight.pressure[..]))
+        .chain(flight.u_new.as_ref().iter().map(|u| ("velocity", &u[..])))
+        .chain(flight.star.coords().iter().map(|x| ("position", &x[..])));
     for (field, values) in fields {
         if let Some(index) = values.iter().position(|v| !v.is_finite()) {
             return Err(Error::NonFinite { field, index });
@@ -162,20 +166,19 @@ mod tests {
     fn cfl_names_the_fastest_particle_and_nan_is_infinitely_fast() {
         with_input(|input| {
             let mut flight = InFlight {
-                u_star: vec![1.0, 15.0, 5.0],
-                v_star: vec![0.0, 0.0, 0.0],
+                u_star: [vec![1.0, 15.0, 5.0], vec![0.0, 0.0, 0.0]],
                 ..InFlight::default()
             };
             // CFL numbers 0.1, 0.75, 0.5: accepted at the default limit 1.
             check_cfl(input, &flight).unwrap();
-            flight.u_star[2] = 12.0; // 1.2
+            flight.u_star[0][2] = 12.0; // 1.2
             match check_cfl(input, &flight) {
                 Err(Error::TimeStepTooLarge { cfl, index: 2, .. }) => {
                     assert!((cfl - 1.2).abs() < 1e-12)
                 }
                 other => panic!("{other:?}"),
             }
-            flight.v_star[0] = f64::NAN;
+            flight.u_star[1][0] = f64::NAN;
             assert!(matches!(
                 check_cfl(input, &flight),
                 Err(Error::TimeStepTooLarge { index: 0, .. })
@@ -237,10 +240,9 @@ mod tests {
 
     #[test]
     fn the_first_non_finite_value_is_named() {
-        let mut flight = InFlight {
+        let mut flight: InFlight = InFlight {
             pressure: vec![0.0; 3],
-            u_new: vec![0.0; 3],
-            v_new: vec![0.0, f64::INFINITY, 0.0],
+            u_new: [vec![0.0; 3], vec![0.0, f64::INFINITY, 0.0]],
             ..InFlight::default()
         };
         flight.star.add(&[0.0; 6], &[0.1; 3]).unwrap();
@@ -251,7 +253,7 @@ mod tests {
                 index: 1
             })
         ));
-        flight.v_new[1] = 0.0;
+        flight.u_new[1][1] = 0.0;
         check_finite(&flight).unwrap();
     }
 }

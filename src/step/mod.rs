@@ -33,9 +33,10 @@ use crate::error::{Error, Result};
 use crate::free_surface::{flag_surface, position_divergence};
 use crate::kernel_sums::kernel_density;
 use crate::mr::{MrMode, Operation, Smoothing, SmoothingRule};
-use crate::neighbours::{CellGrid, GridPairs};
+use crate::neighbours::{grid_pairs, CellGrid};
 use crate::parallel::{resolve_threads, thread_pool};
 use crate::particles::ParticleSet;
+use crate::space::{Space, D2};
 use crate::walls::WallGeometry;
 
 pub use advance::{Advance, AdvanceError, AdvancePolicy, AdvanceReport, Progress, StopReason};
@@ -159,9 +160,9 @@ pub(crate) struct Rules {
 }
 
 /// What every phase of one step reads.
-pub(crate) struct StepInput<'a> {
+pub(crate) struct StepInput<'a, S: Space = D2> {
     /// The particles at r^n.
-    pub particles: &'a ParticleSet,
+    pub particles: &'a ParticleSet<S>,
     /// Their smoothing lengths.
     pub smoothing: &'a Smoothing,
     /// The settings.
@@ -171,11 +172,11 @@ pub(crate) struct StepInput<'a> {
     /// The time step.
     pub dt: f64,
     /// The walls' geometry.
-    pub walls: &'a WallGeometry,
+    pub walls: &'a WallGeometry<S>,
     /// Which particles are fluid particles: empty when every particle is (no wall).
     pub fluid: &'a [bool],
     /// Each wall particle's acceleration (u_w - u_w,previous) / dt: empty without walls.
-    pub wall_acceleration: &'a [[f64; 2]],
+    pub wall_acceleration: &'a [S::Vector],
     /// Whether free-surface particles are detected.
     pub free_surface: bool,
     /// theta: the PPE lives at r^n + theta dt u* (the setting that applies to this set).
@@ -185,7 +186,7 @@ pub(crate) struct StepInput<'a> {
 }
 
 #[cfg(test)]
-impl<'a> StepInput<'a> {
+impl<'a> StepInput<'a, D2> {
     /// The input of the phases' unit tests: no walls, no free surface, the study's PPE
     /// positions, the hybrid mode's velocity filter where the derivatives use the pair mean.
     pub(crate) fn without_walls(
@@ -217,7 +218,7 @@ impl<'a> StepInput<'a> {
     }
 }
 
-impl StepInput<'_> {
+impl<S: Space> StepInput<'_, S> {
     /// Whether particle i is a fluid particle.
     #[inline]
     pub fn is_fluid(&self, i: usize) -> bool {
@@ -227,17 +228,13 @@ impl StepInput<'_> {
 
 /// The state a step builds before it is committed: positions, velocities and pressure.
 #[derive(Debug, Default)]
-pub(crate) struct InFlight {
+pub(crate) struct InFlight<S: Space = D2> {
     /// Positions: r* after the prediction, r^{n+1} after the correction and shifting.
-    pub star: ParticleSet,
-    /// Predicted velocity u*.
-    pub u_star: Vec<f64>,
-    /// Predicted velocity v*.
-    pub v_star: Vec<f64>,
-    /// New velocity u^{n+1}.
-    pub u_new: Vec<f64>,
-    /// New velocity v^{n+1}.
-    pub v_new: Vec<f64>,
+    pub star: ParticleSet<S>,
+    /// Predicted velocity u*, one column per axis.
+    pub u_star: S::Columns,
+    /// New velocity u^{n+1}, one column per axis.
+    pub u_new: S::Columns,
     /// New pressure p^{n+1} (holds the warm start p^n before the solve).
     pub pressure: Vec<f64>,
     /// Free-surface flags at r* (empty when detection is off).
@@ -251,33 +248,24 @@ pub(crate) struct InFlight {
 
 /// The buffers of one step, one slice per phase, reused between steps.
 #[derive(Debug, Default)]
-struct Workspace {
-    flight: InFlight,
+struct Workspace<S: Space> {
+    flight: InFlight<S>,
     /// The cell grid of the list-free passes (viscous term, source, shifting), shared by the
     /// phases, which use it one after the other: one set of buffers (about 64 bytes per
     /// particle) instead of three.
-    grid: CellGrid,
+    grid: CellGrid<S>,
     predict: predict::PredictWork,
-    project: project::ProjectWork,
-    shift: shift::ShiftWork,
+    project: project::ProjectWork<S>,
+    shift: shift::ShiftWork<S>,
 }
 
-/// The pairs for `rule` at the current positions of `particles`, from `grid` rebuilt for them
-/// (for kernel sums and list-free fits: a grid scan costs less than re-reading stored lists with
-/// recomputed separations).
-pub(crate) fn grid_pairs<'a>(
-    rule: SmoothingRule,
-    grid: &'a mut CellGrid,
-    particles: &'a ParticleSet,
-    smoothing: &'a Smoothing,
-) -> Result<GridPairs<'a>> {
-    grid.rebuild(particles, smoothing, rule)?;
-    Ok(GridPairs {
-        grid,
-        particles,
-        smoothing,
-        rule,
-    })
+/// Zeroed velocity columns for n particles.
+fn columns<S: Space>(n: usize) -> S::Columns {
+    let mut c = S::Columns::default();
+    for column in c.as_mut() {
+        column.resize(n, 0.0);
+    }
+    c
 }
 
 /// The kernel-sum density of a state with the rule it was computed on.
@@ -287,13 +275,14 @@ struct Density {
     rule: SmoothingRule,
 }
 
-/// An ISPH solver over one particle set.
+/// An ISPH solver over one particle set, in 2-D (`Solver`, `Solver<D2>`) or 3-D
+/// (`Solver<D3>`).
 #[derive(Debug)]
-pub struct Solver {
-    particles: ParticleSet,
+pub struct Solver<S: Space = D2> {
+    particles: ParticleSet<S>,
     smoothing: Smoothing,
-    u: Vec<f64>,
-    v: Vec<f64>,
+    /// Velocity, one column per axis.
+    u: S::Columns,
     pressure: Vec<f64>,
     /// The kernel-sum density at the current positions, computed when first read (it feeds
     /// nothing in the step).
@@ -301,12 +290,12 @@ pub struct Solver {
     /// The free-surface flags at the current positions, computed when first read.
     surface: OnceLock<Vec<bool>>,
     /// The walls' geometry (fixed: walls translate rigidly).
-    walls: WallGeometry,
+    walls: WallGeometry<S>,
     /// Which particles are fluid (empty without walls).
     fluid: Vec<bool>,
     /// The wall particles' velocity at the last step (for their acceleration).
-    wall_velocity: Vec<[f64; 2]>,
-    wall_acceleration: Vec<[f64; 2]>,
+    wall_velocity: Vec<S::Vector>,
+    wall_acceleration: Vec<S::Vector>,
     time: f64,
     mode: MrMode,
     settings: SolverSettings,
@@ -315,19 +304,19 @@ pub struct Solver {
     output_seconds: AtomicU64,
     pool: Arc<rayon::ThreadPool>,
     threads: usize,
-    work: Workspace,
+    work: Workspace<S>,
 }
 
-impl Solver {
+impl<S: Space> Solver<S> {
     /// A solver over a copy of `particles`, at rest, zero pressure, time 0, hybrid mode,
     /// default settings and one thread. A set with walls is checked first
     /// ([`WallGeometry::validate`]: fluid present, no fluid inside a wall, walls deep enough,
     /// no wall across a periodic axis); on failure the error names the place.
-    pub fn new(particles: &ParticleSet) -> Result<Self> {
+    pub fn new(particles: &ParticleSet<S>) -> Result<Self> {
         if particles.is_empty() {
             return Err(Error::InvalidArgument("the particle set is empty".into()));
         }
-        let settings = SolverSettings::default();
+        let settings = SolverSettings::for_space::<S>();
         let n = particles.len();
         let smoothing = Smoothing::new(particles.spacing(), settings.operators.smoothing_ratio)?;
         let walls = WallGeometry::new(particles, &smoothing)?;
@@ -340,8 +329,7 @@ impl Solver {
         Ok(Self {
             particles: particles.clone(),
             smoothing,
-            u: vec![0.0; n],
-            v: vec![0.0; n],
+            u: columns::<S>(n),
             pressure: vec![0.0; n],
             density: OnceLock::new(),
             surface: OnceLock::new(),
@@ -360,10 +348,13 @@ impl Solver {
         })
     }
 
-    /// A solver from saved parts (a checkpoint): fields are [u, v, pressure].
+    /// A solver from saved parts (a checkpoint): the velocity (one column per axis) and the
+    /// pressure.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn from_parts(
-        particles: ParticleSet,
-        fields: [Vec<f64>; 3],
+        particles: ParticleSet<S>,
+        velocity: S::Columns,
+        pressure: Vec<f64>,
         time: f64,
         mode: MrMode,
         settings: SolverSettings,
@@ -373,13 +364,14 @@ impl Solver {
         let mut solver = Solver::new(&particles)?;
         solver.set_settings(settings)?;
         solver.set_threads(threads.max(1))?;
-        let [u, v, pressure] = fields;
         let n = particles.len();
-        if [&u, &v, &pressure].iter().any(|f| f.len() != n) || !time.is_finite() {
+        if velocity.as_ref().iter().any(|f| f.len() != n)
+            || pressure.len() != n
+            || !time.is_finite()
+        {
             return Err(Error::InvalidArgument("inconsistent saved state".into()));
         }
-        solver.u = u;
-        solver.v = v;
+        solver.u = velocity;
         solver.pressure = pressure;
         solver.time = time;
         solver.mode = mode;
@@ -406,13 +398,13 @@ impl Solver {
 
     /// The particles at the current positions (in a periodic set, positions are not wrapped:
     /// use [`ParticleSet::wrapped`] for positions in the box).
-    pub fn particles(&self) -> &ParticleSet {
+    pub fn particles(&self) -> &ParticleSet<S> {
         &self.particles
     }
 
-    /// Velocity components (u, v).
-    pub fn velocity(&self) -> (&[f64], &[f64]) {
-        (&self.u, &self.v)
+    /// Velocity, one column per axis (u, v[, w]).
+    pub fn velocity(&self) -> &[Vec<f64>] {
+        self.u.as_ref()
     }
 
     /// Pressure (zero volume-weighted mean).
@@ -430,7 +422,7 @@ impl Solver {
     fn density_state(&self) -> &Density {
         self.density.get_or_init(|| {
             let rule = self.mode.rule(Operation::Density);
-            let mut grid = CellGrid::new();
+            let mut grid = CellGrid::empty();
             let mut values = vec![0.0; self.len()];
             // Every step built grids for the same positions and smoothing lengths, and a
             // mode, settings or position change recomputes the density first, so this cannot
@@ -463,7 +455,7 @@ impl Solver {
             FreeSurface::Auto => !self
                 .particles
                 .periodic()
-                .is_some_and(|b| b.is_periodic(0) && b.is_periodic(1)),
+                .is_some_and(|b| b.axes.as_ref().iter().all(|&a| a)),
         }
     }
 
@@ -476,7 +468,7 @@ impl Solver {
             if !self.detects_free_surface() {
                 return vec![false; n];
             }
-            let mut grid = CellGrid::new();
+            let mut grid = CellGrid::empty();
             let mut div = vec![0.0; n];
             let mut flags = vec![false; n];
             let threshold = self.settings.free_surface_threshold;
@@ -506,7 +498,7 @@ impl Solver {
     }
 
     /// The walls' geometry.
-    pub fn walls(&self) -> &WallGeometry {
+    pub fn walls(&self) -> &WallGeometry<S> {
         &self.walls
     }
 
@@ -524,9 +516,10 @@ impl Solver {
         }
         let d = self.particles.spacing();
         let d_min = d.iter().copied().fold(f64::INFINITY, f64::min);
+        let u = self.u.as_ref();
         let advective = (0..self.len())
             .map(|i| {
-                let speed = self.u[i].hypot(self.v[i]);
+                let speed = S::length(&S::vector(|a| u[a][i]));
                 if speed > 0.0 {
                     cfl * d[i] / speed
                 } else {
@@ -540,7 +533,7 @@ impl Solver {
         } else {
             f64::INFINITY
         };
-        let g = self.settings.gravity[0].hypot(self.settings.gravity[1]);
+        let g = S::length(&self.settings.gravity_in::<S>());
         let body = if g > 0.0 {
             cfl * (d_min / g).sqrt()
         } else {
@@ -584,6 +577,21 @@ impl Solver {
     /// Replaces the settings after validating them; on error nothing changes.
     pub fn set_settings(&mut self, settings: SolverSettings) -> Result<()> {
         settings.validate()?;
+        if S::D == 2 && settings.gravity[2] != 0.0 {
+            return Err(Error::InvalidArgument(format!(
+                "gravity z component {} set for a 2-D solver (only a 3-D solver has a z axis)",
+                settings.gravity[2]
+            )));
+        }
+        if settings.free_surface_threshold >= S::D as f64 {
+            return Err(Error::InvalidArgument(format!(
+                "free-surface threshold {} must lie below {} for a {} solver (the divergence \
+                 of position in a full support)",
+                settings.free_surface_threshold,
+                S::D,
+                S::NAME
+            )));
+        }
         let smoothing =
             Smoothing::new(self.particles.spacing(), settings.operators.smoothing_ratio)?;
         if settings.operators.smoothing_ratio != self.settings.operators.smoothing_ratio
@@ -662,10 +670,12 @@ impl Solver {
 
     /// Sets the velocity (interleaved u0, v0, u1, v1, ...); every value must be finite.
     pub fn set_velocity(&mut self, interleaved: &[f64]) -> Result<()> {
-        self.check_field("velocity", interleaved, 2)?;
-        for (k, c) in interleaved.chunks_exact(2).enumerate() {
-            self.u[k] = c[0];
-            self.v[k] = c[1];
+        self.check_field("velocity", interleaved, S::D)?;
+        let u = self.u.as_mut();
+        for (k, c) in interleaved.chunks_exact(S::D).enumerate() {
+            for a in 0..S::D {
+                u[a][k] = c[a];
+            }
         }
         Ok(())
     }
@@ -673,12 +683,13 @@ impl Solver {
     /// Sets the positions (interleaved); every value must be finite. In a set with walls the
     /// wall geometry is rebuilt and checked as by [`Solver::new`]; on error nothing changes.
     pub fn set_positions(&mut self, interleaved: &[f64]) -> Result<()> {
-        self.check_field("positions", interleaved, 2)?;
+        self.check_field("positions", interleaved, S::D)?;
         let mut particles = self.particles.clone();
-        let (x, y) = particles.positions_mut();
-        for (k, c) in interleaved.chunks_exact(2).enumerate() {
-            x[k] = c[0];
-            y[k] = c[1];
+        let x = particles.coords_mut();
+        for (k, c) in interleaved.chunks_exact(S::D).enumerate() {
+            for a in 0..S::D {
+                x[a][k] = c[a];
+            }
         }
         if particles.wall_count() > 0 {
             let walls = WallGeometry::new(&particles, &self.smoothing)?;
@@ -766,11 +777,11 @@ impl Solver {
         if !self.fluid.is_empty() {
             let n = self.len();
             let previous = &self.wall_velocity;
-            let (u, v) = (&self.u, &self.v);
+            let u = self.u.as_ref();
             self.wall_acceleration
                 .extend((0..n).map(|i| match previous.get(i) {
-                    Some(&[u0, v0]) if previous.len() == n => [(u[i] - u0) / dt, (v[i] - v0) / dt],
-                    _ => [0.0; 2],
+                    Some(u0) if previous.len() == n => S::vector(|a| (u[a][i] - u0[a]) / dt),
+                    _ => S::Vector::default(),
                 }));
         }
         let input = StepInput {
@@ -799,17 +810,17 @@ impl Solver {
         // A step refused before the shifting phase leaves a zero budget, not the last one.
         stats.last_energy = EnergyBudget::default();
         let mut clock = Clock::start();
-        let energy_start = kinetic_energy(&input, &self.u, &self.v);
+        let energy_start = kinetic_energy(&input, self.u.as_ref());
 
         let viscous = predict::predict(
             &input,
-            [&self.u, &self.v],
+            self.u.as_ref(),
             &mut w.predict,
             &mut w.grid,
             &mut w.flight,
         )?;
         stats.last_rules[Operation::Viscosity.index()] = viscous.rule;
-        let energy_predicted = kinetic_energy(&input, &w.flight.u_star, &w.flight.v_star);
+        let energy_predicted = kinetic_energy(&input, w.flight.u_star.as_ref());
         stats.times.prediction += clock.lap();
         guards::check_cfl(&input, &w.flight)?;
 
@@ -835,13 +846,13 @@ impl Solver {
 
         let corrected = project::correct(
             &input,
-            [&self.u, &self.v],
+            self.u.as_ref(),
             &mut w.flight,
             &mut w.project,
             &mut w.grid,
         )?;
         stats.last_rules[Operation::PressureGradient.index()] = corrected.rule;
-        let energy_corrected = kinetic_energy(&input, &w.flight.u_new, &w.flight.v_new);
+        let energy_corrected = kinetic_energy(&input, w.flight.u_new.as_ref());
         stats.times.pressure_gradient += clock.lap();
         guards::check_corrected(&input, &w.flight)?;
 
@@ -855,7 +866,7 @@ impl Solver {
         let shifting = shifting.and_then(|rule| {
             shift::keep_clear_of_walls(
                 &input,
-                [&self.u, &self.v],
+                self.u.as_ref(),
                 &mut w.flight,
                 &mut w.shift,
                 &mut w.grid,
@@ -868,13 +879,15 @@ impl Solver {
             prediction: energy_predicted - energy_start,
             projection: corrected.energy_before_filter - energy_predicted,
             filter: energy_corrected - corrected.energy_before_filter,
-            shifting: kinetic_energy(&input, &w.flight.u_new, &w.flight.v_new) - energy_corrected,
+            shifting: kinetic_energy(&input, w.flight.u_new.as_ref()) - energy_corrected,
         };
 
         // The walls' extended velocities served the operators; they keep their own.
+        let (u_new, u) = (w.flight.u_new.as_mut(), self.u.as_ref());
         for i in (0..self.fluid.len()).filter(|&i| !self.fluid[i]) {
-            w.flight.u_new[i] = self.u[i];
-            w.flight.v_new[i] = self.v[i];
+            for a in 0..S::D {
+                u_new[a][i] = u[a][i];
+            }
         }
         guards::check_finite(&w.flight)?;
         guards::check_domain(&input, &w.flight)
@@ -884,15 +897,15 @@ impl Solver {
     fn commit(&mut self, dt: f64) {
         let f = &mut self.work.flight;
         std::mem::swap(&mut self.u, &mut f.u_new);
-        std::mem::swap(&mut self.v, &mut f.v_new);
         std::mem::swap(&mut self.pressure, &mut f.pressure);
         std::mem::swap(&mut self.particles, &mut f.star);
         self.density = OnceLock::new();
         self.surface = OnceLock::new();
         if !self.fluid.is_empty() {
             self.wall_velocity.clear();
+            let u = self.u.as_ref();
             self.wall_velocity
-                .extend(self.u.iter().zip(&self.v).map(|(&u, &v)| [u, v]));
+                .extend((0..self.len()).map(|i| S::vector(|a| u[a][i])));
         }
         self.time += dt;
         let st = &mut self.stats;
@@ -907,13 +920,13 @@ impl Solver {
 
 /// The fluid's kinetic energy sum_i rho0 V_i |u_i|^2 / 2 for the velocity (u, v) (V_i = d_i^2 at
 /// r^n; the volumes do not change in a step).
-pub(crate) fn kinetic_energy(input: &StepInput<'_>, u: &[f64], v: &[f64]) -> f64 {
+pub(crate) fn kinetic_energy<S: Space>(input: &StepInput<'_, S>, u: &[Vec<f64>]) -> f64 {
     let spacing = input.particles.spacing();
     // Serial, so that the figure does not depend on the threads (an O(n) pass, small next to
     // the step).
-    let sum: f64 = (0..u.len())
+    let sum: f64 = (0..u[0].len())
         .filter(|&i| input.is_fluid(i))
-        .map(|i| spacing[i] * spacing[i] * (u[i] * u[i] + v[i] * v[i]))
+        .map(|i| S::volume(spacing[i]) * S::norm2(&S::vector(|a| u[a][i])))
         .sum();
     0.5 * input.settings.density * sum
 }

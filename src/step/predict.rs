@@ -10,21 +10,22 @@
 //! does not penetrate it, so that the PPE source sees no jump the wall pressure's Neumann
 //! condition already accounts for (docs/method.md, "Walls and free surfaces").
 
-use rayon::prelude::*;
-
 use super::{grid_pairs, InFlight, StepInput};
 use crate::error::Result;
 use crate::mr::SmoothingRule;
 use crate::neighbours::CellGrid;
+use crate::neighbours::PairVisitor;
 use crate::operators::{fused_derivatives, FallbackReport, OperatorOrder};
+use crate::parallel::update_vectors;
+use crate::space::{laplacian_of, Space};
 use crate::walls::ViscousPairs;
 
 /// The prediction's buffers.
 #[derive(Debug, Default)]
 pub(crate) struct PredictWork {
     fused_rows: Vec<(OperatorOrder, f64)>,
-    /// (lap u, lap v) of every particle, interleaved.
-    lap_uv: Vec<f64>,
+    /// The Laplacians of the D velocity components of every particle, interleaved.
+    lap_u: Vec<f64>,
 }
 
 /// What the viscous fit used and how many of its particles fell back to a lower order.
@@ -36,102 +37,119 @@ pub(crate) struct ViscousReport {
     pub fallbacks: FallbackReport,
 }
 
-/// Computes u* and r* into `flight`.
-pub(crate) fn predict(
-    input: &StepInput<'_>,
-    [u, v]: [&[f64]; 2],
+/// The list-free viscous Laplacians of the F = D velocity components `u` into `out` (D values
+/// per particle), on the pairs `pairs` visits (only the `active` particles: all when empty).
+#[allow(clippy::too_many_arguments)]
+fn velocity_laplacians<S: Space, const F: usize, V: PairVisitor<S>>(
+    input: &StepInput<'_, S>,
+    rule: SmoothingRule,
+    pairs: &V,
+    u: [&[f64]; F],
+    out: &mut [f64],
+    rows: &mut Vec<(OperatorOrder, f64)>,
+    active: &[bool],
+) -> FallbackReport {
+    fused_derivatives(
+        input.particles,
+        input.smoothing,
+        rule,
+        &input.settings.operators,
+        pairs,
+        u,
+        |d: [S::Coeffs; F]| -> [f64; F] { std::array::from_fn(|f| laplacian_of::<S>(&d[f])) },
+        out,
+        rows,
+        active,
+    )
+}
+
+/// [`velocity_laplacians`] with the D columns of `u` as an array of the dimension's size.
+fn fit_velocity<S: Space, V: PairVisitor<S>>(
+    input: &StepInput<'_, S>,
+    rule: SmoothingRule,
+    pairs: &V,
+    u: &[Vec<f64>],
     work: &mut PredictWork,
-    grid: &mut CellGrid,
-    flight: &mut InFlight,
+    active: &[bool],
+) -> FallbackReport {
+    let (out, rows) = (&mut work.lap_u, &mut work.fused_rows);
+    if S::D == 2 {
+        velocity_laplacians(input, rule, pairs, [&u[0], &u[1]], out, rows, active)
+    } else {
+        velocity_laplacians(input, rule, pairs, [&u[0], &u[1], &u[2]], out, rows, active)
+    }
+}
+
+/// Computes u* and r* into `flight`; `u` holds u^n, one column per axis.
+pub(crate) fn predict<S: Space>(
+    input: &StepInput<'_, S>,
+    u: &[Vec<f64>],
+    work: &mut PredictWork,
+    grid: &mut CellGrid<S>,
+    flight: &mut InFlight<S>,
 ) -> Result<ViscousReport> {
     let particles = input.particles;
     let n = particles.len();
     let s = input.settings;
     let dt = input.dt;
-    work.lap_uv.resize(2 * n, 0.0);
+    work.lap_u.resize(S::D * n, 0.0);
     let mut report = ViscousReport::default();
     if s.viscosity > 0.0 {
         let rule = input.rules.viscous;
         let pairs = grid_pairs(rule, grid, particles, input.smoothing)?;
         report.rule = pairs.grid.rule();
-        let laplacians =
-            |d: [crate::operators::Coefficients; 2]| [d[0][2] + d[0][4], d[1][2] + d[1][4]];
         report.fallbacks = if input.fluid.is_empty() {
-            fused_derivatives(
-                particles,
-                input.smoothing,
-                rule,
-                &s.operators,
-                &pairs,
-                [u, v],
-                laplacians,
-                &mut work.lap_uv,
-                &mut work.fused_rows,
-                &[],
-            )
+            fit_velocity(input, rule, &pairs, u, work, &[])
         } else {
             let viscous = ViscousPairs {
                 pairs: &pairs,
                 particles,
                 walls: input.walls,
             };
-            fused_derivatives(
-                particles,
-                input.smoothing,
-                rule,
-                &s.operators,
-                &viscous,
-                [u, v],
-                laplacians,
-                &mut work.lap_uv,
-                &mut work.fused_rows,
-                input.fluid,
-            )
+            fit_velocity(input, rule, &viscous, u, work, input.fluid)
         };
     } else {
-        work.lap_uv.fill(0.0);
+        work.lap_u.fill(0.0);
     }
-    let (nu, [gx, gy]) = (s.viscosity, s.gravity);
-    flight.u_star.resize(n, 0.0);
-    flight.v_star.resize(n, 0.0);
-    let lap = &work.lap_uv;
-    flight
-        .u_star
-        .par_iter_mut()
-        .zip(flight.v_star.par_iter_mut())
-        .enumerate()
-        .for_each(|(i, (us, vs))| {
-            if input.is_fluid(i) {
-                *us = u[i] + dt * (nu * lap[2 * i] + gx);
-                *vs = v[i] + dt * (nu * lap[2 * i + 1] + gy);
-            } else {
-                let a = input.wall_acceleration[i];
-                *us = u[i] + dt * (gx - a[0]);
-                *vs = v[i] + dt * (gy - a[1]);
+    let (nu, g) = (s.viscosity, s.gravity_in::<S>());
+    let u_star = flight.u_star.as_mut();
+    for column in u_star.iter_mut() {
+        column.resize(n, 0.0);
+    }
+    let lap = &work.lap_u;
+    update_vectors::<S, (), _>(u_star, &mut [], |i, us, _| {
+        if input.is_fluid(i) {
+            for a in 0..S::D {
+                us[a] = u[a][i] + dt * (nu * lap[S::D * i + a] + g[a]);
             }
-        });
+        } else {
+            let acc = input.wall_acceleration[i];
+            for a in 0..S::D {
+                us[a] = u[a][i] + dt * (g[a] - acc[a]);
+            }
+        }
+        0
+    });
     if flight.star.len() != n {
         flight.star = particles.clone();
     }
-    let (x, y) = flight.star.positions_mut();
-    let (x0, y0) = (particles.x(), particles.y());
+    let u_star = flight.u_star.as_ref();
+    let x0 = particles.coords();
+    let x = flight.star.coords_mut();
     // The positions of the PPE: r^n + theta dt u* (theta = 1: the predicted positions r*).
     let dt = input.ppe_position_fraction * dt;
-    if input.fluid.is_empty() {
-        for i in 0..n {
-            x[i] = x0[i] + dt * flight.u_star[i];
-            y[i] = y0[i] + dt * flight.v_star[i];
-        }
-    } else {
-        // Wall particles move with their prescribed velocity.
-        for i in 0..n {
-            let (du, dv) = if input.fluid[i] {
-                (flight.u_star[i], flight.v_star[i])
-            } else {
-                (u[i], v[i])
-            };
-            x[i] = x0[i] + dt * du;
-            y[i] = y0[i] + dt * dv;
+    for a in 0..S::D {
+        let (x, x0, us, u) = (&mut x[a], &x0[a], &u_star[a], &u[a]);
+        if input.fluid.is_empty() {
+            for i in 0..n {
+                x[i] = x0[i] + dt * us[i];
+            }
+        } else {
+            // Wall particles move with their prescribed velocity.
+            for i in 0..n {
+                let du = if input.fluid[i] { us[i] } else { u[i] };
+                x[i] = x0[i] + dt * du;
+            }
         }
     }
     Ok(report)
@@ -165,7 +183,7 @@ mod tests {
         let v: Vec<f64> = (0..n).map(|i| 2.0 * x[i] * y[i]).collect();
         let settings = SolverSettings {
             viscosity: 0.01,
-            gravity: [0.5, -9.81],
+            gravity: [0.5, -9.81, 0.0],
             ..SolverSettings::default()
         };
         let smoothing = Smoothing::new(particles.spacing(), 1.3).unwrap();
@@ -181,7 +199,7 @@ mod tests {
         let mut flight = InFlight::default();
         let report = predict(
             &input,
-            [&u, &v],
+            &[u.clone(), v.clone()],
             &mut work,
             &mut CellGrid::new(),
             &mut flight,
@@ -192,10 +210,11 @@ mod tests {
         for i in 0..n {
             let us = u[i] + dt * (0.01 * 4.0 + 0.5);
             let vs = v[i] + dt * -9.81;
-            assert!((flight.u_star[i] - us).abs() < 1e-12, "u* at {i}");
-            assert!((flight.v_star[i] - vs).abs() < 1e-12, "v* at {i}");
-            assert_eq!(flight.star.x()[i], x[i] + dt * flight.u_star[i]);
-            assert_eq!(flight.star.y()[i], y[i] + dt * flight.v_star[i]);
+            let [u_star, v_star] = &flight.u_star;
+            assert!((u_star[i] - us).abs() < 1e-12, "u* at {i}");
+            assert!((v_star[i] - vs).abs() < 1e-12, "v* at {i}");
+            assert_eq!(flight.star.x()[i], x[i] + dt * u_star[i]);
+            assert_eq!(flight.star.y()[i], y[i] + dt * v_star[i]);
         }
     }
 }

@@ -11,22 +11,23 @@
 
 use rayon::prelude::*;
 
-use super::{grid_pairs, kinetic_energy, InFlight, SourceForm, StepInput};
+use super::{kinetic_energy, InFlight, SourceForm, StepInput};
 use crate::error::Result;
 use crate::free_surface::{flag_surface, position_divergence};
 use crate::mr::SmoothingRule;
-use crate::neighbours::{CellGrid, OnlyPairs, PairVisitor};
+use crate::neighbours::{grid_pairs, CellGrid, OnlyPairs, PairVisitor};
 use crate::operators::{fused_derivatives, FallbackReport, OperatorOrder, Stencils};
 use crate::ppe::{Boundaries, PpeMatrix, PpeReport, PpeWork};
+use crate::space::Space;
 use crate::walls::{extend_slip, stop_approach, WallRows};
 
 /// The projection's buffers.
 #[derive(Debug, Default)]
-pub(crate) struct ProjectWork {
+pub(crate) struct ProjectWork<S: Space> {
     /// High-order stencils of the derivative rule at r* (PPE Laplacian, pressure gradient).
-    derivative: Stencils,
+    derivative: Stencils<S>,
     /// Zeroth-order source stencils (the kernel-gradient source option only).
-    source: Stencils,
+    source: Stencils<S>,
     fused_rows: Vec<(OperatorOrder, f64)>,
     divergence: Vec<f64>,
     rhs: Vec<f64>,
@@ -48,9 +49,9 @@ pub(crate) struct ProjectWork {
     dirichlet: Vec<bool>,
 }
 
-impl ProjectWork {
+impl<S: Space> ProjectWork<S> {
     /// The derivative stencils built at r* by the last [`build`].
-    pub(crate) fn derivative(&self) -> &Stencils {
+    pub(crate) fn derivative(&self) -> &Stencils<S> {
         &self.derivative
     }
 }
@@ -74,11 +75,11 @@ pub(crate) struct Built {
 /// the air; it is dry (p = 0), and the fluid's operators leave it out (docs/method.md, "Walls
 /// and free surfaces"). Then, with slip walls, the walls' entries of u* take the fluid's
 /// tangential velocity.
-fn wet_walls(
-    input: &StepInput<'_>,
-    flight: &mut InFlight,
-    work: &mut ProjectWork,
-    grid: &mut CellGrid,
+fn wet_walls<S: Space>(
+    input: &StepInput<'_, S>,
+    flight: &mut InFlight<S>,
+    work: &mut ProjectWork<S>,
+    grid: &mut CellGrid<S>,
 ) -> Result<()> {
     let s = input.settings;
     let star = &flight.star;
@@ -90,16 +91,17 @@ fn wet_walls(
         rule,
         &pairs,
         s.density,
-        s.gravity,
+        s.gravity_in::<S>(),
         input.wall_acceleration,
     );
-    let g = s.gravity[0].hypot(s.gravity[1]);
+    let gravity = s.gravity_in::<S>();
+    let g = S::length(&gravity);
     // Walls can be dry only where the fluid has a free surface (a closed channel is all wet).
     let dryness = g > 0.0 && flight.surface.iter().any(|&f| f);
     let up = if g > 0.0 {
-        [-s.gravity[0] / g, -s.gravity[1] / g]
+        S::vector(|a| -gravity[a] / g)
     } else {
-        [0.0; 2]
+        S::Vector::default()
     };
     let rows = &work.wall_rows;
     flight.usable.clear();
@@ -110,21 +112,17 @@ fn wet_walls(
         // Wet: some fluid particle in the wall particle's extrapolation support lies at most
         // dry_wall_height d_w below it (against gravity).
         let (cols, _) = rows.row(i);
-        let (x, y) = (star.x(), star.y());
+        let x = star.coords();
         let reach = -s.dry_wall_height * star.spacing()[i];
         cols.iter().any(|&f| {
             let f = f as usize;
-            (x[f] - x[i]) * up[0] + (y[f] - y[i]) * up[1] >= reach
+            S::dot(&S::vector(|a| x[a][f] - x[a][i]), &up) >= reach
         })
     }));
     flight.dry.clear();
     flight.dry.extend(flight.usable.iter().map(|u| !u));
     if s.slip_walls {
-        extend_slip(
-            &work.wall_rows,
-            input.walls,
-            [&mut flight.u_star, &mut flight.v_star],
-        );
+        extend_slip(&work.wall_rows, input.walls, flight.u_star.as_mut());
     }
     Ok(())
 }
@@ -133,11 +131,11 @@ fn wet_walls(
 /// `surface_first_order_radius` h_i of a flagged free-surface particle (the flagged ones
 /// included), where the kernel support is cut by the surface and a quadratic fit's Laplacian
 /// takes weights of both signs (docs/method.md, deviations). Empty when nothing is capped.
-fn near_surface(
-    input: &StepInput<'_>,
-    flight: &InFlight,
-    work: &mut ProjectWork,
-    grid: &mut CellGrid,
+fn near_surface<S: Space>(
+    input: &StepInput<'_, S>,
+    flight: &InFlight<S>,
+    work: &mut ProjectWork<S>,
+    grid: &mut CellGrid<S>,
 ) -> Result<()> {
     work.near_surface.clear();
     let radius = input.settings.surface_first_order_radius;
@@ -164,11 +162,11 @@ fn near_surface(
 /// Builds the derivative stencils at r* and the PPE right-hand side
 /// lap p = (rho0 / (theta dt)) div u* (theta = 1: Drho/Dt = -rho0 div u*), after the walls' extrapolation and the
 /// free-surface flags.
-pub(crate) fn build(
-    input: &StepInput<'_>,
-    flight: &mut InFlight,
-    work: &mut ProjectWork,
-    grid: &mut CellGrid,
+pub(crate) fn build<S: Space>(
+    input: &StepInput<'_, S>,
+    flight: &mut InFlight<S>,
+    work: &mut ProjectWork<S>,
+    grid: &mut CellGrid<S>,
 ) -> Result<Built> {
     let s = input.settings;
     let rules = input.rules;
@@ -216,8 +214,8 @@ pub(crate) fn build(
     };
     work.divergence.resize(n, 0.0);
     if rules.source == rules.derivative && s.source_form == SourceForm::HighOrder {
-        work.derivative
-            .divergence(&flight.u_star, &flight.v_star, &mut work.divergence);
+        let u: Vec<&[f64]> = flight.u_star.as_ref().iter().map(|c| &c[..]).collect();
+        work.derivative.divergence(&u, &mut work.divergence);
         built.source_rule = work.derivative.rule();
     } else if s.source_form == SourceForm::HighOrder {
         // The source's divergence is used once: fitted list-free on a grid at r*.
@@ -227,18 +225,13 @@ pub(crate) fn build(
             pairs: &pairs,
             keep: usable,
         };
-        built.source = fused_derivatives(
-            star,
-            input.smoothing,
-            rules.source,
-            &s.operators,
-            &pairs,
-            [&flight.u_star, &flight.v_star],
-            |d| [d[0][0] + d[1][1]],
-            &mut work.divergence,
-            &mut work.fused_rows,
-            input.fluid,
-        );
+        let u = flight.u_star.as_ref();
+        let (out, rows) = (&mut work.divergence, &mut work.fused_rows);
+        built.source = if S::D == 2 {
+            fit_divergence(input, star, &pairs, [&u[0], &u[1]], out, rows)
+        } else {
+            fit_divergence(input, star, &pairs, [&u[0], &u[1], &u[2]], out, rows)
+        };
     } else {
         work.source.build_for(
             star,
@@ -250,8 +243,8 @@ pub(crate) fn build(
             usable,
             (&[], 0.0),
         )?;
-        work.source
-            .divergence(&flight.u_star, &flight.v_star, &mut work.divergence);
+        let u: Vec<&[f64]> = flight.u_star.as_ref().iter().map(|c| &c[..]).collect();
+        work.source.divergence(&u, &mut work.divergence);
         built.source_rule = work.source.rule();
     }
     // At r^n + theta dt u* the carried field's divergence has grown over theta dt only: the
@@ -265,10 +258,14 @@ pub(crate) fn build(
 
 /// Assembles the PPE matrix from the derivative stencils' Laplacian rows, with the wall and
 /// free-surface rows where there are any.
-pub(crate) fn assemble(input: &StepInput<'_>, flight: &InFlight, work: &mut ProjectWork) {
+pub(crate) fn assemble<S: Space>(
+    input: &StepInput<'_, S>,
+    flight: &InFlight<S>,
+    work: &mut ProjectWork<S>,
+) {
     work.volumes.clear();
     work.volumes
-        .extend(flight.star.spacing().iter().map(|d| d * d));
+        .extend(flight.star.spacing().iter().map(|&d| S::volume(d)));
     if input.fluid.is_empty() && flight.surface.is_empty() {
         work.ppe.assemble(&work.derivative, &work.volumes);
         return;
@@ -293,10 +290,10 @@ pub(crate) fn assemble(input: &StepInput<'_>, flight: &InFlight, work: &mut Proj
 }
 
 /// Solves the PPE for `flight.pressure`, which holds the warm start on entry.
-pub(crate) fn solve(
-    input: &StepInput<'_>,
-    flight: &mut InFlight,
-    work: &mut ProjectWork,
+pub(crate) fn solve<S: Space>(
+    input: &StepInput<'_, S>,
+    flight: &mut InFlight<S>,
+    work: &mut ProjectWork<S>,
 ) -> PpeReport {
     let s = input.settings;
     work.ppe.solve(
@@ -320,17 +317,17 @@ pub(crate) struct Corrected {
 /// The correction u^{n+1} = u* - dt/rho0 grad p^{n+1} (with the velocity filter of the mode,
 /// `StepInput::filter_epsilon`) and r^{n+1} = r^n + dt u^{n+1} of the fluid particles; wall particles
 /// keep their prescribed velocity `[u, v]` and end at r^n + dt u_w.
-pub(crate) fn correct(
-    input: &StepInput<'_>,
-    [u, v]: [&[f64]; 2],
-    flight: &mut InFlight,
-    work: &mut ProjectWork,
-    grid: &mut CellGrid,
+pub(crate) fn correct<S: Space>(
+    input: &StepInput<'_, S>,
+    u: &[Vec<f64>],
+    flight: &mut InFlight<S>,
+    work: &mut ProjectWork<S>,
+    grid: &mut CellGrid<S>,
 ) -> Result<Corrected> {
     let s = input.settings;
     let n = flight.star.len();
     let dt = input.dt;
-    work.grad_p.resize(2 * n, 0.0);
+    work.grad_p.resize(S::D * n, 0.0);
     work.derivative.gradient(&flight.pressure, &mut work.grad_p);
     let c = dt / s.density;
     if s.clamp_negative_pressure && flight.surface.iter().any(|&f| f) {
@@ -360,15 +357,16 @@ pub(crate) fn correct(
         }
         work.derivative.gradient(&flight.pressure, &mut work.grad_p);
     }
-    flight.u_new.resize(n, 0.0);
-    flight.v_new.resize(n, 0.0);
-    for i in 0..n {
-        if input.is_fluid(i) {
-            flight.u_new[i] = flight.u_star[i] - c * work.grad_p[2 * i];
-            flight.v_new[i] = flight.v_star[i] - c * work.grad_p[2 * i + 1];
-        } else {
-            flight.u_new[i] = u[i];
-            flight.v_new[i] = v[i];
+    let (u_new, u_star) = (flight.u_new.as_mut(), flight.u_star.as_ref());
+    for a in 0..S::D {
+        let (u_new, u_star, u) = (&mut u_new[a], &u_star[a], &u[a]);
+        u_new.resize(n, 0.0);
+        for i in 0..n {
+            u_new[i] = if input.is_fluid(i) {
+                u_star[i] - c * work.grad_p[S::D * i + a]
+            } else {
+                u[i]
+            };
         }
     }
     if !input.fluid.is_empty() {
@@ -376,28 +374,24 @@ pub(crate) fn correct(
             let pairs = grid_pairs(input.rules.derivative, grid, &flight.star, input.smoothing)?;
             stop_approach(
                 &flight.star,
-                [input.particles.x(), input.particles.y()],
+                input.particles.coords(),
                 input.walls,
                 &pairs,
                 s.wall_gap,
                 dt,
-                [u, v],
-                [&mut flight.u_new, &mut flight.v_new],
+                u,
+                flight.u_new.as_mut(),
             );
         }
         // The walls' entries serve the filter and the shifting correction; the step restores
         // the prescribed velocities before it commits.
         if s.slip_walls {
-            extend_slip(
-                &work.wall_rows,
-                input.walls,
-                [&mut flight.u_new, &mut flight.v_new],
-            );
+            extend_slip(&work.wall_rows, input.walls, flight.u_new.as_mut());
         }
     }
-    let energy_before_filter = kinetic_energy(input, &flight.u_new, &flight.v_new);
+    let energy_before_filter = kinetic_energy(input, flight.u_new.as_ref());
     if input.filter_epsilon > 0.0 {
-        for velocity in [&mut flight.u_new, &mut flight.v_new] {
+        for velocity in flight.u_new.as_mut() {
             velocity_filter(
                 &work.derivative,
                 work.ppe.diagonal(),
@@ -408,28 +402,26 @@ pub(crate) fn correct(
             );
         }
     }
-    let (x, y) = flight.star.positions_mut();
+    let x = flight.star.coords_mut();
+    let (u_new, u_star) = (flight.u_new.as_ref(), flight.u_star.as_ref());
     let theta = input.ppe_position_fraction;
-    if theta == 1.0 {
-        // r^{n+1} = r* + dt (u^{n+1} - u*) = r^n + dt u^{n+1}, summed in this order so that
-        // runs at theta = 1 (the default) keep their bits; the other branch gives the same up
-        // to rounding.
-        for i in (0..n).filter(|&i| input.is_fluid(i)) {
-            x[i] += dt * (flight.u_new[i] - flight.u_star[i]);
-            y[i] += dt * (flight.v_new[i] - flight.v_star[i]);
-        }
-    } else {
-        // From r^n + theta dt u*: fluid to r^n + dt u^{n+1}, walls to r^n + dt u_w (as with
-        // theta = 1), both straight from r^n.
-        let (x0, y0) = (input.particles.x(), input.particles.y());
-        for i in 0..n {
-            let (du, dv) = if input.is_fluid(i) {
-                (flight.u_new[i], flight.v_new[i])
-            } else {
-                (u[i], v[i])
-            };
-            x[i] = x0[i] + dt * du;
-            y[i] = y0[i] + dt * dv;
+    for a in 0..S::D {
+        let (x, u_new, u_star, u) = (&mut x[a], &u_new[a], &u_star[a], &u[a]);
+        if theta == 1.0 {
+            // r^{n+1} = r* + dt (u^{n+1} - u*) = r^n + dt u^{n+1}, summed in this order so that
+            // runs at theta = 1 (the default) keep their bits; the other branch gives the same
+            // up to rounding.
+            for i in (0..n).filter(|&i| input.is_fluid(i)) {
+                x[i] += dt * (u_new[i] - u_star[i]);
+            }
+        } else {
+            // From r^n + theta dt u*: fluid to r^n + dt u^{n+1}, walls to r^n + dt u_w (as
+            // with theta = 1), both straight from r^n.
+            let x0 = input.particles.coord(a);
+            for i in 0..n {
+                let du = if input.is_fluid(i) { u_new[i] } else { u[i] };
+                x[i] = x0[i] + dt * du;
+            }
         }
     }
     Ok(Corrected {
@@ -446,8 +438,37 @@ pub(crate) fn correct(
 /// extremum; where the clip acts the loss is not that fraction). The scratch buffers hold L u,
 /// L(L u) and the ranges. Only the particles `active` flags are filtered (every particle when
 /// it is empty).
-pub(crate) fn velocity_filter(
-    stencils: &Stencils,
+/// The list-free high-order divergence of the F = D velocity columns `u` into `out`.
+fn fit_divergence<S: Space, const F: usize, V: PairVisitor<S>>(
+    input: &StepInput<'_, S>,
+    star: &crate::particles::ParticleSet<S>,
+    pairs: &V,
+    u: [&[f64]; F],
+    out: &mut [f64],
+    rows: &mut Vec<(OperatorOrder, f64)>,
+) -> FallbackReport {
+    fused_derivatives(
+        star,
+        input.smoothing,
+        input.rules.source,
+        &input.settings.operators,
+        pairs,
+        u,
+        |d: [S::Coeffs; F]| {
+            let mut div = d[0][0];
+            for a in 1..F {
+                div += d[a][a];
+            }
+            [div]
+        },
+        out,
+        rows,
+        input.fluid,
+    )
+}
+
+pub(crate) fn velocity_filter<S: Space>(
+    stencils: &Stencils<S>,
     diagonal: &[f64],
     eps: f64,
     velocity: &mut [f64],

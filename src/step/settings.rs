@@ -15,6 +15,7 @@ use crate::error::{Error, Result};
 use crate::mr::SmoothingRule;
 use crate::operators::{OperatorSettings, TaylorWeight};
 use crate::ppe::PpeSolverKind;
+use crate::space::Space;
 
 /// How the PPE source (the density rate of the predicted velocity) is discretised.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -84,8 +85,8 @@ pub struct SolverSettings {
     pub density: f64,
     /// Kinematic viscosity nu in m^2/s.
     pub viscosity: f64,
-    /// Body force per unit mass (g_x, g_y) in m/s^2.
-    pub gravity: [f64; 2],
+    /// Body force per unit mass (g_x, g_y, g_z) in m/s^2 (g_z must be 0 for a 2-D set).
+    pub gravity: [f64; 3],
     /// Relative residual the PPE solve must reach.
     pub ppe_tolerance: f64,
     /// Iteration limit of the iterative PPE solver.
@@ -499,7 +500,7 @@ fn flag(on: bool) -> f64 {
 }
 
 /// Every setting of a solver, in code order. Codes are stable: new settings get new codes.
-pub static PARAMETERS: [Parameter; 38] = [
+pub static PARAMETERS: [Parameter; 39] = [
     Parameter {
         name: "DENSITY",
         code: 0,
@@ -775,13 +776,15 @@ pub static PARAMETERS: [Parameter; 38] = [
         kind: ParameterKind::Real {
             min: 0.0,
             min_open: true,
-            max: 2.0,
+            max: 3.0,
             max_open: true,
         },
         default: 1.75,
         doc: "the divergence of position below which a fluid particle is a free-surface \
-              candidate (2 in the fluid's interior, about 1 on a flat surface; a candidate is \
-              on the surface when nothing lies one smoothing length out along its normal)",
+              candidate (D in the fluid's interior, about D - 1 on a flat surface; a candidate \
+              is on the surface when nothing lies one smoothing length out along its normal); \
+              the default is 1.75 for a 2-D solver and 2.75 for a 3-D one, and a 2-D solver \
+              refuses values of 2 or more",
         get: |s| s.free_surface_threshold,
         set: |s, v| s.free_surface_threshold = v,
     },
@@ -922,6 +925,16 @@ pub static PARAMETERS: [Parameter; 38] = [
         get: |s| s.hyperviscosity_fixed,
         set: |s, v| s.hyperviscosity_fixed = v,
     },
+    Parameter {
+        name: "GRAVITY_Z",
+        code: 38,
+        kind: ANY_REAL,
+        default: 0.0,
+        doc: "body force per unit mass, z component, in m/s^2 (3-D sets only: a 2-D solver \
+              refuses a non-zero value)",
+        get: |s| s.gravity[2],
+        set: |s, v| s.gravity[2] = v,
+    },
 ];
 
 impl Default for SolverSettings {
@@ -930,7 +943,7 @@ impl Default for SolverSettings {
         let mut s = SolverSettings {
             density: 0.0,
             viscosity: 0.0,
-            gravity: [0.0; 2],
+            gravity: [0.0; 3],
             ppe_tolerance: 0.0,
             ppe_max_iterations: 0,
             ppe_solver: PpeSolverKind::BiCgStabAmg,
@@ -981,6 +994,19 @@ impl Default for ShiftingSettings {
 }
 
 impl SolverSettings {
+    /// The defaults for a set in S's dimension: those of [`PARAMETERS`] with the free-surface
+    /// threshold of the dimension ([`Space::SURFACE_THRESHOLD`]: 1.75 in 2-D, 2.75 in 3-D).
+    pub fn for_space<S: Space>() -> Self {
+        let mut s = Self::default();
+        s.free_surface_threshold = S::SURFACE_THRESHOLD;
+        s
+    }
+
+    /// The body force in S's dimension (its first D components).
+    pub fn gravity_in<S: Space>(&self) -> S::Vector {
+        S::vector(|d| self.gravity[d])
+    }
+
     /// Checks every setting against its entry of [`PARAMETERS`].
     pub fn validate(&self) -> Result<()> {
         for p in &PARAMETERS {

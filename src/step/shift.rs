@@ -19,28 +19,28 @@
 
 use rayon::prelude::*;
 
-use super::{grid_pairs, InFlight, ShiftingSettings, StepInput};
+use super::{InFlight, ShiftingSettings, StepInput};
 use crate::error::Result;
 use crate::kernel::{dw_dr_over_r, w};
 use crate::mr::{Smoothing, SmoothingRule};
-use crate::neighbours::{CellGrid, OnlyPairs, PairVisitor};
+use crate::neighbours::{grid_pairs, CellGrid, OnlyPairs, PairVisitor};
 use crate::operators::Stencils;
 use crate::particles::ParticleSet;
+use crate::space::Space;
 use crate::walls::keep_clear;
 
 /// The shifting phase's buffers.
 #[derive(Debug, Default)]
-pub(crate) struct ShiftWork {
-    terms: Vec<[f64; 6]>,
-    grad_u: Vec<f64>,
-    grad_v: Vec<f64>,
+pub(crate) struct ShiftWork<S: Space> {
+    terms: Vec<[S::Vector; 3]>,
+    /// Gradients of the D velocity components (D values per particle each).
+    grad: S::Columns,
     /// Hessians of u and v (second-order velocity correction only).
-    hess_u: Vec<f64>,
-    hess_v: Vec<f64>,
+    hess: S::Columns,
     /// Particles whose shift is kept tangential to the free surface (empty without one).
     near_surface: Vec<bool>,
     /// The displacements that keep fluid particles clear of the walls.
-    clearance: Vec<[f64; 2]>,
+    clearance: Vec<S::Vector>,
 }
 
 /// Which terms of the shift [`shifting_terms`] computes besides the concentration gradient.
@@ -55,12 +55,12 @@ pub struct ShiftingTerms {
 
 /// Shifts the particles of `flight` and corrects their velocity; returns the rule of the
 /// pairs the terms were summed on (None when shifting is off).
-pub(crate) fn shift(
-    input: &StepInput<'_>,
-    derivative: &Stencils,
-    flight: &mut InFlight,
-    work: &mut ShiftWork,
-    grid: &mut CellGrid,
+pub(crate) fn shift<S: Space>(
+    input: &StepInput<'_, S>,
+    derivative: &Stencils<S>,
+    flight: &mut InFlight<S>,
+    work: &mut ShiftWork<S>,
+    grid: &mut CellGrid<S>,
 ) -> Result<Option<SmoothingRule>> {
     let sh = input.settings.shifting;
     let rule = input.rules.shifting;
@@ -79,7 +79,7 @@ pub(crate) fn shift(
         return Ok(None);
     }
     let n = flight.star.len();
-    work.terms.resize(n, [0.0; 6]);
+    work.terms.resize(n, [S::Vector::default(); 3]);
     let pairs = grid_pairs(rule, grid, &flight.star, input.smoothing)?;
     let used = pairs.grid.rule();
     let pairs = OnlyPairs {
@@ -124,15 +124,15 @@ pub(crate) fn shift(
                 *near = found;
             });
     }
-    work.grad_u.resize(2 * n, 0.0);
-    work.grad_v.resize(2 * n, 0.0);
-    derivative.gradient(&flight.u_new, &mut work.grad_u);
-    derivative.gradient(&flight.v_new, &mut work.grad_v);
+    for (grad, u) in work.grad.as_mut().iter_mut().zip(flight.u_new.as_ref()) {
+        grad.resize(S::D * n, 0.0);
+        derivative.gradient(u, grad);
+    }
     if sh.velocity_correction_order >= 2 {
-        work.hess_u.resize(3 * n, 0.0);
-        work.hess_v.resize(3 * n, 0.0);
-        derivative.hessian(&flight.u_new, &mut work.hess_u);
-        derivative.hessian(&flight.v_new, &mut work.hess_v);
+        for (hess, u) in work.hess.as_mut().iter_mut().zip(flight.u_new.as_ref()) {
+            hess.resize(S::HESSIAN.len() * n, 0.0);
+            derivative.hessian(u, hess);
+        }
     }
     apply(input, terms, work, flight);
     Ok(used)
@@ -143,12 +143,12 @@ pub(crate) fn shift(
 /// that shifting or the velocity filter left nearer a wall surface than the gap, and removes
 /// their approach speed. `[u, v]` holds the walls' prescribed velocities (the state's).
 /// Returns how many particles moved (0 without walls or with the gap off).
-pub(crate) fn keep_clear_of_walls(
-    input: &StepInput<'_>,
-    [u, v]: [&[f64]; 2],
-    flight: &mut InFlight,
-    work: &mut ShiftWork,
-    grid: &mut CellGrid,
+pub(crate) fn keep_clear_of_walls<S: Space>(
+    input: &StepInput<'_, S>,
+    u: &[Vec<f64>],
+    flight: &mut InFlight<S>,
+    work: &mut ShiftWork<S>,
+    grid: &mut CellGrid<S>,
 ) -> Result<usize> {
     let gap = input.settings.wall_gap;
     if input.fluid.is_empty() || gap <= 0.0 {
@@ -160,15 +160,16 @@ pub(crate) fn keep_clear_of_walls(
         input.walls,
         &pairs,
         gap,
-        [u, v],
-        [&mut flight.u_new, &mut flight.v_new],
+        u,
+        flight.u_new.as_mut(),
         &mut work.clearance,
     );
     if moved > 0 {
-        let (x, y) = flight.star.positions_mut();
+        let x = flight.star.coords_mut();
         for (i, m) in work.clearance.iter().enumerate() {
-            x[i] += m[0];
-            y[i] += m[1];
+            for a in 0..S::D {
+                x[a][i] += m[a];
+            }
         }
     }
     Ok(moved)
@@ -177,7 +178,12 @@ pub(crate) fn keep_clear_of_walls(
 /// dr_i = -D_i (A grad C_i + A_own grad C_i,own) + separation_i, limited to the shifting limit,
 /// added to the positions; the velocity corrected by its Taylor expansion u' = u + grad u . dr
 /// (+ dr . H . dr / 2 at second order).
-fn apply(input: &StepInput<'_>, terms: ShiftingTerms, work: &ShiftWork, flight: &mut InFlight) {
+fn apply<S: Space>(
+    input: &StepInput<'_, S>,
+    terms: ShiftingTerms,
+    work: &ShiftWork<S>,
+    flight: &mut InFlight<S>,
+) {
     let sh = input.settings.shifting;
     let n = flight.star.len();
     let h = input.smoothing.h();
@@ -188,53 +194,60 @@ fn apply(input: &StepInput<'_>, terms: ShiftingTerms, work: &ShiftWork, flight: 
     } else {
         0.0
     };
-    let (u, v) = (&mut flight.u_new, &mut flight.v_new);
+    let u = flight.u_new.as_mut();
+    let speed = |u: &[Vec<f64>], i: usize| S::norm2(&S::vector(|k| u[k][i])).sqrt();
     let max_speed = if sh.global_speed {
-        u.iter()
-            .zip(v.iter())
-            .map(|(u, v)| (u * u + v * v).sqrt())
-            .fold(0.0, f64::max)
+        (0..n).map(|i| speed(u, i)).fold(0.0, f64::max)
     } else {
         0.0
     };
-    let (x, y) = flight.star.positions_mut();
+    let x = flight.star.coords_mut();
+    let (grad, hess) = (work.grad.as_ref(), work.hess.as_ref());
+    let width = S::HESSIAN.len();
     for i in (0..n).filter(|&i| input.is_fluid(i)) {
         let s = if sh.global_speed {
             max_speed
         } else {
-            (u[i] * u[i] + v[i] * v[i]).sqrt()
+            speed(u, i)
         };
         let d = h[i] * s * dt;
-        let t = &work.terms[i];
-        let mut dx = -d * (a * t[0] + a_own * t[2]) + t[4];
-        let mut dy = -d * (a * t[1] + a_own * t[3]) + t[5];
+        let [t, t_own, separation] = &work.terms[i];
+        let mut dr = S::vector(|k| -d * (a * t[k] + a_own * t_own[k]) + separation[k]);
         if !work.near_surface.is_empty() && work.near_surface[i] {
             // Only the part along the surface: n = -grad C / |grad C|.
-            let g = t[0].hypot(t[1]);
+            let g = S::length(t);
             if g > 0.0 {
-                let (nx, ny) = (-t[0] / g, -t[1] / g);
-                let along = dx * nx + dy * ny;
-                dx -= along * nx;
-                dy -= along * ny;
+                let normal = S::vector(|k| -t[k] / g);
+                let along = S::dot(&dr, &normal);
+                for k in 0..S::D {
+                    dr[k] -= along * normal[k];
+                }
             }
         }
-        let len = (dx * dx + dy * dy).sqrt();
+        let len = S::norm2(&dr).sqrt();
         let limit = sh.max_fraction * h[i];
         if len > limit {
-            dx *= limit / len;
-            dy *= limit / len;
+            for k in 0..S::D {
+                dr[k] *= limit / len;
+            }
         }
-        x[i] += dx;
-        y[i] += dy;
+        for k in 0..S::D {
+            x[k][i] += dr[k];
+        }
         if sh.velocity_correction_order >= 1 {
-            u[i] += work.grad_u[2 * i] * dx + work.grad_u[2 * i + 1] * dy;
-            v[i] += work.grad_v[2 * i] * dx + work.grad_v[2 * i + 1] * dy;
+            for c in 0..S::D {
+                let g = &grad[c][S::D * i..S::D * (i + 1)];
+                let mut change = g[0] * dr[0];
+                for k in 1..S::D {
+                    change += g[k] * dr[k];
+                }
+                u[c][i] += change;
+            }
         }
         if sh.velocity_correction_order >= 2 {
-            let second =
-                |hs: &[f64]| 0.5 * (hs[0] * dx * dx + 2.0 * hs[1] * dx * dy + hs[2] * dy * dy);
-            u[i] += second(&work.hess_u[3 * i..3 * i + 3]);
-            v[i] += second(&work.hess_v[3 * i..3 * i + 3]);
+            for c in 0..S::D {
+                u[c][i] += S::hessian_form(&hess[c][width * i..width * (i + 1)], &dr);
+            }
         }
     }
 }
@@ -242,22 +255,22 @@ fn apply(input: &StepInput<'_>, terms: ShiftingTerms, work: &ShiftWork, flight: 
 /// The shifting terms of every fluid particle at the particles' current positions (wall
 /// particles get zeros), in one pass over the pairs `pairs` visits for `rule` (pairs out of
 /// range contribute zero through the kernel's support). For fluid particle i, `out[i]` receives:
-/// - (0, 1) the concentration gradient grad C_i on `rule`;
-/// - (2, 3) with `terms.own_scale`, the same on the pair mean (else 0);
-/// - (4, 5) with `terms.separation`, the close-pair separation (else 0): for r_ij < beta s_ij,
+/// - `[0]` the concentration gradient grad C_i on `rule`;
+/// - `[1]` with `terms.own_scale`, the same on the pair mean (else 0);
+/// - `[2]` with `terms.separation`, the close-pair separation (else 0): for r_ij < beta s_ij,
 ///   s_ij = (d_i + d_j)/2, particle i moves by -gamma (beta s_ij - r_ij) V_j / (V_i + V_j) along
 ///   x_ij / r_ij.
 ///
 /// The pair-mean and separation pairs lie within any rule's pairs (h_i + h_j <= 2 h_large, and
 /// beta s_ij < h_i + h_j for k >= 1), so one pass serves all three.
-pub fn shifting_terms(
-    particles: &ParticleSet,
+pub fn shifting_terms<S: Space>(
+    particles: &ParticleSet<S>,
     smoothing: &Smoothing,
     rule: SmoothingRule,
-    pairs: &impl PairVisitor,
+    pairs: &impl PairVisitor<S>,
     settings: &ShiftingSettings,
     terms: ShiftingTerms,
-    out: &mut [[f64; 6]],
+    out: &mut [[S::Vector; 3]],
 ) {
     let spacing = particles.spacing();
     let (r_ac, n_ac) = (
@@ -270,13 +283,13 @@ pub fn shifting_terms(
     );
     // One gradient term: V_j [1 + R (W_ij / W(d_i, h))^n] grad_i W_ij / x_ij for length h.
     let term = |i: usize, j: usize, r: f64, h: f64, reference: &mut (f64, f64)| -> f64 {
-        let wij = w(r, h);
+        let wij = w::<S>(r, h);
         if wij == 0.0 {
             return 0.0;
         }
         // The reference kernel value depends on the pair only through h.
         if reference.0 != h {
-            *reference = (h, w(spacing[i], h));
+            *reference = (h, w::<S>(spacing[i], h));
         }
         let ratio = wij / reference.1;
         let power = if n_ac == 4 {
@@ -286,35 +299,38 @@ pub fn shifting_terms(
             ratio.powi(n_ac)
         };
         // grad_i W_ij = dW/dr (r_i - r_j) / r = -(dW/dr / r) x_ij.
-        -spacing[j] * spacing[j] * (1.0 + r_ac * power) * dw_dr_over_r(r, h)
+        -S::volume(spacing[j]) * (1.0 + r_ac * power) * dw_dr_over_r::<S>(r, h)
     };
     out.par_iter_mut().enumerate().for_each(|(i, o)| {
-        let mut acc = [0.0; 6];
+        let mut acc = [S::Vector::default(); 3];
         // Wall particles do not shift: their terms stay zero.
         if !particles.is_fluid(i) {
             *o = acc;
             return;
         }
         let (mut reference, mut own_reference) = ((f64::NAN, 0.0), (f64::NAN, 0.0));
-        let vi = spacing[i] * spacing[i];
+        let vi = S::volume(spacing[i]);
         pairs.visit(i, |nb| {
             let j = nb.j;
             let f = term(i, j, nb.r, smoothing.pair(rule, i, j), &mut reference);
-            acc[0] += f * nb.dx;
-            acc[1] += f * nb.dy;
+            for k in 0..S::D {
+                acc[0][k] += f * nb.dx[k];
+            }
             if terms.own_scale {
                 let h = smoothing.pair(SmoothingRule::PairMean, i, j);
                 let f = term(i, j, nb.r, h, &mut own_reference);
-                acc[2] += f * nb.dx;
-                acc[3] += f * nb.dy;
+                for k in 0..S::D {
+                    acc[1][k] += f * nb.dx[k];
+                }
             }
             if terms.separation {
                 let target = beta * 0.5 * (spacing[i] + spacing[j]);
                 if nb.r < target && nb.r != 0.0 {
-                    let vj = spacing[j] * spacing[j];
+                    let vj = S::volume(spacing[j]);
                     let push = gamma * (target - nb.r) * vj / (vi + vj) / nb.r;
-                    acc[4] -= push * nb.dx;
-                    acc[5] -= push * nb.dy;
+                    for k in 0..S::D {
+                        acc[2][k] -= push * nb.dx[k];
+                    }
                 }
             }
         });
@@ -351,7 +367,7 @@ mod tests {
         let mut nl = NeighbourList::new();
         nl.build(&p, &s, SmoothingRule::PairMean).unwrap();
         let settings = ShiftingSettings::default();
-        let mut g = vec![[0.0; 6]; 400];
+        let mut g = vec![[[0.0; 2]; 3]; 400];
         let all = ShiftingTerms {
             own_scale: true,
             separation: true,
@@ -371,7 +387,7 @@ mod tests {
         );
         // Measured 5.6e-14 at most (round-off of terms of order 1/h = 15 /m); bound 1e-12.
         assert!(
-            g.iter().flatten().all(|v| v.abs() < 1e-12),
+            g.iter().flatten().flatten().all(|v| v.abs() < 1e-12),
             "lattice gradient and separation not zero"
         );
         // Move particle 210 towards +x: its gradient points to +x (denser there), so the shift
@@ -390,7 +406,7 @@ mod tests {
             all,
             &mut g,
         );
-        let gi = g[210];
+        let gi: Vec<f64> = g[210].iter().flatten().copied().collect();
         // Measured grad C = (6.05, -1.5e-14) /m; bound 1e-12 across.
         assert!(gi[0] > 0.0 && gi[1].abs() < 1e-12);
         // On the pair mean (the rule of these pairs) the own-scale term is the main one.
@@ -419,8 +435,8 @@ mod tests {
         p.set_periodic(Some(PeriodicBox::new([0.0, 0.0], [1.0, 1.0]).unwrap()));
         let s = Smoothing::new(p.spacing(), 1.3).unwrap();
         let mut grid = CellGrid::new();
-        let pairs = crate::step::grid_pairs(SmoothingRule::Large, &mut grid, &p, &s).unwrap();
-        let mut t = vec![[0.0; 6]; p.len()];
+        let pairs = crate::neighbours::grid_pairs(SmoothingRule::Large, &mut grid, &p, &s).unwrap();
+        let mut t = vec![[[0.0; 2]; 3]; p.len()];
         let all = ShiftingTerms {
             own_scale: true,
             separation: true,
@@ -430,6 +446,7 @@ mod tests {
         let dt = 0.15 * 0.0125;
         let (mut large, mut own) = (0.0f64, 0.0f64);
         for (i, ti) in t.iter().enumerate() {
+            let ti: Vec<f64> = ti.iter().flatten().copied().collect();
             assert_eq!((ti[4], ti[5]), (0.0, 0.0), "separation at particle {i}");
             // dr / d = A h_i |u| dt |grad C| / d_i with A = 1 (A = 2 for the default main term).
             let scale = s.h()[i] * dt / spacing[i];
@@ -505,8 +522,7 @@ mod tests {
                 .unzip();
             let mut flight = InFlight {
                 star: particles.clone(),
-                u_new: u,
-                v_new: v,
+                u_new: [u, v],
                 ..InFlight::default()
             };
             shift(
@@ -526,7 +542,7 @@ mod tests {
                 let (x, y) = (flight.star.x()[i], flight.star.y()[i]);
                 let (dx, dy) = (x - particles.x()[i], y - particles.y()[i]);
                 let exact = field(x, y);
-                let got = [flight.u_new[i], flight.v_new[i]];
+                let got = [flight.u_new[0][i], flight.u_new[1][i]];
                 // dr . H . dr / 2 of u (H = 2 I) and of v (H = [[0, 2], [2, 0]]).
                 let miss = [dx * dx + dy * dy, 2.0 * dx * dy];
                 let expected = match order {

@@ -308,7 +308,7 @@ pub fn status_value(name: &str) -> i32 {
 
 /// The bits of a solver's state (positions, velocity, pressure, time), for bitwise comparisons.
 pub fn state_bits(s: &Solver) -> Vec<u64> {
-    let (u, v) = s.velocity();
+    let (u, v) = (&s.velocity()[0], &s.velocity()[1]);
     let p = s.particles();
     [p.x(), p.y(), u, v, s.pressure(), &[s.time()]]
         .iter()
