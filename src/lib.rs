@@ -69,9 +69,10 @@ mod particles;
 pub mod ppe;
 pub mod space;
 pub mod step;
-pub mod taylor_green;
+
 pub mod walls;
 
+pub use cases::taylor_green;
 pub use error::{Error, Result};
 pub use mr::{MrMode, Operation, Smoothing, SmoothingRule};
 pub use neighbours::{Neighbour, NeighbourList};

@@ -51,7 +51,7 @@ fn cell_list_equals_brute_force() {
                     );
                     for n in nl.of(i) {
                         let [dx, dy] = p.separation(i, n.j);
-                        assert_eq!((n.dx, n.dy), (dx, dy));
+                        assert_eq!((n.dx[0], n.dx[1]), (dx, dy));
                     }
                     pairs += found.len();
                 }

@@ -255,7 +255,7 @@ fn settings_and_time_step_are_validated() {
         with(|b| b.ppe_tolerance = 0.0),
         with(|b| b.ppe_tolerance = f64::NAN),
         with(|b| b.ppe_max_iterations = 0),
-        with(|b| b.gravity = [f64::INFINITY, 0.0]),
+        with(|b| b.gravity = [f64::INFINITY, 0.0, 0.0]),
     ] {
         assert!(s.set_settings(bad).is_err());
         assert_eq!(*s.settings(), good);
@@ -412,7 +412,7 @@ fn energy_budget_total_is_the_kinetic_energy_change() {
     let (g, u0) = ([2.0, -1.0], [1.0, 0.5]);
     let mut s = tg_solver(MrMode::Fixed);
     let mut with_gravity = *s.settings();
-    with_gravity.gravity = g;
+    with_gravity.gravity = [g[0], g[1], 0.0];
     s.set_settings(with_gravity).unwrap();
     let n = s.len();
     s.set_velocity(&[u0; 1].repeat(n).concat()).unwrap();
