@@ -7,9 +7,15 @@
 //!
 //! The crate is a Rust library and, through [`ffi`], a C ABI (header `include/mrisph.h`).
 //!
-//! **Scope:** two-dimensional incompressible flows, periodic along either axis or both or
+//! **Scope:** incompressible flows in two and three dimensions, periodic along any axis or
 //! unbounded, bounded by fixed or moving walls (wall particles, [`walls`]) and free surfaces
-//! ([`free_surface`]), on Unix-like systems. `docs/method.md` of the repository gives every
+//! ([`free_surface`]), on Unix-like systems.
+//!
+//! **Dimensions.** Every container, operator and solver is generic over a [`Space`]: [`D2`]
+//! (the default type parameter, so `ParticleSet` and `Solver` are 2-D) or [`D3`]
+//! (`ParticleSet::<D3>::empty()`, `Solver::<D3>::new`). The code is monomorphised per
+//! dimension: no pair loop branches on it. Positions and vectors are passed interleaved, D
+//! values per particle; velocities are read back one column per axis ([`Solver::velocity`]). `docs/method.md` of the repository gives every
 //! formula the code computes and the module that computes it; the time step is
 //! [`step::Solver`] and its phases.
 //!
@@ -47,6 +53,30 @@
 //! evaluate(&particles, &OperatorSettings::default(), MrMode::Variable, OperatorOrder::Second,
 //!          Derivative::Laplacian, &phi, &mut lap).unwrap();
 //! assert!((lap[210] - 4.0).abs() < 1e-9);
+//! ```
+//!
+//! The same in 3-D: a 12^3 lattice carrying phi = x^2 + y^2 + z^2, whose Laplacian is 6.
+//!
+//! ```
+//! use mrisph::{evaluate, Derivative, MrMode, OperatorOrder, OperatorSettings, ParticleSet, D3};
+//!
+//! let mut particles = ParticleSet::<D3>::empty();
+//! let (mut pos, mut spacing) = (Vec::new(), Vec::new());
+//! for k in 0..12 {
+//!     for j in 0..12 {
+//!         for i in 0..12 {
+//!             pos.extend([i, j, k].map(|c| (c as f64 + 0.5) * 0.05));
+//!             spacing.push(0.05);
+//!         }
+//!     }
+//! }
+//! particles.add(&pos, &spacing).unwrap();
+//! let phi: Vec<f64> = pos.chunks(3).map(|p| p.iter().map(|c| c * c).sum()).collect();
+//! let mut lap = vec![0.0; phi.len()];
+//! evaluate(&particles, &OperatorSettings::default(), MrMode::Variable, OperatorOrder::Second,
+//!          Derivative::Laplacian, &phi, &mut lap).unwrap();
+//! let centre = 6 * 144 + 6 * 12 + 6;
+//! assert!((lap[centre] - 6.0).abs() < 1e-9);
 //! ```
 
 #![deny(unsafe_code)]

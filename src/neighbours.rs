@@ -472,19 +472,32 @@ impl<S: Space> CellGrid<S> {
                 0.0
             }
         };
+        // The gap to slab `k` of axis `axis` scanned over `span`: where the span is a full turn
+        // of a periodic axis (slabs 0..n-1: the box is barely wider than the reach), the
+        // slab's nearest periodic image decides; otherwise the slabs are unwrapped and the
+        // plain gap is the distance.
+        let slab_gap = |axis: usize, (lo, hi): (isize, isize), k: isize| {
+            let size = self.cell_size[axis];
+            let bottom = k as f64 * size;
+            let g = gap(local[axis], bottom, size);
+            let n = self.cells[axis] as isize;
+            if self.periodic_axes[axis] && hi - lo + 1 >= n {
+                let l = n as f64 * size;
+                g.min(gap(local[axis], bottom - l, size))
+                    .min(gap(local[axis], bottom + l, size))
+            } else {
+                g
+            }
+        };
         // Along z (3-D only) the layers the sphere touches, each with the radius of its cut.
-        let (z0, z1) = if S::D == 3 {
+        let layers = if S::D == 3 {
             self.span(local[2], reach, 2)
         } else {
             (0, 0)
         };
-        for layer in z0..=z1 {
+        for layer in layers.0..=layers.1 {
             let (layer_reach, layer_base) = if S::D == 3 {
-                let g = gap(
-                    local[2],
-                    layer as f64 * self.cell_size[2],
-                    self.cell_size[2],
-                );
+                let g = slab_gap(2, layers, layer);
                 if g >= reach {
                     continue;
                 }
@@ -496,11 +509,10 @@ impl<S: Space> CellGrid<S> {
             } else {
                 (reach, 0)
             };
-            let (y0, y1) = self.span(local[1], layer_reach, 1);
-            let cy = self.cell_size[1];
-            for row in y0..=y1 {
+            let rows = self.span(local[1], layer_reach, 1);
+            for row in rows.0..=rows.1 {
                 // The vertical gap between i and the row's cells bounds the row's reach.
-                let g = gap(local[1], row as f64 * cy, cy);
+                let g = slab_gap(1, rows, row);
                 if g >= layer_reach {
                     continue;
                 }
@@ -552,6 +564,7 @@ impl<S: Space> CellGrid<S> {
 mod tests {
     use super::*;
     use crate::particles::PeriodicBox;
+    use crate::space::D3;
 
     #[test]
     fn two_particles_at_the_cut_off() {
@@ -566,6 +579,62 @@ mod tests {
             assert_eq!(nl.of(0).len() == 1, expect, "factor {factor}");
             assert_eq!(nl.of(1).len() == 1, expect, "factor {factor}");
         }
+    }
+
+    /// The pairs of a set against a brute-force search by minimum image.
+    fn assert_pairs_are_exact<S: Space>(p: &ParticleSet<S>, rule: SmoothingRule) {
+        let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+        let mut nl = NeighbourList::<S>::empty();
+        nl.build(p, &s, rule).unwrap();
+        for i in 0..p.len() {
+            let mut expected: Vec<usize> = (0..p.len())
+                .filter(|&j| j != i && S::norm2(&p.separation(i, j)).sqrt() < s.cutoff(rule, i, j))
+                .collect();
+            let mut found: Vec<usize> = nl.of(i).iter().map(|nb| nb.j).collect();
+            expected.sort_unstable();
+            found.sort_unstable();
+            assert_eq!(found, expected, "neighbours of {i}");
+        }
+    }
+
+    /// A periodic axis barely wider than the reach (the scan covers every slab of it) keeps
+    /// the pairs across the boundary: 3-D boxes 6 and 7 spacings deep along z, and a 2-D box
+    /// 6 spacings tall along y, on mixed spacings.
+    #[test]
+    fn full_turn_of_a_periodic_axis_keeps_every_pair() {
+        let d = 0.1;
+        for layers in [6usize, 7] {
+            let mut p = ParticleSet::<D3>::empty();
+            let (mut pos, mut sp) = (Vec::new(), Vec::new());
+            for k in 0..layers {
+                for j in 0..8 {
+                    for i in 0..8 {
+                        pos.extend([i as f64 * d, j as f64 * d, (k as f64 + 0.3) * d]);
+                        sp.push(if i < 4 { d } else { 0.5 * d });
+                    }
+                }
+            }
+            p.add(&pos, &sp).unwrap();
+            let l = layers as f64 * d;
+            p.set_periodic(Some(
+                PeriodicBox::with_axes([false, false, true], [0.0; 3], [1.0, 1.0, l]).unwrap(),
+            ));
+            assert_pairs_are_exact(&p, SmoothingRule::Large);
+            assert_pairs_are_exact(&p, SmoothingRule::PairMean);
+        }
+        let mut p = ParticleSet::new();
+        let (mut pos, mut sp) = (Vec::new(), Vec::new());
+        for j in 0..6 {
+            for i in 0..10 {
+                pos.extend([i as f64 * d, (j as f64 + 0.3) * d]);
+                sp.push(d);
+            }
+        }
+        p.add(&pos, &sp).unwrap();
+        p.set_periodic(Some(
+            PeriodicBox::with_axes([false, true], [0.0; 2], [1.0, 6.0 * d]).unwrap(),
+        ));
+        assert_pairs_are_exact(&p, SmoothingRule::Large);
     }
 
     #[test]

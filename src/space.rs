@@ -107,6 +107,12 @@ pub trait Space:
     type Counts: Array<usize>;
     /// A coefficient row: `[f64; NCOEF]`.
     type Coeffs: Array<f64>;
+    /// The part of a coefficient row most operators need, as stored by the stencils: the D
+    /// gradient weights, then the Laplacian weight (`[f64; D + 1]`).
+    type GradLap: Array<f64>;
+    /// The Hessian weights of a coefficient row in the order of [`Space::HESSIAN`]
+    /// (`[f64; D (D + 1) / 2]`).
+    type HessianRow: Array<f64>;
     /// One value column per axis: `[Vec<f64>; D]`.
     type Columns: Columns;
     /// The lower triangle of the symmetric NCOEF x NCOEF moment matrix.
@@ -312,6 +318,8 @@ impl Space for D2 {
     type Flags = [bool; 2];
     type Counts = [usize; 2];
     type Coeffs = [f64; 5];
+    type GradLap = [f64; 3];
+    type HessianRow = [f64; 3];
     type Columns = [Vec<f64>; 2];
 
     #[inline]
@@ -398,6 +406,8 @@ impl Space for D3 {
     type Flags = [bool; 3];
     type Counts = [usize; 3];
     type Coeffs = [f64; 9];
+    type GradLap = [f64; 4];
+    type HessianRow = [f64; 6];
     type Columns = [Vec<f64>; 3];
 
     #[inline]
@@ -497,6 +507,27 @@ pub fn laplacian_of<S: Space>(c: &S::Coeffs) -> f64 {
         l += c[k];
     }
     l
+}
+
+/// The stored part of a coefficient row: its gradient weights, then its Laplacian weight.
+#[inline]
+pub fn grad_lap_of<S: Space>(c: &S::Coeffs) -> S::GradLap {
+    let mut g = S::GradLap::default();
+    for d in 0..S::D {
+        g[d] = c[d];
+    }
+    g[S::D] = laplacian_of::<S>(c);
+    g
+}
+
+/// The Hessian weights of a coefficient row, in the C ABI's order.
+#[inline]
+pub fn hessian_of<S: Space>(c: &S::Coeffs) -> S::HessianRow {
+    let mut h = S::HessianRow::default();
+    for (k, &index) in S::HESSIAN.iter().enumerate() {
+        h[k] = c[index];
+    }
+    h
 }
 
 /// The gradient part of a coefficient row.

@@ -63,6 +63,19 @@ fn every_parameter_round_trips_through_set_get_save_and_load() {
     let mut expected = Vec::new();
     for p in &PARAMETERS {
         let v = other_value(p);
+        if p.name == "GRAVITY_Z" {
+            // A 2-D solver has no z axis: the value is refused and the setting stays 0.
+            // SAFETY: live handle.
+            let status = unsafe { mrisph_solver_set_parameter(s, p.code, v) };
+            assert_eq!(
+                status, MRISPH_ERROR_INVALID_ARGUMENT,
+                "GRAVITY_Z on a 2-D solver"
+            );
+            assert!(last_error().contains("2-D solver"), "{}", last_error());
+            assert_eq!(get(s, p.code), 0.0);
+            expected.push((p.code, 0.0));
+            continue;
+        }
         // SAFETY: live handle.
         unsafe {
             if p.is_integral() {

@@ -85,7 +85,7 @@ fn checkpoint_restart_is_bitwise_and_damage_is_detected() {
             version_1,
             "version1.ckpt",
             MRISPH_ERROR_CHECKPOINT,
-            "format version 1; this build reads versions 2 to 4 (an older mrisph wrote it",
+            "format version 1; this build reads versions 2 to 5 (an older mrisph wrote it",
         ),
         (
             good[..good.len() - 17].to_vec(),

@@ -392,7 +392,8 @@ fn write_checkpoint_file(path: &std::path::Path, version: u32, payload: &[u8]) {
 
 /// A Taylor-Green solver on the uniform layout (d = 0.1) after `prepare`, saved into a fresh
 /// temporary directory named after `tag`: the directory, the solver and the checkpoint's payload
-/// (the bytes between the length and the CRC).
+/// as formats 2 to 4 lay it out (the bytes between the length and the CRC, without the
+/// dimension byte that format 5 puts first).
 fn saved_taylor_green(
     tag: &str,
     prepare: impl FnOnce(&mut Solver),
@@ -409,7 +410,8 @@ fn saved_taylor_green(
     let current = dir.join("current.ckpt");
     mrisph::io::checkpoint::save(&s, &current).unwrap();
     let data = std::fs::read(&current).unwrap();
-    let payload = data[20..data.len() - 4].to_vec();
+    assert_eq!(data[20], 2, "format 5 records the dimension first");
+    let payload = data[21..data.len() - 4].to_vec();
     (dir, s, payload)
 }
 

@@ -18,7 +18,7 @@ use crate::error::{Error, Result};
 use crate::mr::{MrMode, Smoothing, SmoothingRule};
 use crate::neighbours::{CellGrid, Neighbour, PairVisitor};
 use crate::particles::ParticleSet;
-use crate::space::{laplacian_of, Space, D2};
+use crate::space::{grad_lap_of, hessian_of, laplacian_of, Space, D2};
 
 /// The order of a differential operator: the order requested of a stencil, and the order a
 /// particle's stencil actually reached (lower where its moment matrix is deficient).
@@ -238,10 +238,15 @@ struct Block<S: Space> {
     offsets: Vec<usize>,
     /// The neighbour of each coefficient row.
     columns: Vec<u32>,
-    coefficients: Vec<S::Coeffs>,
+    /// Gradient and Laplacian weights of each pair.
+    coefficients: Vec<S::GradLap>,
+    /// Hessian weights of each pair (empty unless the Hessian was asked for).
+    hessians: Vec<S::HessianRow>,
     rows: Vec<(OperatorOrder, f64)>,
     /// A particle's neighbours while its row is computed.
     scratch: Vec<Neighbour<S>>,
+    /// A particle's full coefficient rows while they are computed.
+    full: Vec<S::Coeffs>,
 }
 
 /// Stencils of every particle for one smoothing rule and operator order.
@@ -252,6 +257,8 @@ struct Block<S: Space> {
 #[derive(Debug, Clone, Default)]
 pub struct Stencils<S: Space = D2> {
     order: Option<OperatorOrder>,
+    /// Whether the Hessian weights are kept.
+    hessian: bool,
     rule: Option<SmoothingRule>,
     len: usize,
     blocks: Vec<Block<S>>,
@@ -283,7 +290,8 @@ impl<S: Space> Stencils<S> {
         Self::default()
     }
 
-    /// Builds the stencils of every particle (reusing the buffers of an earlier build).
+    /// Builds the stencils of every particle (reusing the buffers of an earlier build), with
+    /// every derivative: gradient, Laplacian and Hessian.
     ///
     /// Fails on invalid settings, when a periodic box is too small for the largest cut-off, or
     /// with more particles than 32-bit neighbour indices address.
@@ -304,6 +312,7 @@ impl<S: Space> Stencils<S> {
             &[],
             &[],
             (&[], 0.0),
+            true,
         )
     }
 
@@ -312,7 +321,9 @@ impl<S: Space> Stencils<S> {
     /// the particles `neighbours` flags as neighbours (every particle when it is empty), and,
     /// for the particles `near_surface` flags, a first-order row where the second-order
     /// Laplacian's negative weights exceed `negativity` times its net weight (docs/method.md,
-    /// deviations; such a row keeps its level, Second, in the report: it is no fallback).
+    /// deviations; such a row keeps its level, Second, in the report: it is no fallback). The
+    /// Hessian weights are kept only with `keep_hessian` (the gradient and the Laplacian, what
+    /// the step needs, take D + 1 values per pair instead of D (D + 3) / 2).
     #[allow(clippy::too_many_arguments)]
     pub fn build_for(
         &mut self,
@@ -324,6 +335,7 @@ impl<S: Space> Stencils<S> {
         active: &[bool],
         neighbours: &[bool],
         (near_surface, negativity): (&[bool], f64),
+        keep_hessian: bool,
     ) -> Result<()> {
         settings.validate()?;
         let n = particles.len();
@@ -351,6 +363,7 @@ impl<S: Space> Stencils<S> {
                 block.offsets.push(0);
                 block.columns.clear();
                 block.coefficients.clear();
+                block.hessians.clear();
                 block.rows.clear();
                 for i in first..last {
                     if !active.is_empty() && !active[i] {
@@ -368,11 +381,9 @@ impl<S: Space> Stencils<S> {
                             }
                         });
                     }
-                    let start = block.coefficients.len();
-                    block
-                        .coefficients
-                        .resize(start + block.scratch.len(), S::Coeffs::default());
-                    let row = &mut block.coefficients[start..];
+                    block.full.clear();
+                    block.full.resize(block.scratch.len(), S::Coeffs::default());
+                    let row = &mut block.full[..];
                     let near = near_surface.get(i).copied().unwrap_or(false);
                     let info = match order {
                         OperatorOrder::Zeroth => {
@@ -390,12 +401,21 @@ impl<S: Space> Stencils<S> {
                     };
                     block.rows.push(info);
                     block
+                        .coefficients
+                        .extend(block.full.iter().map(|c| grad_lap_of::<S>(c)));
+                    if keep_hessian {
+                        block
+                            .hessians
+                            .extend(block.full.iter().map(|c| hessian_of::<S>(c)));
+                    }
+                    block
                         .columns
                         .extend(block.scratch.iter().map(|nb| nb.j as u32));
                     block.offsets.push(block.columns.len());
                 }
             });
         self.order = Some(order);
+        self.hessian = keep_hessian;
         self.rule = Some(rule);
         self.len = n;
         self.rows.clear();
@@ -440,15 +460,16 @@ impl<S: Space> Stencils<S> {
         self.blocks.len()
     }
 
-    /// Block b's row offsets (local), neighbour indices and coefficient rows.
-    pub(crate) fn block(&self, b: usize) -> (&[usize], &[u32], &[S::Coeffs]) {
+    /// Block b's row offsets (local), neighbour indices and gradient-Laplacian rows.
+    pub(crate) fn block(&self, b: usize) -> (&[usize], &[u32], &[S::GradLap]) {
         let block = &self.blocks[b];
         (&block.offsets, &block.columns, &block.coefficients)
     }
 
-    /// Particle i's neighbour indices and their coefficient rows.
+    /// Particle i's neighbour indices and their gradient-Laplacian rows (the D gradient
+    /// weights, then the Laplacian weight).
     #[inline]
-    pub fn row(&self, i: usize) -> (&[u32], &[S::Coeffs]) {
+    pub fn row(&self, i: usize) -> (&[u32], &[S::GradLap]) {
         let block = &self.blocks[i / BLOCK];
         let k = i % BLOCK;
         let (lo, hi) = (block.offsets[k], block.offsets[k + 1]);
@@ -482,7 +503,7 @@ impl<S: Space> Stencils<S> {
     #[inline]
     fn for_each_row<F>(&self, out: &mut [f64], width: usize, f: F)
     where
-        F: Fn(usize, &[u32], &[S::Coeffs], &mut [f64]) + Sync,
+        F: Fn(usize, &[u32], &[S::GradLap], &[S::HessianRow], &mut [f64]) + Sync,
     {
         out.par_chunks_mut(width * BLOCK)
             .zip(self.blocks.par_iter())
@@ -490,10 +511,12 @@ impl<S: Space> Stencils<S> {
             .for_each(|(b, (out, block))| {
                 for (k, o) in out.chunks_mut(width).enumerate() {
                     let (lo, hi) = (block.offsets[k], block.offsets[k + 1]);
+                    let hessians = block.hessians.get(lo..hi).unwrap_or(&[]);
                     f(
                         b * BLOCK + k,
                         &block.columns[lo..hi],
                         &block.coefficients[lo..hi],
+                        hessians,
                         o,
                     );
                 }
@@ -504,19 +527,19 @@ impl<S: Space> Stencils<S> {
     pub fn gradient(&self, phi: &[f64], out: &mut [f64]) {
         self.check(phi, out, S::D);
         let rows: S::Counts = S::counts(|d| d);
-        self.for_each_row(out, S::D, |i, cols, c, g| {
-            apply::<S>(phi, i, cols, c, rows.as_ref(), g);
+        self.for_each_row(out, S::D, |i, cols, c, _, g| {
+            apply(phi, i, cols, c, rows.as_ref(), g);
         });
     }
 
     /// Laplacian of phi into `out` (one value per particle).
     pub fn laplacian(&self, phi: &[f64], out: &mut [f64]) {
         self.check(phi, out, 1);
-        self.for_each_row(out, 1, |i, cols, c, l| {
+        self.for_each_row(out, 1, |i, cols, c, _, l| {
             let phi_i = phi[i];
             let mut sum = 0.0;
             for (&j, c) in cols.iter().zip(c) {
-                sum += laplacian_of::<S>(c) * (phi[j as usize] - phi_i);
+                sum += c[S::D] * (phi[j as usize] - phi_i);
             }
             l[0] = sum;
         });
@@ -526,7 +549,7 @@ impl<S: Space> Stencils<S> {
     /// neighbours) into `out` = [min0, max0, min1, max1, ...].
     pub fn range(&self, phi: &[f64], out: &mut [f64]) {
         self.check(phi, out, 2);
-        self.for_each_row(out, 2, |i, cols, _, r| {
+        self.for_each_row(out, 2, |i, cols, _, _, r| {
             let (mut lo, mut hi) = (phi[i], phi[i]);
             for &j in cols {
                 lo = lo.min(phi[j as usize]);
@@ -539,13 +562,22 @@ impl<S: Space> Stencils<S> {
     /// Hessian of phi into `out`, D (D + 1) / 2 values per particle in the order of
     /// [`Space::HESSIAN`] (2-D: xx, xy, yy; 3-D: xx, yy, zz, xy, xz, yz). Meaningful for
     /// second-order stencils; a particle on a fallback gets the Morris Laplacian split evenly
-    /// on the diagonal.
+    /// on the diagonal. Needs stencils built with the Hessian ([`Stencils::build`], or
+    /// [`Stencils::build_for`] with `keep_hessian`; panics otherwise).
     pub fn hessian(&self, phi: &[f64], out: &mut [f64]) {
+        assert!(self.hessian, "stencils built without the Hessian");
         let width = S::HESSIAN.len();
         self.check(phi, out, width);
-        self.for_each_row(out, width, |i, cols, c, hs| {
-            apply::<S>(phi, i, cols, c, S::HESSIAN, hs);
+        let all: S::HessianRow = S::HessianRow::default();
+        let rows: Vec<usize> = (0..all.as_ref().len()).collect();
+        self.for_each_row(out, width, |i, cols, _, h, hs| {
+            apply(phi, i, cols, h, &rows, hs);
         });
+    }
+
+    /// Whether the Hessian weights were kept.
+    pub fn has_hessian(&self) -> bool {
+        self.hessian
     }
 
     /// Divergence of the vector field (one column per axis: u, v[, w]) into `out`.
@@ -554,7 +586,7 @@ impl<S: Space> Stencils<S> {
         for column in u {
             self.check(column, out, 1);
         }
-        self.for_each_row(out, 1, |i, cols, c, d| {
+        self.for_each_row(out, 1, |i, cols, c, _, d| {
             let ui: S::Vector = S::vector(|a| u[a][i]);
             let mut sum = 0.0;
             for (&j, c) in cols.iter().zip(c) {
@@ -583,13 +615,13 @@ impl<S: Space> Stencils<S> {
     }
 }
 
-/// sum_j c_ij[r] (phi_j - phi_i) for the coefficient rows r, into `acc`.
+/// sum_j c_ij[r] (phi_j - phi_i) for the entries r of the coefficient rows, into `acc`.
 #[inline]
-fn apply<S: Space>(
+fn apply<R: AsRef<[f64]>>(
     phi: &[f64],
     i: usize,
     cols: &[u32],
-    coefficients: &[S::Coeffs],
+    coefficients: &[R],
     rows: &[usize],
     acc: &mut [f64],
 ) {
@@ -597,6 +629,7 @@ fn apply<S: Space>(
     acc.fill(0.0);
     for (&j, c) in cols.iter().zip(coefficients) {
         let d = phi[j as usize] - phi_i;
+        let c = c.as_ref();
         for (a, &r) in acc.iter_mut().zip(rows) {
             *a += c[r] * d;
         }

@@ -28,7 +28,7 @@ use amg::{Amg, AmgSettings};
 use krylov::{bicgstab, BicgstabWork, Operator, Outcome, Preconditioner};
 
 use crate::operators::{Stencils, BLOCK};
-use crate::space::{laplacian_of, Space};
+use crate::space::Space;
 use crate::walls::WallRows;
 
 /// The boundary rows of the PPE: free-surface (Dirichlet) particles and wall particles.
@@ -202,9 +202,7 @@ impl PpeMatrix {
                     // Every row a Laplacian row: the stencils' blocks as they are.
                     block.offsets.extend_from_slice(offsets);
                     block.columns.extend_from_slice(columns);
-                    block
-                        .values
-                        .extend(coefficients.iter().map(|c| laplacian_of::<S>(c)));
+                    block.values.extend(coefficients.iter().map(|c| c[S::D]));
                     for (k, d) in diagonal.iter_mut().enumerate() {
                         *d = -block.values[offsets[k]..offsets[k + 1]].iter().sum::<f64>();
                     }
@@ -220,7 +218,7 @@ impl PpeMatrix {
                         let (lo, hi) = (offsets[k], offsets[k + 1]);
                         let mut sum = 0.0;
                         for (&j, c) in columns[lo..hi].iter().zip(&coefficients[lo..hi]) {
-                            let v = laplacian_of::<S>(c);
+                            let v = c[S::D];
                             sum += v;
                             if !bd.is_dirichlet(j as usize) {
                                 block.columns.push(j);
@@ -631,8 +629,7 @@ mod tests {
                 for (&j, ci) in cols.iter().zip(c) {
                     let (cols_j, c_j) = st.row(j as usize);
                     if let Some(k) = cols_j.iter().position(|&x| x as usize == i) {
-                        dense_check =
-                            dense_check.max(((ci[2] + ci[4]) - (c_j[k][2] + c_j[k][4])).abs());
+                        dense_check = dense_check.max((ci[2] - c_j[k][2]).abs());
                     }
                 }
             }

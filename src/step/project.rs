@@ -206,6 +206,7 @@ pub(crate) fn build<S: Space>(
         input.fluid,
         usable,
         (&work.near_surface, s.surface_negativity),
+        s.shifting.velocity_correction_order >= 2,
     )?;
     let mut built = Built {
         derivative: work.derivative.fallbacks(),
@@ -242,6 +243,7 @@ pub(crate) fn build<S: Space>(
             input.fluid,
             usable,
             (&[], 0.0),
+            false,
         )?;
         let u: Vec<&[f64]> = flight.u_star.as_ref().iter().map(|c| &c[..]).collect();
         work.source.divergence(&u, &mut work.divergence);
@@ -596,7 +598,7 @@ mod tests {
             let lambda: f64 = cols
                 .iter()
                 .zip(coefficients)
-                .map(|(&j, c)| (c[2] + c[4]) * (checker[j as usize] - checker[i]) / checker[i])
+                .map(|(&j, c)| c[2] * (checker[j as usize] - checker[i]) / checker[i])
                 .sum();
             let expected = 1.0 - eps * (lambda / diag[i]).powi(2);
             let factor = u[i] / checker[i];
