@@ -132,8 +132,9 @@ endforeach()
 mrisph_c_driver(quickstart)
 add_test(NAME quickstart COMMAND quickstart)
 
-# The header compiles cleanly as C99 and as C++ (-Wall -Wextra -Werror -pedantic), and the
-# version macros agree with the run-time version.
+# The header compiles cleanly as C99 and as C++ (-Wall -Wextra -Werror -pedantic), the
+# version macros agree with the run-time version, and a set's dimension is the one asked for
+# at creation (2 by default, 3 through mrisph_particles_create_dim; 4 is refused).
 mrisph_c_driver(header_check)
 add_test(NAME header_c99 COMMAND header_check)
 if(CMAKE_CXX_COMPILER)
@@ -152,17 +153,33 @@ add_test(NAME taylor_green_short
   COMMAND taylor_green --scale 0.4 --t-end 0.01875 --threads 2 --min-energy 0.999 --max-pressure 0.03
           --out "${CMAKE_CURRENT_BINARY_DIR}/taylor_green_out")
 
-# C++17 with RAII handles.
+# The Taylor-Green vortex extruded along z through the 3-D C ABI (mrisph_particles_create_dim,
+# a fluid box periodic along x, y and z: 20 x 20 x 8 = 3,200 particles, nu = 1e-2, 10 steps),
+# checked against the exact solution: max |w| <= 1e-3 U (measured 7.4e-11) and
+# |E_k / E_k,exact - 1| <= 1.5e-2 (measured 1.08e-2; the exact decay is 0.888); then a 3-D
+# checkpoint saved, loaded with mrisph_solver_load_dim(path, 3) and compared field by field bit
+# for bit, before and after one more step, and refused when loaded as 2-D.
+mrisph_c_driver(taylor_green_3d)
+add_test(NAME taylor_green_3d
+  COMMAND taylor_green_3d --check --threads 2 --out "${CMAKE_CURRENT_BINARY_DIR}")
+set_tests_properties(taylor_green_3d PROPERTIES TIMEOUT 120)
+
+# C++17 through the wrapper cpp/mrisph.hpp (RAII handles, exceptions, buffers D values wide):
+# in 2-D an exact Laplacian and five Taylor-Green steps; in 3-D an exact Hessian, five steps of
+# the Taylor-Green vortex extruded along z (24 x 24 x 8 particles, periodic along x, y and z)
+# with w and the energy checked, and a checkpoint loaded back as 3-D and refused as 2-D.
 if(CMAKE_CXX_COMPILER)
   add_executable(taylor_green_cxx cpp/taylor_green.cpp)
   target_link_libraries(taylor_green_cxx PRIVATE mrisph)
   target_compile_options(taylor_green_cxx PRIVATE ${STRICT_CXX_FLAGS})
   set_target_properties(taylor_green_cxx PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON CXX_EXTENSIONS OFF)
-  add_test(NAME cxx_taylor_green COMMAND taylor_green_cxx)
+  add_test(NAME cxx_taylor_green COMMAND taylor_green_cxx "${CMAKE_CURRENT_BINARY_DIR}")
 endif()
 
 # Fortran through iso_c_binding: the module in include/mrisph.f90, a short Taylor-Green case
-# with its figures of merit checked, and a wrong mode that must give a status and a message.
+# with its figures of merit checked, a wrong mode that must give a status and a message, and the
+# vortex extruded along z through mrisph_particles_create_dim(3) (20 x 20 x 8 particles, five
+# steps: max |w| 6.2e-11, bound 1e-3 U; E_k 4.9e-3 below the exact decay, bound 7e-3).
 if(CMAKE_Fortran_COMPILER)
   add_executable(taylor_green_fortran "${MRISPH_ROOT}/include/mrisph.f90" fortran/taylor_green.f90)
   target_link_libraries(taylor_green_fortran PRIVATE mrisph)

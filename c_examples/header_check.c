@@ -1,4 +1,5 @@
-/* Compiles include/mrisph.h as strict C99 and checks the version macros against the library. */
+/* Compiles include/mrisph.h as strict C99, checks the version macros against the library and
+ * the dimension chosen at creation. */
 #include <stdio.h>
 
 #include "mrisph.h"
@@ -28,6 +29,18 @@ int main(void) {
         fprintf(stderr, "ABI mismatch: %s\n", mrisph_last_error_message());
         return 1;
     }
+    /* The dimension is chosen at creation: 2 by default, 3 on request, nothing else. */
+    MrisphParticles *p2 = NULL, *p3 = NULL, *p4 = NULL;
+    int dim2 = 0, dim3 = 0;
+    if (mrisph_particles_create(&p2) != MRISPH_OK || mrisph_particles_dim(p2, &dim2) != MRISPH_OK ||
+        mrisph_particles_create_dim(3, &p3) != MRISPH_OK || mrisph_particles_dim(p3, &dim3) != MRISPH_OK ||
+        dim2 != 2 || dim3 != 3 || mrisph_particles_create_dim(4, &p4) != MRISPH_ERROR_INVALID_ARGUMENT ||
+        p4 != NULL) {
+        fprintf(stderr, "dimensions: %d and %d (%s)\n", dim2, dim3, mrisph_last_error_message());
+        return 1;
+    }
+    mrisph_particles_destroy(p2);
+    mrisph_particles_destroy(p3);
     /* A failing call gives a status and a message. */
     if (mrisph_particles_create(NULL) != MRISPH_ERROR_NULL_POINTER) return 1;
     printf("mrisph %d.%d.%d: %s\n", major, minor, patch, mrisph_last_error_message());

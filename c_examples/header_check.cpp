@@ -1,4 +1,5 @@
-// Compiles include/mrisph.h as strict C++ and checks the version macros against the library.
+// Compiles include/mrisph.h as strict C++, checks the version macros against the library and a
+// 3-D set's dimension.
 #include <cstdio>
 
 #include "mrisph.h"
@@ -19,6 +20,10 @@ int main() {
     if (mrisph_particles_create(&p) != MRISPH_OK) return 1;
     size_t n = 1;
     if (mrisph_particles_len(p, &n) != MRISPH_OK || n != 0) return 1;
+    mrisph_particles_destroy(p);
+    int dim = 0;
+    if (mrisph_particles_create_dim(3, &p) != MRISPH_OK || mrisph_particles_dim(p, &dim) != MRISPH_OK || dim != 3)
+        return 1;
     mrisph_particles_destroy(p);
     std::printf("mrisph %d.%d.%d from C++\n", major, minor, patch);
     return 0;

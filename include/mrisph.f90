@@ -3,8 +3,10 @@
 ! Handles are type(c_ptr); every by-value argument carries `value`; lengths are c_size_t.
 ! Strings go in as trim(s)//c_null_char; mrisph_last_error() returns the calling thread's last
 ! failure as a Fortran string. Arrays of points and vectors carry D values per particle, D the
-! dimension chosen at creation (mrisph_particles_create_dim; 2 for mrisph_particles_create). Every MRISPH_* constant of the header is here with the same value
-! (a test in the mrisph repository checks both lists against the header).
+! dimension chosen at creation (mrisph_particles_create_dim; 2 for mrisph_particles_create), a
+! Hessian D (D + 1) / 2 (2-D: xx, xy, yy; 3-D: xx, yy, zz, xy, xz, yz). Every MRISPH_* constant
+! of the header is here with the same value (a test in the mrisph repository checks both lists
+! against the header).
 !
 ! Use: compile this file with your code (gfortran -c mrisph.f90) and link -lmrisph.
 module mrisph
@@ -321,8 +323,8 @@ module mrisph
       real(c_double), value :: y_max
     end function mrisph_particles_set_periodic_axes
 
-    function mrisph_particles_set_periodic_axes_3d(p, periodic_x, periodic_y, periodic_z, x_min, y_min, z_min, x_max, y_max, z_max) &
-        bind(c, name='mrisph_particles_set_periodic_axes_3d')
+    function mrisph_particles_set_periodic_axes_3d(p, periodic_x, periodic_y, periodic_z, x_min, y_min, z_min, x_max, y_max, &
+        z_max) bind(c, name='mrisph_particles_set_periodic_axes_3d')
       import
       integer(c_int) :: mrisph_particles_set_periodic_axes_3d
       type(c_ptr), value :: p

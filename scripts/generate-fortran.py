@@ -20,8 +20,10 @@ W("""! mrisph: Fortran 2003 bindings (iso_c_binding) for the C ABI in mrisph.h.
 ! Handles are type(c_ptr); every by-value argument carries `value`; lengths are c_size_t.
 ! Strings go in as trim(s)//c_null_char; mrisph_last_error() returns the calling thread's last
 ! failure as a Fortran string. Arrays of points and vectors carry D values per particle, D the
-! dimension chosen at creation (mrisph_particles_create_dim; 2 for mrisph_particles_create). Every MRISPH_* constant of the header is here with the same value
-! (a test in the mrisph repository checks both lists against the header).
+! dimension chosen at creation (mrisph_particles_create_dim; 2 for mrisph_particles_create), a
+! Hessian D (D + 1) / 2 (2-D: xx, xy, yy; 3-D: xx, yy, zz, xy, xz, yz). Every MRISPH_* constant
+! of the header is here with the same value (a test in the mrisph repository checks both lists
+! against the header).
 !
 ! Use: compile this file with your code (gfortran -c mrisph.f90) and link -lmrisph.
 module mrisph
@@ -101,12 +103,28 @@ for d in decls:
         t,n=mm.groups(); pn.append(n); pt.append(ftype(t,n))
     kind='subroutine' if ret=='void' else 'function'
     header = f"    {kind} {fname}({', '.join(pn)}) bind(c, name='{fname}')"
-    if len(header) > 132:
+    first = f"    {kind} {fname}({', '.join(pn)}) &"
+    if len(header) <= 132:
+        W(header)
+    elif len(first) <= 132:
         # Free-form Fortran lines end at column 132: continue the binding on the next line.
-        W(f"    {kind} {fname}({', '.join(pn)}) &")
+        W(first)
         W(f"        bind(c, name='{fname}')")
     else:
-        W(header)
+        # The argument list alone is too long: continue it on as many lines as it needs.
+        line = f"    {kind} {fname}("
+        for k, a in enumerate(pn):
+            piece = a + (", " if k + 1 < len(pn) else ") &")
+            if len((line + piece).rstrip()) + (0 if k + 1 == len(pn) else 2) > 132:
+                W(line.rstrip() + " &")
+                line = "        "
+            line += piece
+        last = line[:-len(" &")] + f" bind(c, name='{fname}')"
+        if len(last) <= 132:
+            W(last)
+        else:
+            W(line)
+            W(f"        bind(c, name='{fname}')")
     W("      import")
     if ret=='int': W(f"      integer(c_int) :: {fname}")
     if ret=='const char *': W(f"      type(c_ptr) :: {fname}")
@@ -141,6 +159,10 @@ contains
   end function mrisph_last_error
 
 end module mrisph""")
+# Free-form Fortran ends a line at column 132 (gfortran -Werror refuses a longer one).
+long_lines = [l for l in "\n".join(out).split("\n") if len(l) > 132]
+if long_lines:
+    raise Exception(f"lines longer than 132 columns: {long_lines}")
 target = os.path.join(root, 'include', 'mrisph.f90')
 if len(sys.argv) == 3 and sys.argv[1] == '--output':
     target = sys.argv[2]
