@@ -25,6 +25,7 @@
 mod dam_run;
 mod kernels;
 mod measure;
+mod operators_3d;
 mod report;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -212,6 +213,25 @@ enum Command {
         #[arg(long, default_value_t = 5)]
         repeat: usize,
     },
+    /// The discretisation benchmark in the unit cube (docs/operators_3d.md).
+    #[command(name = "operators-3d")]
+    Operators3d {
+        /// Coarse cells per unit length (multiples of 4), one table each; orders between them.
+        #[arg(long, value_delimiter = ',', default_values_t = [24usize, 32, 40, 48])]
+        n: Vec<usize>,
+        /// Worker threads.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// The most stencil rows built at a time (bounds the memory).
+        #[arg(long, default_value_t = 40_000)]
+        chunk: usize,
+        /// Also write the output to this file.
+        #[arg(long)]
+        out: Option<String>,
+        /// Write the slice y = 0.5 of the last resolution as CSV.
+        #[arg(long)]
+        csv: Option<String>,
+    },
     /// Memory bandwidth and the PPE product and stencil build against it.
     Floor {
         #[arg(long, default_value_t = 1.0)]
@@ -371,6 +391,19 @@ fn run(command: Command) -> Result<(), String> {
             threads,
             repeat,
         } => kernels::operators(scale, threads, repeat),
+        Command::Operators3d {
+            n,
+            threads,
+            chunk,
+            out,
+            csv,
+        } => operators_3d::operators_3d(&operators_3d::Options {
+            n,
+            threads,
+            chunk,
+            out,
+            csv,
+        }),
         Command::Floor {
             scale,
             threads,
