@@ -202,7 +202,8 @@ fn patch_test_quadratics_are_exact() {
                         for i in 0..n {
                             let r = point(particles, i);
                             let (cols, coeffs) = st.row(i);
-                            for (&j, c) in cols.iter().zip(coeffs) {
+                            let hessians = st.hessian_row(i);
+                            for ((&j, c), hc) in cols.iter().zip(coeffs).zip(hessians) {
                                 let dx = particles.separation(i, j as usize);
                                 let d = q.value([r[0] + dx[0], r[1] + dx[1], r[2] + dx[2]])
                                     - q.value(r);
@@ -210,9 +211,9 @@ fn patch_test_quadratics_are_exact() {
                                     grad[3 * i + a] += c[a] * d;
                                 }
                                 for a in 0..6 {
-                                    hess[6 * i + a] += c[3 + a] * d;
+                                    hess[6 * i + a] += hc[a] * d;
                                 }
-                                lap[i] += (c[3] + c[4] + c[5]) * d;
+                                lap[i] += c[3] * d;
                             }
                         }
                     }
@@ -283,6 +284,7 @@ fn column_errors(n: usize, half: f64, mode: MrMode, order: OperatorOrder) -> [f6
         &inside,
         &[],
         (&[], 0.0),
+        false,
     )
     .unwrap();
     assert_eq!(st.fallbacks().total(), 0);

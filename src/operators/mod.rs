@@ -476,6 +476,16 @@ impl<S: Space> Stencils<S> {
         (&block.columns[lo..hi], &block.coefficients[lo..hi])
     }
 
+    /// Particle i's Hessian rows, one per neighbour of [`Stencils::row`] in the order of
+    /// [`Space::HESSIAN`] (empty when the stencils were built without the Hessian).
+    #[inline]
+    pub fn hessian_row(&self, i: usize) -> &[S::HessianRow] {
+        let block = &self.blocks[i / BLOCK];
+        let k = i % BLOCK;
+        let (lo, hi) = (block.offsets[k], block.offsets[k + 1]);
+        block.hessians.get(lo..hi).unwrap_or(&[])
+    }
+
     /// The order each particle's stencil reached.
     pub fn levels(&self) -> &[OperatorOrder] {
         &self.levels
