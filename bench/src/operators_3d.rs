@@ -149,6 +149,7 @@ fn fields<S: Space>(
                 &active,
                 &[],
                 (&[], 0.0),
+                false,
             )
             .expect("valid stencils");
         out.build_s += t.elapsed().as_secs_f64();
