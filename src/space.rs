@@ -392,7 +392,11 @@ impl Space for D3 {
     const SPARSE_DIVERGENCE: f64 = 1.5;
     const SURFACE_THRESHOLD: f64 = 2.75;
     const FOOTPRINT: f64 = std::f64::consts::FRAC_1_SQRT_2;
-    const MAX_FACED: usize = 16;
+    /// 24: measured on the MR still tank (`mrisph-bench walls-3d --what constants --n 8`,
+    /// docs/walls_3d.md), the fine particle 1.5 spacings from a corner's three walls faces 22
+    /// surface-layer wall particles (the corner's diagonal normals converge on it); the most
+    /// anywhere else is 10 (7 uniform).
+    const MAX_FACED: usize = 24;
 
     type Vector = [f64; 3];
     type Flags = [bool; 3];

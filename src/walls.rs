@@ -195,7 +195,61 @@ impl<S: Space> WallGeometry<S> {
         let pairs = large_pairs(&grid, particles, smoothing);
         self.check_overlap(particles, &pairs)?;
         self.check_periodic_axes(particles)?;
-        self.check_thickness(particles, smoothing, &pairs)
+        self.check_thickness(particles, smoothing, &pairs)?;
+        if S::D == 3 {
+            self.check_closed(particles, &pairs)?;
+        }
+        Ok(())
+    }
+
+    /// In 3-D, walls must close where they meet: no fluid particle may lie beside the end face
+    /// of a wall (within half that wall particle's spacing of the face's plane, its normal
+    /// across the line to the particle) while it is in front of another wall surface that
+    /// faces the opposite way (normals more than 120 degrees apart) within its support. That
+    /// is a wall stopping short of the wall it should meet: an edge strip missing where two
+    /// side walls meet, or the corner column where three walls meet, through which the fluid
+    /// sees outside the walls. In a closed tank every surface within a fluid particle's
+    /// support faces it (the inside) or lies a whole wall depth behind it (the outside).
+    fn check_closed(&self, particles: &ParticleSet<S>, pairs: &GridPairs<'_, S>) -> Result<()> {
+        let d = particles.spacing();
+        let open = (0..particles.len())
+            .into_par_iter()
+            .filter(|&i| particles.is_fluid(i))
+            .find_map_first(|i| {
+                // Offsets r_i - r_w and normals of the surface-layer wall particles in reach.
+                let mut faces: Vec<(usize, S::Vector, f64)> = Vec::new();
+                pairs.visit(i, |nb| {
+                    if self.surface[nb.j] {
+                        let n = self.normal[nb.j];
+                        let along = -S::dot(&nb.dx, &n);
+                        faces.push((nb.j, n, along));
+                    }
+                });
+                let end = faces
+                    .iter()
+                    .find(|&&(w, n, along)| {
+                        along.abs() <= 0.5 * d[w]
+                            && faces
+                                .iter()
+                                .any(|&(_, m, ahead)| ahead > 0.0 && S::dot(&n, &m) < -0.5)
+                    })
+                    .copied();
+                end.map(|(w, n, _)| (i, w, n))
+            });
+        if let Some((i, w, n)) = open {
+            let (at_i, at_w, n) = (
+                point(&particles.wrapped(i)),
+                point(&particles.wrapped(w)),
+                point(&n),
+            );
+            return Err(Error::InvalidArgument(format!(
+                "the walls leave an opening at {at_w}: fluid particle {i} at {at_i} lies beside \
+                 the end of a wall there (wall particle {w}, facing {n}) while another wall \
+                 faces it the opposite way, so the walls stop short of each other (an open \
+                 edge or corner): fill the wall particles where they meet"
+            )));
+        }
+        Ok(())
     }
 
     fn check_overlap(&self, particles: &ParticleSet<S>, pairs: &GridPairs<'_, S>) -> Result<()> {
@@ -256,7 +310,10 @@ impl<S: Space> WallGeometry<S> {
             .map(|i| {
                 let nrm = self.normal[i];
                 // Depth of the wall below the surface point r_i + d_i/2 n, along -n, through
-                // the wall particles within half a spacing of that line.
+                // the wall particles within a footprint of that line (half a spacing in 2-D;
+                // half a cell diagonal in 3-D, where a line tilted across the lattice, as at a
+                // corner's diagonal normal, passes up to that far from every lattice point of a
+                // layer).
                 let mut depth = d[i];
                 pairs.visit(i, |nb| {
                     if particles.is_fluid(nb.j) {
@@ -264,7 +321,7 @@ impl<S: Space> WallGeometry<S> {
                     }
                     let along = -S::dot(&nb.dx, &nrm);
                     let across = S::off_axis(&nb.dx, &nrm);
-                    if along > 0.0 && across < 0.5 * d[i].max(d[nb.j]) {
+                    if along > 0.0 && across < S::FOOTPRINT * d[i].max(d[nb.j]) {
                         depth = depth.max(0.5 * d[i] + along + 0.5 * d[nb.j]);
                     }
                 });
@@ -378,9 +435,9 @@ const FACING_DEPTH: f64 = 1.25;
 
 /// Capacity of the list of faced wall surfaces: the largest [`Space::MAX_FACED`] (two or three
 /// faces in a 2-D corner, each possibly from two wall particles whose strips meet at the
-/// particle: 8; three faces in a 3-D corner, each from up to four overlapping footprints: 16);
-/// more are ignored.
-const MAX_FACED: usize = 16;
+/// particle: 8; three faces in a 3-D corner, where the diagonal normals of the corner's wall
+/// particles converge: 22 measured, 24); more are ignored.
+const MAX_FACED: usize = 24;
 
 /// A wall surface that a fluid particle faces.
 #[derive(Debug, Clone, Copy, Default)]

@@ -26,6 +26,7 @@ mod dam_run;
 mod kernels;
 mod measure;
 mod report;
+mod walls_3d;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use mrisph::ppe::PpeSolverKind;
@@ -203,6 +204,9 @@ enum Command {
         #[arg(long)]
         json: Option<String>,
     },
+    /// The 3-D wall cases at full size: still tank, square duct, cost, constants.
+    #[command(name = "walls-3d")]
+    Walls3d(walls_3d::Walls3d),
     /// Stencil build + gradient + Laplacian.
     Operators {
         #[arg(long, default_value_t = 1.0)]
@@ -344,6 +348,7 @@ fn run(command: Command) -> Result<(), String> {
             cases,
             n,
         } => walls(&c, &cases, n),
+        Command::Walls3d(a) => walls_3d::run(&a),
         Command::DamRun {
             modes,
             n,

@@ -15,6 +15,7 @@ use crate::error::Result;
 use crate::layout::{block, graded_tank_walls, tank_walls};
 use crate::mr::MrMode;
 use crate::particles::{ParticleKind, ParticleSet, PeriodicBox};
+use crate::space::{Space, D2};
 use crate::step::{Solver, SolverSettings};
 
 /// Density of water used by every case (kg/m^3).
@@ -32,11 +33,11 @@ pub enum Layout {
 }
 
 /// A case ready to run: its particles, settings and initial pressure (the hydrostatic field
-/// where there is gravity, the first PPE warm start).
+/// where there is gravity, the first PPE warm start), in S's dimension.
 #[derive(Debug, Clone)]
-pub struct Case {
+pub struct Case<S: Space = D2> {
     /// Fluid and wall particles.
-    pub particles: ParticleSet,
+    pub particles: ParticleSet<S>,
     /// Density, viscosity and body force of the case (other settings at their defaults).
     pub settings: SolverSettings,
     /// Initial pressure per particle.
@@ -47,9 +48,9 @@ pub struct Case {
     pub d_coarse: f64,
 }
 
-impl Case {
+impl<S: Space> Case<S> {
     /// A solver on the case in `mode` with `threads` worker threads.
-    pub fn solver(&self, mode: MrMode, threads: usize) -> Result<Solver> {
+    pub fn solver(&self, mode: MrMode, threads: usize) -> Result<Solver<S>> {
         let mut solver = Solver::new(&self.particles)?;
         solver.set_mode(mode);
         solver.set_threads(threads)?;
@@ -155,6 +156,10 @@ pub mod tank;
 pub mod wave;
 
 pub mod dam_break;
+
+pub mod still_tank_3d;
+
+pub mod duct;
 
 #[cfg(test)]
 mod tests {
