@@ -25,6 +25,7 @@
 mod dam_run;
 mod kernels;
 mod measure;
+mod periodic_3d;
 mod report;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -212,6 +213,9 @@ enum Command {
         #[arg(long, default_value_t = 5)]
         repeat: usize,
     },
+    /// The periodic 3-D cases (extruded Taylor-Green vortex, ABC flow) and their cost.
+    #[command(name = "periodic-3d")]
+    Periodic3d(periodic_3d::Periodic3d),
     /// Memory bandwidth and the PPE product and stencil build against it.
     Floor {
         #[arg(long, default_value_t = 1.0)]
@@ -259,6 +263,7 @@ fn taylor_green_runs(
 
 fn run(command: Command) -> Result<(), String> {
     match command {
+        Command::Periodic3d(c) => periodic_3d::run(c),
         Command::TaylorGreen(c) => {
             let (set, d_min) = taylor_green_particles(c.scale, 0);
             let t = c.threads as usize;

@@ -149,6 +149,8 @@ fn in_tank(
 
 pub mod poiseuille;
 pub mod taylor_green;
+pub mod taylor_green_3d;
+pub mod abc;
 
 pub mod tank;
 

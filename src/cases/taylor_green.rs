@@ -8,6 +8,7 @@ use std::f64::consts::PI;
 
 use crate::error::Result;
 use crate::particles::{ParticleSet, PeriodicBox};
+use crate::space::Space;
 use crate::step::Solver;
 
 /// Parameters of the vortex.
@@ -74,8 +75,9 @@ impl TaylorGreen {
         Ok(solver)
     }
 
-    /// The figures of merit of a solver's state against the exact solution at its time.
-    pub fn figures(&self, solver: &Solver, band_half_width: f64) -> FiguresOfMerit {
+    /// The figures of merit of a solver's state against the exact solution at its time (in
+    /// 3-D, of the in-plane velocity of a vortex extruded along z).
+    pub fn figures<S: Space>(&self, solver: &Solver<S>, band_half_width: f64) -> FiguresOfMerit {
         let p = solver.particles();
         let (u, v) = (&solver.velocity()[0], &solver.velocity()[1]);
         figures_of_merit(
@@ -104,10 +106,11 @@ pub struct FiguresOfMerit {
     pub band_pressure_error: f64,
 }
 
-/// Computes the figures of merit from raw fields (positions wrapped into the unit box).
-pub fn figures_of_merit(
+/// Computes the figures of merit from raw fields (positions wrapped into the unit box; in 3-D
+/// the particles' volumes d^3 weigh the same in-plane fields).
+pub fn figures_of_merit<S: Space>(
     tg: &TaylorGreen,
-    particles: &ParticleSet,
+    particles: &ParticleSet<S>,
     u: &[f64],
     v: &[f64],
     pressure: &[f64],
@@ -115,14 +118,14 @@ pub fn figures_of_merit(
     band_half_width: f64,
 ) -> FiguresOfMerit {
     let n = particles.len();
-    let (xs, ys, d) = (particles.x(), particles.y(), particles.spacing());
+    let (xs, ys, d) = (particles.coord(0), particles.coord(1), particles.spacing());
     let wrap = |c: f64| c.rem_euclid(1.0);
     let (mut ek, mut ek_exact, mut du2, mut pe_sum, mut p_sum, mut vol) =
         (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     let mut exact_p = Vec::with_capacity(n);
     for i in 0..n {
         let (x, y) = (wrap(xs[i]), wrap(ys[i]));
-        let vi = d[i] * d[i];
+        let vi = S::volume(d[i]);
         let [ue, ve] = tg.velocity(x, y, t);
         ek += 0.5 * vi * (u[i] * u[i] + v[i] * v[i]);
         ek_exact += 0.5 * vi * (ue * ue + ve * ve);
@@ -136,7 +139,7 @@ pub fn figures_of_merit(
     let (pe_mean, p_mean) = (pe_sum / vol, p_sum / vol);
     let (mut e2, mut x2, mut band_max, mut exact_max) = (0.0, 0.0, 0.0f64, 0.0f64);
     for i in 0..n {
-        let vi = d[i] * d[i];
+        let vi = S::volume(d[i]);
         let pe = exact_p[i] - pe_mean;
         let e = (pressure[i] - p_mean) - pe;
         e2 += vi * e * e;
