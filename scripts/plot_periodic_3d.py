@@ -84,11 +84,11 @@ if os.path.exists(abc_path):
         t = col(sel, "t")
         label = f"{key[0]}, {key[1]}"
         ax[0].plot(t, col(sel, "velocity_error"), label=label)
-        ax[1].plot(t, col(sel, "energy_ratio_mean"), label=label)
+        ax[1].plot(t, col(sel, "energy_ratio"), label=label)
     ax[0].axhline(1e-2, color="grey", lw=0.8, ls=":")
     ax[1].axhline(1.0, color="grey", lw=0.8)
     ax[0].set_title("velocity rel. L2")
-    ax[1].set_title("E_k / exact mean E_k")
+    ax[1].set_title("E_k / E_k,exact at the particles")
     for a in ax:
         a.set_xlabel("t (s)")
         a.legend()

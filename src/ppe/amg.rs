@@ -243,13 +243,16 @@ impl Default for AmgSettings {
 }
 
 impl AmgSettings {
-    /// The settings for a PPE in `dimension` dimensions: the defaults in 2-D; in 3-D the
-    /// strength threshold hypre recommends for 3-D Laplacians (0.5 against 0.25) and a dense-row
-    /// limit that keeps the pair-mean rows (about 80 entries at k = 1.3) on the fine filter.
+    /// The settings for a PPE in `dimension` dimensions: the defaults in 2-D; in 3-D a
+    /// dense-row limit that keeps the pair-mean rows (about 80 entries at k = 1.3) on the fine
+    /// filter, and the 2-D strength threshold 0.25. Measured on the extruded Taylor-Green vortex
+    /// (docs/periodic_3d.md, "AMG strength in 3-D"; 14,400 particles, 3 steps after one, 2
+    /// threads): 0.25 takes 13.0 BiCGStab iterations per step in hybrid mode and 13.0 in fixed
+    /// mode against 14.3 and 13.3 at 0.5 (hypre's suggestion for 3-D Laplacians), and the solve
+    /// took less time in hybrid mode (38 against 81 us per particle-step on a loaded machine).
     pub(crate) fn for_dimension(dimension: usize) -> Self {
         let mut s = Self::default();
         if dimension == 3 {
-            s.strength = 0.5;
             s.dense_row = 150;
         }
         s
