@@ -256,7 +256,8 @@ impl<S: Space> WallGeometry<S> {
             .map(|i| {
                 let nrm = self.normal[i];
                 // Depth of the wall below the surface point r_i + d_i/2 n, along -n, through
-                // the wall particles within half a spacing of that line.
+                // the wall particles within LINE_REACH spacings of that line.
+                let reach = LINE_REACH[S::D - 2];
                 let mut depth = d[i];
                 pairs.visit(i, |nb| {
                     if particles.is_fluid(nb.j) {
@@ -264,7 +265,7 @@ impl<S: Space> WallGeometry<S> {
                     }
                     let along = -S::dot(&nb.dx, &nrm);
                     let across = S::off_axis(&nb.dx, &nrm);
-                    if along > 0.0 && across < 0.5 * d[i].max(d[nb.j]) {
+                    if along > 0.0 && across < reach * d[i].max(d[nb.j]) {
                         depth = depth.max(0.5 * d[i] + along + 0.5 * d[nb.j]);
                     }
                 });
@@ -300,6 +301,14 @@ impl<S: Space> WallGeometry<S> {
 
 /// Half the diagonal of a particle's cell in units of its spacing: 1/sqrt 2 in 2-D, sqrt 3 / 2
 /// in 3-D (indexed by D - 2).
+/// How far from the normal's line (in spacings) a wall particle counts towards the wall's depth
+/// there, per dimension (2-D, 3-D): half a spacing in 2-D; in 3-D half a cell's diagonal,
+/// since a line off the lattice's axes and diagonals passes few centres within half a spacing:
+/// the floor's particles next to a tank's vertical edge have the normal (0.26, 0.26, 0.93), and
+/// within 0.5 d of it the wall below them measures 0.0772 m at d = 0.04 m (4 layers), short of
+/// the 0.0840 m the check needs; within 0.866 d, 0.135 m.
+const LINE_REACH: [f64; 2] = [0.5, 0.866_025_403_784_438_6];
+
 const HALF_DIAGONAL: [f64; 2] = [std::f64::consts::FRAC_1_SQRT_2, 0.866_025_403_784_438_6];
 
 /// A point as "(x, y[, z])" for messages.

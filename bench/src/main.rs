@@ -26,6 +26,7 @@ mod dam_run;
 mod kernels;
 mod measure;
 mod report;
+mod spheric;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use mrisph::ppe::PpeSolverKind;
@@ -203,6 +204,8 @@ enum Command {
         #[arg(long)]
         json: Option<String>,
     },
+    /// SPHERIC benchmark 2 (dam break onto a box, 3-D) from rest: probes against the record.
+    Spheric(spheric::SphericArgs),
     /// Stencil build + gradient + Laplacian.
     Operators {
         #[arg(long, default_value_t = 1.0)]
@@ -366,6 +369,7 @@ fn run(command: Command) -> Result<(), String> {
             };
             dam_run::dam_run(&options, json.as_deref())
         }
+        Command::Spheric(a) => spheric::run(&a),
         Command::Operators {
             scale,
             threads,

@@ -156,6 +156,8 @@ pub mod wave;
 
 pub mod dam_break;
 
+pub mod spheric_dam;
+
 #[cfg(test)]
 mod tests {
     use super::*;
