@@ -14,9 +14,13 @@
 //! like the tank's: the solver's wall geometry finds its faces, edges and corners).
 //!
 //! The multi-resolution layout has the fine spacing d / 2 in the front of the water column
-//! (the first [`FINE_LENGTH`] of it, the water that reaches the box first) and in the box,
-//! and d behind; the tank's walls are of spacing d, three layers (deep enough for the coarse
-//! support).
+//! (the first [`FINE_LENGTH`] of it, the water that reaches the box first), in the box and in
+//! the floor (five layers, deep enough for the coarse support), and d in the rest of the
+//! column and the tank's side walls (three layers, standing on the fine floor). A fine box on
+//! a coarse floor is refused by the solver's wall check: where the two lattices meet under the
+//! box the walls' concentration gradient does not vanish, a box particle of the bottom row
+//! (x = 0.6945, y = -0.15, z = 0.01 at d = 0.04) takes a diagonal normal and the wall behind
+//! it along that normal measures 0.0936 m of the 0.0940 m the check needs.
 //!
 //! Probes (all on the particles, at one instant):
 //! - [`water_height`]: the water depth at a point of the floor, the fluid's volume per unit
@@ -166,8 +170,33 @@ pub fn case_with_wall_top(d: f64, layout: Layout, top: f64) -> Result<SphericCas
         }
     }
     let layers = super::wall_layers(d, d);
-    let (q, s) = tank_walls_in::<D3>([0.0, y0, 0.0], [lx, y1, top], d, layers)?;
-    p.add_kind(ParticleKind::Wall, &q, &s)?;
+    match layout {
+        Layout::Uniform => {
+            let (q, s) = tank_walls_in::<D3>([0.0, y0, 0.0], [lx, y1, top], d, layers)?;
+            p.add_kind(ParticleKind::Wall, &q, &s)?;
+        }
+        Layout::MultiResolution => {
+            // The floor of the fine spacing (deep enough for the coarse support), under the
+            // side walls too; the side walls of the coarse spacing on it.
+            let t = layers as f64 * d;
+            let floor_layers = super::wall_layers(d, d_fine);
+            let (q, s) = block_in::<D3>(
+                [-t, y0 - t, -(floor_layers as f64) * d_fine],
+                [lx + t, y1 + t, 0.0],
+                d_fine,
+            )?;
+            p.add_kind(ParticleKind::Wall, &q, &s)?;
+            let (q, _) = tank_walls_in::<D3>([0.0, y0, t], [lx, y1, top + t], d, layers)?;
+            // tank_walls_in's bottom is the part below z = t: drop it, shift the rest down.
+            let sides: Vec<f64> = q
+                .chunks(3)
+                .filter(|r| r[2] > t)
+                .flat_map(|r| [r[0], r[1], r[2] - t])
+                .collect();
+            let n = sides.len() / 3;
+            p.add_kind(ParticleKind::Wall, &sides, &vec![d; n])?;
+        }
+    }
     let (bmin, bmax) = BOX;
     let n: [usize; 3] = std::array::from_fn(|a| cells_near(bmax[a] - bmin[a], d_fine));
     let half_width = 0.5 * n[1] as f64 * d_fine;
@@ -413,6 +442,12 @@ mod tests {
             mr.particles.fluid_count(),
             20 * 50 * 28 + 21 * 25 * 14,
             "the first 0.4 m fine"
+        );
+        // The fine floor: (3.24 + 0.24) x (1 + 0.24) x 0.1 at 0.02.
+        let floor = 174 * 62 * 5;
+        assert_eq!(
+            mr.particles.wall_count(),
+            floor + c.particles.wall_count() - 87 * 31 * 3 + 8 * 20 * 8 - 4 * 10 * 4
         );
         assert!(case(0.2, Layout::Uniform).is_err());
         for (c, d) in [(&c, 0.04), (&mr, 0.04)] {
