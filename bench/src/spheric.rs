@@ -179,9 +179,29 @@ fn run_one(a: &SphericArgs, layout: SphericLayout, rec: &Record) -> Result<Value
     let mut vtk_written: Option<f64> = None;
     let mut vtk_error = None;
     let mut steps = 0u64;
+    let mut in_walls = 0usize;
     let outcome = solver.advance(a.t_end, &policy, |s| {
         steps += 1;
         sample(&mut series, s, d, &mut out);
+        // Fluid inside a wall: logged (time, particles, where) whenever the count changes.
+        let inside = case.fluid_in_walls_list(s);
+        if inside.len() != in_walls {
+            in_walls = inside.len();
+            let at: Vec<String> = inside
+                .iter()
+                .take(8)
+                .map(|&i| {
+                    let r = s.particles().position(i);
+                    format!("{i} ({:.3}, {:.3}, {:.3})", r[0], r[1], r[2])
+                })
+                .collect();
+            eprintln!(
+                "  {name} t {:.4}: {} fluid particle(s) inside a wall: {}",
+                s.time(),
+                in_walls,
+                at.join(", ")
+            );
+        }
         let wall = clock.elapsed().as_secs_f64();
         if steps.is_multiple_of(50) {
             let _ = out.flush();

@@ -97,6 +97,11 @@ impl SphericCase {
     /// The fluid particles inside a wall: inside the box, below the floor, or beyond a side
     /// wall below its top (fluid that left over the walls' top is not counted).
     pub fn fluid_in_walls(&self, solver: &Solver<D3>) -> usize {
+        self.fluid_in_walls_list(solver).len()
+    }
+
+    /// The fluid particles inside a wall ([`SphericCase::fluid_in_walls`]), by index.
+    pub fn fluid_in_walls_list(&self, solver: &Solver<D3>) -> Vec<usize> {
         let p = solver.particles();
         let [lx, wy, top] = self.tank;
         let (bmin, bmax) = self.obstacle;
@@ -109,7 +114,7 @@ impl SphericCase {
                     r[2] < top && (r[2] < 0.0 || r[0] < 0.0 || r[0] > lx || r[1].abs() > 0.5 * wy);
                 in_box || in_tank_walls
             })
-            .count()
+            .collect()
     }
 }
 
