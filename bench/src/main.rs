@@ -29,6 +29,7 @@ mod operators_3d;
 mod periodic_3d;
 mod report;
 mod walls_3d;
+mod spheric;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use mrisph::ppe::PpeSolverKind;
@@ -209,6 +210,8 @@ enum Command {
     /// The 3-D wall cases at full size: still tank, square duct, cost, constants.
     #[command(name = "walls-3d")]
     Walls3d(walls_3d::Walls3d),
+    /// SPHERIC benchmark 2 (dam break onto a box, 3-D) from rest: probes against the record.
+    Spheric(spheric::SphericArgs),
     /// Stencil build + gradient + Laplacian.
     Operators {
         #[arg(long, default_value_t = 1.0)]
@@ -396,6 +399,7 @@ fn run(command: Command) -> Result<(), String> {
             };
             dam_run::dam_run(&options, json.as_deref())
         }
+        Command::Spheric(a) => spheric::run(&a),
         Command::Operators {
             scale,
             threads,

@@ -1,8 +1,11 @@
-//! The wall-bounded benchmark cases (docs/method.md, "Benchmarks 3 to 6"): particle layouts,
-//! initial states and reference solutions of the channel flow, the still tank, the standing
-//! wave and the dam break. The integration tests, `mrisph-bench` and the examples build their
-//! runs from here; the C driver `c_examples/wall_cases.c` builds the same layouts through the C
-//! ABI.
+//! The benchmark cases, one module each: particle layouts, initial states and exact solutions
+//! or reference data. In 2-D the Taylor-Green vortex ([`taylor_green`]) and the wall-bounded
+//! cases of docs/method.md ("Benchmarks 3 to 6": [`poiseuille`], [`tank`], [`wave`],
+//! [`dam_break`]); in 3-D the extruded vortex ([`taylor_green_3d`]), the ABC flow ([`abc`]),
+//! the still tank ([`still_tank_3d`]), the square duct ([`duct`]) and the SPHERIC dam break
+//! with an obstacle ([`spheric_dam`]). The integration tests, `mrisph-bench` and the examples
+//! build their runs from here; the C driver `c_examples/wall_cases.c` builds the 2-D
+//! wall-bounded layouts through the C ABI.
 //!
 //! Every case has a uniform layout and a multi-resolution one (fine particles where the flow
 //! needs them, spacing ratio 2). Walls are wall particles of the finest spacing next to them,
@@ -148,20 +151,16 @@ fn in_tank(
     })
 }
 
+pub mod abc;
+pub mod dam_break;
+pub mod duct;
 pub mod poiseuille;
+pub mod spheric_dam;
+pub mod still_tank_3d;
+pub mod tank;
 pub mod taylor_green;
 pub mod taylor_green_3d;
-pub mod abc;
-
-pub mod tank;
-
 pub mod wave;
-
-pub mod dam_break;
-
-pub mod still_tank_3d;
-
-pub mod duct;
 
 #[cfg(test)]
 mod tests {
