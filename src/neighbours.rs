@@ -402,6 +402,8 @@ impl<S: Space> CellGrid<S> {
         self.fill.clear();
         self.fill.extend_from_slice(&self.cell_start[..ncell]);
         let h = smoothing.h();
+        // Indexed: `linear` borrows the grid while `entries` is written.
+        #[allow(clippy::needless_range_loop)]
         for i in 0..n {
             let cell = self.linear(&self.particle_cell[i]);
             self.entries[self.fill[cell]] = CellEntry {

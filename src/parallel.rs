@@ -85,6 +85,9 @@ where
     );
 }
 
+/// One block's slices of the D columns and its items, for [`update_vectors`].
+type BlockParts<'a, T> = (Vec<&'a mut [f64]>, Option<&'a mut [T]>);
+
 /// Particles per task of [`update_vectors`].
 const VECTOR_BLOCK: usize = 1024;
 
@@ -105,7 +108,7 @@ where
         "columns and items must have one entry per particle"
     );
     let blocks = n.div_ceil(VECTOR_BLOCK);
-    let mut parts: Vec<(Vec<&mut [f64]>, Option<&mut [T]>)> = (0..blocks)
+    let mut parts: Vec<BlockParts<'_, T>> = (0..blocks)
         .map(|_| (Vec::with_capacity(S::D), None))
         .collect();
     for column in columns.iter_mut() {

@@ -162,6 +162,22 @@ pub mod taylor_green;
 pub mod taylor_green_3d;
 pub mod wave;
 
+/// Sets a 3-D solver's velocity and pressure to an exact state given as functions of the
+/// position (the pressure serves as the first PPE warm start).
+fn set_exact_state(
+    solver: &mut Solver<crate::space::D3>,
+    velocity: impl Fn(f64, f64, f64) -> [f64; 3],
+    pressure: impl Fn(f64, f64, f64) -> f64,
+) -> Result<()> {
+    let particles = solver.particles();
+    let n = particles.len();
+    let (x, y, z) = (particles.coord(0), particles.coord(1), particles.coord(2));
+    let vel: Vec<f64> = (0..n).flat_map(|i| velocity(x[i], y[i], z[i])).collect();
+    let p: Vec<f64> = (0..n).map(|i| pressure(x[i], y[i], z[i])).collect();
+    solver.set_velocity(&vel)?;
+    solver.set_pressure(&p)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

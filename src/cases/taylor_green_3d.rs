@@ -104,16 +104,11 @@ impl ExtrudedVortex {
         settings.density = self.vortex.density;
         settings.viscosity = self.vortex.viscosity;
         solver.set_settings(settings)?;
-        let n = particles.len();
-        let (x, y, z) = (particles.coord(0), particles.coord(1), particles.coord(2));
-        let vel: Vec<f64> = (0..n)
-            .flat_map(|i| self.velocity(x[i], y[i], z[i], 0.0))
-            .collect();
-        solver.set_velocity(&vel)?;
-        let p: Vec<f64> = (0..n)
-            .map(|i| self.pressure(x[i], y[i], z[i], 0.0))
-            .collect();
-        solver.set_pressure(&p)?;
+        super::set_exact_state(
+            &mut solver,
+            |x, y, z| self.velocity(x, y, z, 0.0),
+            |x, y, z| self.pressure(x, y, z, 0.0),
+        )?;
         Ok(solver)
     }
 

@@ -458,8 +458,8 @@ fn fit_divergence<S: Space, const F: usize, V: PairVisitor<S>>(
         u,
         |d: [S::Coeffs; F]| {
             let mut div = d[0][0];
-            for a in 1..F {
-                div += d[a][a];
+            for (a, row) in d.iter().enumerate().skip(1) {
+                div += row[a];
             }
             [div]
         },

@@ -997,9 +997,10 @@ impl SolverSettings {
     /// The defaults for a set in S's dimension: those of [`PARAMETERS`] with the free-surface
     /// threshold of the dimension ([`Space::SURFACE_THRESHOLD`]: 1.75 in 2-D, 2.75 in 3-D).
     pub fn for_space<S: Space>() -> Self {
-        let mut s = Self::default();
-        s.free_surface_threshold = S::SURFACE_THRESHOLD;
-        s
+        Self {
+            free_surface_threshold: S::SURFACE_THRESHOLD,
+            ..Self::default()
+        }
     }
 
     /// The body force in S's dimension (its first D components).

@@ -263,6 +263,7 @@ fn apply<S: Space>(
 ///
 /// The pair-mean and separation pairs lie within any rule's pairs (h_i + h_j <= 2 h_large, and
 /// beta s_ij < h_i + h_j for k >= 1), so one pass serves all three.
+#[allow(clippy::needless_range_loop)]
 pub fn shifting_terms<S: Space>(
     particles: &ParticleSet<S>,
     smoothing: &Smoothing,
