@@ -164,7 +164,7 @@
  * The call is not available here: the library was built without the feature it needs (PNG
  * output without the `png` cargo feature), or the handle is of the other dimension than the
  * call's arguments (a 2-D function on a 3-D set and back; the message names the function to
- * use instead), or the output does not exist in 3-D (PNG maps).
+ * use instead).
  */
 #define MRISPH_ERROR_UNSUPPORTED 13
 
@@ -1333,7 +1333,7 @@ int mrisph_laplacian(const struct MrisphParticles *p,
 
 /**
  * Hessian of the field `phi` (n values) into `out`: in 2-D `out_len` = 3n values, d2/dx2,
- * d2/dxdy, d2/dy2 per particle (as before 3-D sets existed); in 3-D `out_len` = 6n values,
+ * d2/dxdy, d2/dy2 per particle in 2-D; in 3-D `out_len` = 6n values,
  * d2/dx2, d2/dy2, d2/dz2, d2/dxdy, d2/dxdz, d2/dydz per particle. High order only: `MRISPH_OPERATOR_ZEROTH_ORDER` gives
  * `MRISPH_ERROR_INVALID_ARGUMENT`. Otherwise as for `mrisph_gradient`.
  *
@@ -1739,7 +1739,7 @@ int mrisph_solver_save(const struct MrisphSolver *s,
 
 /**
  * Creates a solver from a checkpoint written by `mrisph_solver_save`, of the dimension the
- * file records (files written before 3-D sets existed are 2-D); continuing it gives bitwise
+ * file records (files of formats 2 to 4 are 2-D); continuing it gives bitwise
  * the same results as the run that was saved. The log callback is not saved (set it again).
  * `*out` is set to NULL first.
  *

@@ -165,9 +165,12 @@ fn first_pass<S: Space>(
         let mut covered = false;
         pairs.visit(i, |nb| {
             // A neighbour covers T within UMBRELLA times the larger h of the pair: every place
-            // inside a lattice of spacing d lies within d / sqrt(2) = 0.54 h of one of its
+            // inside a 2-D lattice of spacing d lies within d / sqrt(2) = 0.54 h of one of its
             // particles, so inside coarse water T can lie up to 1.09 fine h from the nearest
-            // coarse particle, beyond 0.6 h_i but within 0.6 h_j.
+            // coarse particle, beyond 0.6 h_i but within 0.6 h_j. In 3-D a cube's centre lies
+            // 0.67 h from its corners; measured on the 3-D still tank, T of an interior
+            // particle lay at most 0.50 h from a neighbour, of a surface one at least 0.80 h
+            // (docs/method.md, "Fixed constants").
             let off = S::vector(|a| nb.dx[a] - t[a]);
             covered |= S::length(&off) < UMBRELLA * h[i].max(h[nb.j]);
         });

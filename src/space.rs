@@ -400,11 +400,11 @@ impl Space for D3 {
     const SPARSE_DIVERGENCE: f64 = 1.5;
     const SURFACE_THRESHOLD: f64 = 2.75;
     const FOOTPRINT: f64 = std::f64::consts::FRAC_1_SQRT_2;
-    /// 24: measured on the MR still tank (`mrisph-bench walls-3d --what constants --n 8`,
-    /// docs/walls_3d.md), the fine particle 1.5 spacings from a corner's three walls faces 22
-    /// surface-layer wall particles (the corner's diagonal normals converge on it); the most
-    /// anywhere else is 10 (7 uniform).
-    const MAX_FACED: usize = 24;
+    /// 48, twice the most measured: on the MR still tank (`mrisph-bench walls-3d --what
+    /// constants --n 8`, docs/walls_3d.md) the fine particle 1.5 spacings from a corner's three
+    /// walls faces 22 surface-layer wall particles (the corner's diagonal normals converge on
+    /// it); the most anywhere else is 10 (12 uniform).
+    const MAX_FACED: usize = 48;
 
     type Vector = [f64; 3];
     type Flags = [bool; 3];
@@ -609,6 +609,24 @@ mod tests {
             6.0
         );
         assert_eq!(laplacian_of::<D2>(&[0., 0., 1., 9., 2.]), 3.0);
+    }
+
+    /// dr . H . dr / 2 in the ABI's Hessian order against the full symmetric matrix.
+    #[test]
+    fn hessian_form_is_the_quadratic_form() {
+        let h3 = [1.0, 2.0, 3.0, 0.5, -0.25, 0.75];
+        let m = [[1.0, 0.5, -0.25], [0.5, 2.0, 0.75], [-0.25, 0.75, 3.0]];
+        let dr = [0.3, -0.2, 0.7];
+        let mut expect = 0.0;
+        for a in 0..3 {
+            for b in 0..3 {
+                expect += 0.5 * dr[a] * m[a][b] * dr[b];
+            }
+        }
+        assert!((D3::hessian_form(&h3, &dr) - expect).abs() < 1e-15);
+        let (h2, dr2) = ([1.0, 0.5, 2.0], [0.3, -0.2]);
+        let expect2 = 0.5 * (0.09 + 2.0 * 0.5 * 0.3 * -0.2 + 2.0 * 0.04);
+        assert!((D2::hessian_form(&h2, &dr2) - expect2).abs() < 1e-15);
     }
 
     #[test]

@@ -446,8 +446,8 @@ const FACING_DEPTH: f64 = 1.25;
 /// Capacity of the list of faced wall surfaces: the largest [`Space::MAX_FACED`] (two or three
 /// faces in a 2-D corner, each possibly from two wall particles whose strips meet at the
 /// particle: 8; three faces in a 3-D corner, where the diagonal normals of the corner's wall
-/// particles converge: 22 measured, 24); more are ignored.
-const MAX_FACED: usize = 24;
+/// particles converge: 22 measured, room for twice that: 48); more are ignored.
+const MAX_FACED: usize = 48;
 
 /// A wall surface that a fluid particle faces.
 #[derive(Debug, Clone, Copy, Default)]

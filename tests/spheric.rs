@@ -80,9 +80,10 @@ fn the_coarse_front_reaches_the_probe_and_the_box() {
         report.steps
     );
     let (at_probe, at_box) = (at_probe.unwrap(), at_box.unwrap());
-    // Measured +0.352 and +0.225.
-    assert!((at_probe / rec_probe - 1.0).abs() < 0.40, "{at_probe}");
-    assert!((at_box / rec_box - 1.0).abs() < 0.27, "{at_box}");
+    // Measured +0.352 and +0.225: late, by less than these bounds.
+    let (lag_probe, lag_box) = (at_probe / rec_probe - 1.0, at_box / rec_box - 1.0);
+    assert!((0.30..0.40).contains(&lag_probe), "{at_probe}");
+    assert!((0.18..0.27).contains(&lag_box), "{at_box}");
     assert!(
         rise.is_some_and(|r| r > at_box),
         "P1 rises after the front reaches the box"

@@ -31,7 +31,7 @@ pub unsafe extern "C" fn mrisph_solver_save(s: *const MrisphSolver, path: *const
 }
 
 /// Creates a solver from a checkpoint written by `mrisph_solver_save`, of the dimension the
-/// file records (files written before 3-D sets existed are 2-D); continuing it gives bitwise
+/// file records (files of formats 2 to 4 are 2-D); continuing it gives bitwise
 /// the same results as the run that was saved. The log callback is not saved (set it again).
 /// `*out` is set to NULL first.
 ///

@@ -105,7 +105,7 @@ pub const MRISPH_ERROR_CHECKPOINT: c_int = 12;
 /// The call is not available here: the library was built without the feature it needs (PNG
 /// output without the `png` cargo feature), or the handle is of the other dimension than the
 /// call's arguments (a 2-D function on a 3-D set and back; the message names the function to
-/// use instead), or the output does not exist in 3-D (PNG maps).
+/// use instead).
 pub const MRISPH_ERROR_UNSUPPORTED: c_int = 13;
 /// A fluid particle would leave the domain the walls enclose (beyond their bounding box by more
 /// than `MRISPH_PARAM_DOMAIN_MARGIN` of its size); the step was not taken.

@@ -144,7 +144,7 @@ pub unsafe extern "C" fn mrisph_laplacian(
 }
 
 /// Hessian of the field `phi` (n values) into `out`: in 2-D `out_len` = 3n values, d2/dx2,
-/// d2/dxdy, d2/dy2 per particle (as before 3-D sets existed); in 3-D `out_len` = 6n values,
+/// d2/dxdy, d2/dy2 per particle in 2-D; in 3-D `out_len` = 6n values,
 /// d2/dx2, d2/dy2, d2/dz2, d2/dxdy, d2/dxdz, d2/dydz per particle. High order only: `MRISPH_OPERATOR_ZEROTH_ORDER` gives
 /// `MRISPH_ERROR_INVALID_ARGUMENT`. Otherwise as for `mrisph_gradient`.
 ///

@@ -592,6 +592,16 @@ impl<S: Space> Solver<S> {
                 S::NAME
             )));
         }
+        if S::D == 3 && settings.free_surface_threshold <= 2.0 {
+            // A flat 3-D surface has div r of about 2: below it no surface particle would be a
+            // candidate (the 2-D default 1.75 carried into a 3-D solver would do that).
+            return Err(Error::InvalidArgument(format!(
+                "free-surface threshold {} is at or below 2, the divergence of position on a \
+                 flat 3-D surface, so no surface particle would be found: use 2.75 (the 3-D \
+                 default, SolverSettings::for_space::<D3>())",
+                settings.free_surface_threshold
+            )));
+        }
         let smoothing =
             Smoothing::new(self.particles.spacing(), settings.operators.smoothing_ratio)?;
         if settings.operators.smoothing_ratio != self.settings.operators.smoothing_ratio
@@ -945,5 +955,37 @@ impl Clock {
         let seconds = (now - self.0).as_secs_f64();
         self.0 = now;
         seconds
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::PeriodicBox;
+    use crate::space::D3;
+
+    /// A 3-D solver starts with the 3-D free-surface threshold and refuses the 2-D default
+    /// (with which no flat 3-D surface would be found), its settings left as they were.
+    #[test]
+    fn a_3d_solver_refuses_the_2d_surface_threshold() {
+        let d = 0.1;
+        let (mut pos, mut spacing) = (Vec::new(), Vec::new());
+        for k in 0..6 {
+            for j in 0..6 {
+                for i in 0..6 {
+                    pos.extend([i, j, k].map(|c| (c as f64 + 0.5) * d));
+                    spacing.push(d);
+                }
+            }
+        }
+        let mut p = ParticleSet::<D3>::empty();
+        p.add(&pos, &spacing).unwrap();
+        p.set_periodic(Some(PeriodicBox::new([0.0; 3], [0.6; 3]).unwrap()));
+        let mut s = Solver::new(&p).unwrap();
+        assert_eq!(s.settings().free_surface_threshold, 2.75);
+        let err = s.set_settings(SolverSettings::default()).unwrap_err();
+        assert!(err.to_string().contains("flat 3-D surface"), "{err}");
+        assert_eq!(s.settings().free_surface_threshold, 2.75);
+        assert!(s.set_parameter(26, 2.5).is_ok());
     }
 }
