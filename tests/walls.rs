@@ -4,19 +4,9 @@
 
 mod common;
 
-use common::state_bits;
+use common::{run_to, state_bits};
 use mrisph::cases::{dam_break, poiseuille, tank, wave, Case, Layout, G};
 use mrisph::{MrMode, ParticleKind, ParticleSet, PeriodicBox, Solver};
-
-/// Runs `solver` with steps of `dt` up to time `t` (the last step shortened to land on it).
-fn run_to(solver: &mut Solver, t: f64, dt: f64) {
-    while solver.time() < t - 1e-12 {
-        let step = dt.min(t - solver.time());
-        solver
-            .step(step)
-            .unwrap_or_else(|e| panic!("t = {}: {e}", solver.time()));
-    }
-}
 
 /// Channel flow from rest (Re = 10, 16 fine spacings across, 32 in the variable mode): velocity
 /// rel L2 against the series solution at t = 0.1, 0.3 and 0.8 H^2/nu and against the steady

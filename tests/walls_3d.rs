@@ -2,19 +2,12 @@
 //! sides, the square duct from rest against its series solution, and a wall layout that leaves
 //! a 3-D corner open.
 
+mod common;
+
+use common::run_to;
 use mrisph::cases::{duct, still_tank_3d, Layout, G};
 use mrisph::layout::{block_in, tank_walls_in};
 use mrisph::{MrMode, ParticleKind, ParticleSet, Solver, D3};
-
-/// Runs `solver` with steps of `dt` up to time `t` (the last step shortened to land on it).
-fn run_to(solver: &mut Solver<D3>, t: f64, dt: f64) {
-    while solver.time() < t - 1e-12 {
-        let step = dt.min(t - solver.time());
-        solver
-            .step(step)
-            .unwrap_or_else(|e| panic!("t = {}: {e}", solver.time()));
-    }
-}
 
 /// Still water in the 3-D tank (walls on five sides; uniform with 8 spacings over the depth,
 /// MR with 6 and the fine bottom half) stays at rest over 20 and 12 steps of

@@ -315,3 +315,13 @@ pub fn state_bits(s: &Solver) -> Vec<u64> {
         .flat_map(|f| f.iter().map(|x| x.to_bits()))
         .collect()
 }
+
+/// Runs `solver` with steps of `dt` up to time `t` (the last step shortened to land on it).
+pub fn run_to<S: mrisph::Space>(solver: &mut mrisph::Solver<S>, t: f64, dt: f64) {
+    while solver.time() < t - 1e-12 {
+        let step = dt.min(t - solver.time());
+        solver
+            .step(step)
+            .unwrap_or_else(|e| panic!("t = {}: {e}", solver.time()));
+    }
+}
