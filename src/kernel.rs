@@ -52,10 +52,87 @@ pub fn dw_dr_over_r<S: Space>(r: f64, h: f64) -> f64 {
     -S::gradient_over_r_factor(h) * t * t * t
 }
 
+/// The kernel at one smoothing length with its divisions done once (one reciprocal; the
+/// normalisations as powers of it): for pair loops that evaluate W and dW/dr / r many times at
+/// the same h, or once each at a pair's own h. Equal to [`w`] and [`dw_dr_over_r`] up to
+/// round-off.
+#[derive(Debug, Clone, Copy)]
+pub struct ScaledKernel {
+    inv_h: f64,
+    value_factor: f64,
+    over_r_factor: f64,
+}
+
+impl ScaledKernel {
+    /// The kernel at smoothing length h in S's dimension.
+    #[inline]
+    pub fn new<S: Space>(h: f64) -> Self {
+        let inv_h = 1.0 / h;
+        // inv_h^D and inv_h^(D+2).
+        let mut power = inv_h;
+        for _ in 1..S::D {
+            power *= inv_h;
+        }
+        Self {
+            inv_h,
+            value_factor: S::kernel_factor(1.0) * power,
+            over_r_factor: S::gradient_over_r_factor(1.0) * (power * inv_h * inv_h),
+        }
+    }
+
+    /// W(r, h).
+    #[inline]
+    pub fn w(&self, r: f64) -> f64 {
+        let q = r * self.inv_h;
+        if q >= SUPPORT_RADIUS {
+            return 0.0;
+        }
+        let t = 1.0 - 0.5 * q;
+        let t2 = t * t;
+        self.value_factor * t2 * t2 * (2.0 * q + 1.0)
+    }
+
+    /// dW/dr (r, h) / r (finite at r = 0).
+    #[inline]
+    pub fn dw_dr_over_r(&self, r: f64) -> f64 {
+        let q = r * self.inv_h;
+        if q >= SUPPORT_RADIUS {
+            return 0.0;
+        }
+        let t = 1.0 - 0.5 * q;
+        -self.over_r_factor * t * t * t
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::space::{D2, D3};
+
+    /// The kernel with its divisions done once equals W and dW/dr / r to round-off (relative
+    /// to their values at r = 0: near the end of the support 1 - q/2 cancels, so the error
+    /// relative to the value itself grows), over the support and beyond it, in both
+    /// dimensions. Measured: 6.9e-16 (2-D), 5.1e-16 (3-D); bound 2e-15.
+    #[test]
+    fn the_scaled_kernel_is_the_kernel() {
+        fn worst<S: Space>() -> f64 {
+            let mut worst: f64 = 0.0;
+            for h in [0.013, 0.13, 1.7] {
+                let k = ScaledKernel::new::<S>(h);
+                let (w0, g0) = (w::<S>(0.0, h), dw_dr_over_r::<S>(0.0, h).abs());
+                for step in 0..=220 {
+                    let r = h * step as f64 / 100.0;
+                    worst = worst
+                        .max((k.w(r) - w::<S>(r, h)).abs() / w0)
+                        .max((k.dw_dr_over_r(r) - dw_dr_over_r::<S>(r, h)).abs() / g0);
+                }
+            }
+            worst
+        }
+        let (d2, d3) = (worst::<D2>(), worst::<D3>());
+        eprintln!("scaled kernel: {d2:e} (2-D), {d3:e} (3-D)");
+        assert!(d2 <= 2e-15 && d3 <= 2e-15, "{d2:e}, {d3:e}");
+    }
 
     /// Integral of W over the plane by a fine polar quadrature must be 1.
     #[test]

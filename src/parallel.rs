@@ -152,9 +152,69 @@ pub fn counts_to_offsets(counts: &[usize], offsets: &mut Vec<usize>) {
     }
 }
 
+/// Partial sums of [`sparse_dot`].
+const SPARSE_LANES: usize = 4;
+
+/// The sparse dot product sum_k values[k] x[index(columns[k])] with [`SPARSE_LANES`] partial
+/// sums added in a fixed order at the end: the products are independent, so the additions
+/// overlap instead of each waiting for the one before (the latency of one addition per entry
+/// bounds a single running sum). The result depends only on the row, never on the threads.
+#[inline]
+pub(crate) fn sparse_dot<C: Copy>(
+    values: &[f64],
+    columns: &[C],
+    x: &[f64],
+    index: impl Fn(C) -> usize,
+) -> f64 {
+    debug_assert_eq!(values.len(), columns.len());
+    let mut acc = [0.0; SPARSE_LANES];
+    let split = values.len() - values.len() % SPARSE_LANES;
+    for (v, c) in values[..split]
+        .chunks_exact(SPARSE_LANES)
+        .zip(columns[..split].chunks_exact(SPARSE_LANES))
+    {
+        for l in 0..SPARSE_LANES {
+            acc[l] += v[l] * x[index(c[l])];
+        }
+    }
+    let mut tail = 0.0;
+    for (v, &c) in values[split..].iter().zip(&columns[split..]) {
+        tail += v * x[index(c)];
+    }
+    ((acc[0] + acc[1]) + (acc[2] + acc[3])) + tail
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The four partial sums give the plain sum to round-off, on row lengths around the
+    /// lanes (0 to 9 entries: tails alone, whole chunks, both). Measured: 6.1e-17 at
+    /// most, relative to the sum of the terms' magnitudes; bound 2e-16.
+    #[test]
+    fn sparse_dot_is_the_plain_sum() {
+        let x: Vec<f64> = (0..50).map(|k| (0.37 * k as f64).sin() + 1.5).collect();
+        for len in 0..10 {
+            let values: Vec<f64> = (0..len).map(|k| (1.3 * k as f64 + 0.2).cos()).collect();
+            let columns: Vec<u32> = (0..len).map(|k| (7 * k % 50) as u32).collect();
+            let plain: f64 = values
+                .iter()
+                .zip(&columns)
+                .map(|(v, &c)| v * x[c as usize])
+                .sum();
+            let lanes = sparse_dot(&values, &columns, &x, |c| c as usize);
+            // Relative to the sum of the magnitudes (the terms have both signs).
+            let size: f64 = values
+                .iter()
+                .zip(&columns)
+                .map(|(v, &c)| (v * x[c as usize]).abs())
+                .sum();
+            assert!(
+                (lanes - plain).abs() <= 2e-16 * size,
+                "{len}: {lanes} vs {plain}"
+            );
+        }
+    }
 
     #[test]
     fn rows_are_visited_once_with_their_items() {

@@ -16,8 +16,10 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::mr::{MrMode, Smoothing, SmoothingRule};
-use crate::neighbours::{CellGrid, Neighbour, PairVisitor};
+use crate::neighbours::{CellGrid, PairVisitor};
 use crate::particles::ParticleSet;
+use taylor::FitScratch;
+
 use crate::space::{grad_lap_of, hessian_of, laplacian_of, Space, D2};
 
 /// The order of a differential operator: the order requested of a stencil, and the order a
@@ -128,15 +130,14 @@ impl FallbackReport {
 fn near_surface_row<S: Space>(
     input: &StencilInput<'_, S>,
     i: usize,
-    neighbours: &[Neighbour<S>],
-    row: &mut [S::Coeffs],
+    scratch: &mut FitScratch<S>,
     negativity: f64,
     info: (OperatorOrder, f64),
 ) -> (OperatorOrder, f64) {
-    if laplacian_negativity::<S>(row) <= negativity {
+    if laplacian_negativity::<S>(&scratch.row) <= negativity {
         return info;
     }
-    let first = taylor::build_row(input, i, neighbours, row, OperatorOrder::First);
+    let first = taylor::build_row(input, i, scratch, OperatorOrder::First);
     (OperatorOrder::Second, first.1)
 }
 
@@ -206,8 +207,7 @@ where
         .zip(rows.par_chunks_mut(FUSED_BLOCK))
         .enumerate()
         .for_each(|(b, (out, rows))| {
-            // Only a deficient particle's fallback fills (and allocates) the scratch.
-            let mut scratch = (Vec::new(), Vec::new());
+            let mut scratch = FitScratch::default();
             for (k, row) in rows.iter_mut().enumerate() {
                 let i = b * FUSED_BLOCK + k;
                 if !active.is_empty() && !active[i] {
@@ -243,10 +243,8 @@ struct Block<S: Space> {
     /// Hessian weights of each pair (empty unless the Hessian was asked for).
     hessians: Vec<S::HessianRow>,
     rows: Vec<(OperatorOrder, f64)>,
-    /// A particle's neighbours while its row is computed.
-    scratch: Vec<Neighbour<S>>,
-    /// A particle's full coefficient rows while they are computed.
-    full: Vec<S::Coeffs>,
+    /// A particle's neighbours and full coefficient rows while its row is computed.
+    scratch: FitScratch<S>,
 }
 
 /// Stencils of every particle for one smoothing rule and operator order.
@@ -371,29 +369,33 @@ impl<S: Space> Stencils<S> {
                         block.offsets.push(block.columns.len());
                         continue;
                     }
-                    block.scratch.clear();
+                    let scratch = &mut block.scratch;
+                    scratch.neighbours.clear();
                     if neighbours.is_empty() {
-                        grid.visit(particles, smoothing, rule, i, |nb| block.scratch.push(nb));
+                        grid.visit(particles, smoothing, rule, i, |nb| {
+                            scratch.neighbours.push(nb)
+                        });
                     } else {
                         grid.visit(particles, smoothing, rule, i, |nb| {
                             if neighbours[nb.j] {
-                                block.scratch.push(nb)
+                                scratch.neighbours.push(nb)
                             }
                         });
                     }
-                    block.full.clear();
-                    block.full.resize(block.scratch.len(), S::Coeffs::default());
-                    let row = &mut block.full[..];
                     let near = near_surface.get(i).copied().unwrap_or(false);
                     let info = match order {
                         OperatorOrder::Zeroth => {
-                            zeroth::build_row(&input, i, &block.scratch, row);
+                            scratch.row.clear();
+                            scratch
+                                .row
+                                .resize(scratch.neighbours.len(), S::Coeffs::default());
+                            zeroth::build_row(&input, i, &scratch.neighbours, &mut scratch.row);
                             (OperatorOrder::Zeroth, f64::NAN)
                         }
                         _ => {
-                            let info = taylor::build_row(&input, i, &block.scratch, row, order);
+                            let info = taylor::build_row(&input, i, scratch, order);
                             if near && info.0 == OperatorOrder::Second {
-                                near_surface_row(&input, i, &block.scratch, row, negativity, info)
+                                near_surface_row(&input, i, scratch, negativity, info)
                             } else {
                                 info
                             }
@@ -402,15 +404,15 @@ impl<S: Space> Stencils<S> {
                     block.rows.push(info);
                     block
                         .coefficients
-                        .extend(block.full.iter().map(|c| grad_lap_of::<S>(c)));
+                        .extend(scratch.row.iter().map(|c| grad_lap_of::<S>(c)));
                     if keep_hessian {
                         block
                             .hessians
-                            .extend(block.full.iter().map(|c| hessian_of::<S>(c)));
+                            .extend(scratch.row.iter().map(|c| hessian_of::<S>(c)));
                     }
                     block
                         .columns
-                        .extend(block.scratch.iter().map(|nb| nb.j as u32));
+                        .extend(scratch.neighbours.iter().map(|nb| nb.j as u32));
                     block.offsets.push(block.columns.len());
                 }
             });

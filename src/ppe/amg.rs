@@ -22,6 +22,7 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
 use super::krylov::Preconditioner;
+use crate::parallel::sparse_dot;
 
 /// A square or rectangular sparse matrix in compressed rows (diagonal included).
 #[derive(Debug, Default, Clone)]
@@ -87,7 +88,7 @@ impl Csr {
             .with_min_len(512)
             .for_each(|(i, y)| {
                 let (c, v) = self.row(i);
-                *y = c.iter().zip(v).map(|(&j, a)| a * x[j]).sum();
+                *y = sparse_dot(v, c, x, |j| j);
             });
     }
 
@@ -98,7 +99,7 @@ impl Csr {
             .with_min_len(512)
             .for_each(|(i, y)| {
                 let (c, v) = self.row(i);
-                *y += c.iter().zip(v).map(|(&j, a)| a * x[j]).sum::<f64>();
+                *y += sparse_dot(v, c, x, |j| j);
             });
     }
 

@@ -28,6 +28,7 @@ use amg::{Amg, AmgSettings};
 use krylov::{bicgstab, BicgstabWork, Operator, Outcome, Preconditioner};
 
 use crate::operators::{Stencils, BLOCK};
+use crate::parallel::sparse_dot;
 use crate::space::Space;
 use crate::walls::WallRows;
 
@@ -342,11 +343,12 @@ impl PpeMatrix {
                 let first = b * BLOCK;
                 for (k, yk) in y.iter_mut().enumerate() {
                     let i = first + k;
-                    let mut s = self.diagonal[i] * x[i];
-                    for m in block.offsets[k]..block.offsets[k + 1] {
-                        s += block.values[m] * x[block.columns[m] as usize];
-                    }
-                    *yk = s;
+                    let row = block.offsets[k]..block.offsets[k + 1];
+                    let off_diagonal =
+                        sparse_dot(&block.values[row.clone()], &block.columns[row], x, |j| {
+                            j as usize
+                        });
+                    *yk = self.diagonal[i] * x[i] + off_diagonal;
                 }
             });
     }

@@ -21,7 +21,7 @@ use rayon::prelude::*;
 
 use super::{InFlight, ShiftingSettings, StepInput};
 use crate::error::Result;
-use crate::kernel::{dw_dr_over_r, w};
+use crate::kernel::ScaledKernel;
 use crate::mr::{Smoothing, SmoothingRule};
 use crate::neighbours::{grid_pairs, CellGrid, OnlyPairs, PairVisitor};
 use crate::operators::Stencils;
@@ -282,15 +282,21 @@ pub fn shifting_terms<S: Space>(
         settings.separation_coefficient,
         settings.separation_threshold,
     );
-    // One gradient term: V_j [1 + R (W_ij / W(d_i, h))^n] grad_i W_ij / x_ij for length h.
-    let term = |i: usize, j: usize, r: f64, h: f64, reference: &mut (f64, f64)| -> f64 {
-        let wij = w::<S>(r, h);
+    // One gradient term: V_j [1 + R (W_ij / W(d_i, h))^n] grad_i W_ij / x_ij for the kernel at
+    // length h; `reference` caches W(d_i, h) for the last h.
+    let term = |i: usize,
+                j: usize,
+                r: f64,
+                (h, kernel): (f64, &ScaledKernel),
+                reference: &mut (f64, f64)|
+     -> f64 {
+        let wij = kernel.w(r);
         if wij == 0.0 {
             return 0.0;
         }
         // The reference kernel value depends on the pair only through h.
         if reference.0 != h {
-            *reference = (h, w::<S>(spacing[i], h));
+            *reference = (h, kernel.w(spacing[i]));
         }
         let ratio = wij / reference.1;
         let power = if n_ac == 4 {
@@ -300,8 +306,11 @@ pub fn shifting_terms<S: Space>(
             ratio.powi(n_ac)
         };
         // grad_i W_ij = dW/dr (r_i - r_j) / r = -(dW/dr / r) x_ij.
-        -S::volume(spacing[j]) * (1.0 + r_ac * power) * dw_dr_over_r::<S>(r, h)
+        -S::volume(spacing[j]) * (1.0 + r_ac * power) * kernel.dw_dr_over_r(r)
     };
+    // The large rule's one length: its kernel is set up once.
+    let h_large = smoothing.h_large();
+    let large = ScaledKernel::new::<S>(h_large);
     out.par_iter_mut().enumerate().for_each(|(i, o)| {
         let mut acc = [S::Vector::default(); 3];
         // Wall particles do not shift: their terms stay zero.
@@ -313,13 +322,20 @@ pub fn shifting_terms<S: Space>(
         let vi = S::volume(spacing[i]);
         pairs.visit(i, |nb| {
             let j = nb.j;
-            let f = term(i, j, nb.r, smoothing.pair(rule, i, j), &mut reference);
+            let f = match rule {
+                SmoothingRule::Large => term(i, j, nb.r, (h_large, &large), &mut reference),
+                SmoothingRule::PairMean => {
+                    let h = smoothing.pair(rule, i, j);
+                    term(i, j, nb.r, (h, &ScaledKernel::new::<S>(h)), &mut reference)
+                }
+            };
             for k in 0..S::D {
                 acc[0][k] += f * nb.dx[k];
             }
             if terms.own_scale {
                 let h = smoothing.pair(SmoothingRule::PairMean, i, j);
-                let f = term(i, j, nb.r, h, &mut own_reference);
+                let kernel = ScaledKernel::new::<S>(h);
+                let f = term(i, j, nb.r, (h, &kernel), &mut own_reference);
                 for k in 0..S::D {
                     acc[1][k] += f * nb.dx[k];
                 }
