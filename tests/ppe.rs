@@ -64,7 +64,7 @@ fn every_solver_recovers_a_known_pressure() {
         for kind in PpeSolverKind::all() {
             let mut p = vec![0.0; n];
             let mut work = PpeWork::default();
-            let report = matrix.solve(kind, &b, &mut p, 1e-10, 2000, &mut work);
+            let report = matrix.solve(kind, &b, &mut p, 1e-10, 2000, 1, &mut work);
             assert!(
                 report.converged && !report.diverged,
                 "{mode:?} {kind:?}: {report:?}"
@@ -97,4 +97,91 @@ fn every_solver_recovers_a_known_pressure() {
             "{mode:?}: AMG {amg}, Jacobi {jacobi}"
         );
     }
+}
+
+/// A multigrid hierarchy serves later solves of other matrices of the same rows
+/// (`PPE_MULTIGRID_REUSE`): each still reaches the tolerance on its own matrix, it is rebuilt
+/// after `reuse` solves, and a solve that fails on it is repeated on a new one (here: the
+/// hybrid matrix's hierarchy offered to the fixed mode's matrix, with the iteration limit a
+/// fresh hierarchy needs).
+#[test]
+fn a_reused_multigrid_hierarchy_preconditions_other_matrices() {
+    let particles = jittered_band();
+    let n = particles.len();
+    let settings = OperatorSettings::default();
+    let smoothing = Smoothing::new(particles.spacing(), settings.smoothing_ratio).unwrap();
+    let volumes: Vec<f64> = particles.spacing().iter().map(|d| d * d).collect();
+    let (x, y) = (particles.x(), particles.y());
+    let exact: Vec<f64> = (0..n)
+        .map(|i| (2.0 * std::f64::consts::PI * (x[i] + 2.0 * y[i])).sin())
+        .collect();
+    let matrix_of = |mode: MrMode, particles: &ParticleSet| {
+        let mut stencils = Stencils::new();
+        stencils
+            .build(
+                particles,
+                &smoothing,
+                mode.derivative_rule(),
+                OperatorOrder::Second,
+                &settings,
+            )
+            .unwrap();
+        let mut matrix = PpeMatrix::new();
+        matrix.assemble(&stencils, &volumes);
+        let mut b = vec![0.0; n];
+        matrix.multiply(&exact, &mut b);
+        (matrix, b)
+    };
+    // The same particles moved by up to 0.05 of a spacing: the next step's matrix.
+    let mut moved = particles.clone();
+    let mut rng = Lcg(0x9e37_79b9_7f4a_7c15);
+    for axis in moved.coords_mut().iter_mut() {
+        for (k, c) in axis.iter_mut().enumerate() {
+            *c += 0.1 * particles.spacing()[k] * (rng.next() - 0.5);
+        }
+    }
+    let (first, b1) = matrix_of(MrMode::Hybrid, &particles);
+    let (second, b2) = matrix_of(MrMode::Hybrid, &moved);
+    let amg = PpeSolverKind::BiCgStabAmg;
+    let solve = |m: &PpeMatrix, b: &[f64], limit: usize, reuse: usize, work: &mut PpeWork| {
+        let mut p = vec![0.0; n];
+        let report = m.solve(amg, b, &mut p, 1e-10, limit, reuse, work);
+        (report, work.multigrid_was_built())
+    };
+    let mut work = PpeWork::default();
+    let (fresh, built) = solve(&second, &b2, 2000, 4, &mut PpeWork::default());
+    assert!(fresh.converged && built);
+    let (r1, built1) = solve(&first, &b1, 2000, 4, &mut work);
+    assert!(r1.converged && built1);
+    // Solves 2 to 4 reuse the first matrix's hierarchy; the fifth builds a new one.
+    for solve_index in 2..=5 {
+        let (r, built) = solve(&second, &b2, 2000, 4, &mut work);
+        assert!(r.converged && r.relative_residual <= 1e-10, "{r:?}");
+        println!("solve {solve_index}: {} iterations", r.iterations);
+        assert_eq!(built, solve_index == 5, "solve {solve_index}");
+        // Measured: 17 iterations on the reused hierarchy, as on a fresh one; bound 2 more.
+        assert!(
+            r.iterations <= fresh.iterations + 2,
+            "{} against {}",
+            r.iterations,
+            fresh.iterations
+        );
+    }
+    // A different operator on the same rows: the hierarchy is offered, the solve fails on it
+    // within the limit a fresh hierarchy needs (16), and is repeated on a new one (measured:
+    // 32 reported, the failed 16 and the fresh 16).
+    let (wide, b_wide) = matrix_of(MrMode::Fixed, &particles);
+    let (wide_fresh, _) = solve(&wide, &b_wide, 2000, 4, &mut PpeWork::default());
+    let mut work = PpeWork::default();
+    solve(&first, &b1, 2000, 4, &mut work);
+    let (r, built) = solve(&wide, &b_wide, wide_fresh.iterations, 4, &mut work);
+    println!(
+        "fresh {} (moved hybrid), {} (fixed); fallback reported {}",
+        fresh.iterations, wide_fresh.iterations, r.iterations
+    );
+    assert!(r.converged && built, "{r:?}");
+    assert!(
+        r.iterations > wide_fresh.iterations,
+        "the failed attempt is counted"
+    );
 }

@@ -19,14 +19,42 @@ fn temp_dir(name: &str) -> std::path::PathBuf {
     d
 }
 
-/// N + M steps equal N steps, save, load, M steps, bitwise; damaged files give clear errors.
+/// N steps, save, M steps equal N steps, save, load, M steps, bitwise (writing a checkpoint
+/// makes the next step build a new multigrid hierarchy, as the restarted run must); N + M steps
+/// without a checkpoint agree with them to the PPE tolerance; damaged files give clear errors.
 #[test]
 fn checkpoint_restart_is_bitwise_and_damage_is_detected() {
     let dir = temp_dir("checkpoint");
     let path = dir.join("run.ckpt");
     let c_path = CString::new(path.to_str().unwrap()).unwrap();
+    let reference_path = CString::new(dir.join("reference.ckpt").to_str().unwrap()).unwrap();
     let (reference, n) = tg_solver(0.05, 0.025, 2);
-    steps(reference, 8);
+    steps(reference, 5);
+    // SAFETY: a live handle, a valid string.
+    unsafe {
+        assert_eq!(
+            mrisph_solver_save(reference, reference_path.as_ptr()),
+            MRISPH_OK
+        );
+    }
+    steps(reference, 3);
+    let (unsaved, _) = tg_solver(0.05, 0.025, 2);
+    steps(unsaved, 8);
+    let fields = |s| common::c_fields(s, n);
+    let (saved_run, plain_run) = (fields(reference), fields(unsaved));
+    // Their PPE solves are preconditioned by hierarchies built at different steps, each solve
+    // to the tolerance 1e-8. Measured (largest difference over the field's largest value):
+    // positions 2.0e-12, velocity 3.1e-10, pressure 1.03e-8, density 3.6e-11, spacing and
+    // smoothing length 0; bounds three times those.
+    let bounds = [6e-12, 1e-9, 3e-8, 1.1e-10, 0.0, 0.0];
+    for (k, ((a, b), bound)) in saved_run.iter().zip(&plain_run).zip(bounds).enumerate() {
+        let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let gap = a
+            .iter()
+            .zip(b)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        assert!(gap <= bound * scale, "field {k}: {gap:e} of {scale:e}");
+    }
     let (first, _) = tg_solver(0.05, 0.025, 2);
     // SAFETY: live handles, valid strings.
     unsafe {
@@ -64,9 +92,10 @@ fn checkpoint_restart_is_bitwise_and_damage_is_detected() {
             .unwrap()
             .map(|e| e.unwrap().file_name())
             .collect();
-        assert_eq!(leftovers.len(), 1, "{leftovers:?}");
+        assert_eq!(leftovers.len(), 2, "{leftovers:?}");
         mrisph_solver_destroy(resumed);
         mrisph_solver_destroy(reference);
+        mrisph_solver_destroy(unsaved);
     }
     let good = std::fs::read(&path).unwrap();
     let damaged = |bytes: &[u8], name: &str| {

@@ -125,6 +125,10 @@ struct Common {
     /// Also write the numbers as JSON.
     #[arg(long)]
     json: Option<String>,
+    /// Solver parameters NAME=VALUE (the names of MRISPH_PARAM_* without the prefix, e.g.
+    /// PPE_MULTIGRID_REUSE=1), set on every Taylor-Green solver of the run.
+    #[arg(long = "set", value_parser = measure::parse_parameter)]
+    set: Vec<(i32, f64)>,
 }
 
 impl Common {
@@ -575,6 +579,14 @@ fn walls(c: &Common, cases: &[WallCase], n: usize) -> Result<(), String> {
 
 fn main() {
     let cli = Cli::parse();
+    let overrides = match &cli.command {
+        Command::TaylorGreen(c) => c.set.clone(),
+        Command::Threads { common, .. } | Command::Solvers { common, .. } => common.set.clone(),
+        _ => Vec::new(),
+    };
+    measure::PARAMETER_OVERRIDES
+        .set(overrides)
+        .expect("set once, before any solver");
     if let Err(e) = run(cli.command) {
         eprintln!("mrisph-bench: {e}");
         std::process::exit(1);

@@ -212,7 +212,26 @@ pub fn taylor_green_case(
     })
 }
 
-/// Sets mode, threads and (optionally) the PPE solver.
+/// Parameters (code, value) of `--set`, applied by [`configure`] to every solver it sets up.
+pub static PARAMETER_OVERRIDES: std::sync::OnceLock<Vec<(i32, f64)>> = std::sync::OnceLock::new();
+
+/// Parses NAME=VALUE into a parameter code and value (NAME as in [`mrisph::step::PARAMETERS`]).
+pub fn parse_parameter(text: &str) -> Result<(i32, f64), String> {
+    let (name, value) = text
+        .split_once('=')
+        .ok_or_else(|| format!("'{text}' is not NAME=VALUE"))?;
+    let parameter = mrisph::step::PARAMETERS
+        .iter()
+        .find(|p| p.name.eq_ignore_ascii_case(name.trim()))
+        .ok_or_else(|| format!("no parameter named {name}"))?;
+    let value: f64 = value
+        .trim()
+        .parse()
+        .map_err(|e| format!("value of {name}: {e}"))?;
+    Ok((parameter.code, value))
+}
+
+/// Sets mode, threads, (optionally) the PPE solver and the `--set` parameters.
 pub fn configure(
     solver: &mut Solver,
     mode: MrMode,
@@ -221,6 +240,11 @@ pub fn configure(
 ) -> Result<(), String> {
     solver.set_mode(mode);
     solver.set_threads(threads).map_err(|e| e.to_string())?;
+    for &(code, value) in PARAMETER_OVERRIDES.get().map_or(&[][..], |v| &v[..]) {
+        solver
+            .set_parameter(code, value)
+            .map_err(|e| e.to_string())?;
+    }
     if let Some(k) = ppe {
         let mut settings = *solver.settings();
         settings.ppe_solver = k;

@@ -181,6 +181,13 @@ pub const MRISPH_PARAM_HYPERVISCOSITY_FIXED: c_int = 37;
 /// a non-zero value) (default 0; accepted (-inf, inf)).
 pub const MRISPH_PARAM_GRAVITY_Z: c_int = 38;
 
+/// Parameter: solves that share one multigrid hierarchy of the AMG PPE solver (1: rebuilt for every
+/// solve); the hierarchy preconditions only, so each solve still reaches the PPE tolerance on its
+/// own matrix; it is rebuilt early when the boundary rows change, when a solve with it fails, and
+/// after a checkpoint is written (so a run restarted from the checkpoint repeats the uninterrupted
+/// one bitwise) (default 4; a whole number in [1, 1000]).
+pub const MRISPH_PARAM_PPE_MULTIGRID_REUSE: c_int = 39;
+
 /// Smoothing-length choice: as the MR mode's table says.
 pub const MRISPH_SMOOTHING_MODE: c_int = 0;
 

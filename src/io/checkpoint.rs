@@ -154,6 +154,9 @@ fn mode_code(mode: MrMode) -> u8 {
 pub fn save<S: Space>(solver: &Solver<S>, path: &Path) -> Result<()> {
     let start = std::time::Instant::now();
     let result = save_state(solver, path);
+    // The run restarted from this checkpoint builds its multigrid hierarchy afresh: so does
+    // this one, so that both go on bitwise alike.
+    solver.renew_multigrid();
     solver.record_output_time(start.elapsed().as_secs_f64());
     result
 }

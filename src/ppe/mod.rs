@@ -112,9 +112,47 @@ pub struct PpeWork {
     residual: Vec<f64>,
     krylov: BicgstabWork,
     amg: Amg,
+    /// What the multigrid hierarchy was built for (None: no hierarchy, or it is stale).
+    built: Option<MultigridUse>,
+    /// The warm start of a solve on a reused hierarchy (restored if that solve fails).
+    warm_start: Vec<f64>,
+}
+
+/// The matrix a multigrid hierarchy was built from, as far as reusing it is concerned, and how
+/// many solves it has served.
+#[derive(Debug, Clone, Default)]
+struct MultigridUse {
+    /// The augmentation's direction (1 on fluid rows, 0 on boundary rows): which rows are
+    /// boundary rows, and the matrix size.
+    ones: Vec<f64>,
+    shift: f64,
+    dimension: usize,
+    solves: usize,
+}
+
+impl MultigridUse {
+    /// Whether a hierarchy built for this matrix may serve `a` after `reuse` solves at most.
+    fn serves(&self, a: &PpeMatrix, reuse: usize) -> bool {
+        // The shift and the row scale follow the matrix's entries: only whether the matrix is
+        // augmented counts.
+        self.solves < reuse
+            && (self.shift == 0.0) == (a.shift == 0.0)
+            && self.dimension == a.dimension
+            && self.ones == a.ones
+    }
 }
 
 impl PpeWork {
+    /// Drops the multigrid hierarchy's reuse: the next AMG solve builds a new one.
+    pub fn invalidate_multigrid(&mut self) {
+        self.built = None;
+    }
+
+    /// Whether the last AMG solve built its hierarchy (false when it reused one).
+    pub fn multigrid_was_built(&self) -> bool {
+        self.built.as_ref().is_some_and(|b| b.solves == 1)
+    }
+
     /// Unknowns per level of the last multigrid hierarchy (empty before the first AMG solve).
     pub fn multigrid_sizes(&self) -> Vec<usize> {
         self.amg.sizes()
@@ -353,6 +391,67 @@ impl PpeMatrix {
             });
     }
 
+    /// BiCGSTAB with the multigrid preconditioner, on the hierarchy of an earlier solve where
+    /// it may serve this matrix (`reuse` solves per hierarchy), else on a new one. A solve on
+    /// a reused hierarchy that does not converge is repeated from the same warm start on a new
+    /// hierarchy, so reuse never makes a solve fail that a fresh hierarchy would pass.
+    #[allow(clippy::too_many_arguments)]
+    fn solve_amg(
+        &self,
+        op: &Augmented<'_>,
+        b: &[f64],
+        p: &mut [f64],
+        tolerance: f64,
+        max_iterations: usize,
+        reuse: usize,
+        buffers: &mut PpeWork,
+    ) -> (Outcome, usize) {
+        let reused = buffers
+            .built
+            .as_ref()
+            .is_some_and(|built| built.serves(self, reuse));
+        // Iterations of a failed solve on the reused hierarchy, counted in the report.
+        let mut spent = 0;
+        if reused {
+            buffers.warm_start.clear();
+            buffers.warm_start.extend_from_slice(p);
+            let result = bicgstab(
+                op,
+                &buffers.amg,
+                b,
+                p,
+                tolerance,
+                max_iterations,
+                &mut buffers.krylov,
+            );
+            if let Some(built) = buffers.built.as_mut() {
+                built.solves += 1;
+            }
+            if result.0 == Outcome::Converged {
+                return result;
+            }
+            p.copy_from_slice(&buffers.warm_start);
+            spent = result.1;
+        }
+        self.setup_amg(&mut buffers.amg);
+        let built = buffers.built.get_or_insert_with(MultigridUse::default);
+        built.ones.clear();
+        built.ones.extend_from_slice(&self.ones);
+        built.shift = self.shift;
+        built.dimension = self.dimension;
+        built.solves = 1;
+        let (outcome, iterations) = bicgstab(
+            op,
+            &buffers.amg,
+            b,
+            p,
+            tolerance,
+            max_iterations,
+            &mut buffers.krylov,
+        );
+        (outcome, spent + iterations)
+    }
+
     /// Sets up the multigrid preconditioner of the augmented operator.
     fn setup_amg(&self, amg: &mut Amg) {
         amg.setup(
@@ -404,9 +503,9 @@ impl PpeMatrix {
         p: &mut [f64],
         tolerance: f64,
         max_iterations: usize,
+        multigrid_reuse: usize,
         buffers: &mut PpeWork,
     ) -> PpeReport {
-        let work = &mut buffers.residual;
         let n = self.len();
         let mut report = PpeReport {
             nonzeros: self.nonzeros(),
@@ -419,6 +518,7 @@ impl PpeMatrix {
             p.iter_mut().for_each(|v| *v -= mean);
         }
         // The starting residual of the augmented system, to recognise a diverging solve.
+        let work = &mut buffers.residual;
         work.clear();
         work.resize(n, 0.0);
         self.multiply_augmented(p, work);
@@ -435,15 +535,14 @@ impl PpeMatrix {
             PpeSolverKind::BiCgStabJacobi | PpeSolverKind::BiCgStabAmg => {
                 let op = Augmented(self);
                 let (outcome, iterations) = if kind == PpeSolverKind::BiCgStabAmg {
-                    self.setup_amg(&mut buffers.amg);
-                    bicgstab(
+                    self.solve_amg(
                         &op,
-                        &buffers.amg,
                         b,
                         p,
                         tolerance,
                         max_iterations,
-                        &mut buffers.krylov,
+                        multigrid_reuse,
+                        buffers,
                     )
                 } else {
                     bicgstab(
@@ -470,6 +569,7 @@ impl PpeMatrix {
             }
         };
         // The true residual of A p = b - gamma 1.
+        let work = &mut buffers.residual;
         work.clear();
         work.resize(n, 0.0);
         self.multiply(p, work);

@@ -25,7 +25,7 @@ mod project;
 pub mod settings;
 mod shift;
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
@@ -302,6 +302,9 @@ pub struct Solver<S: Space = D2> {
     stats: SolverStats,
     /// Seconds spent writing output through functions that only read the solver (f64 bits).
     output_seconds: AtomicU64,
+    /// Set when the next step must build a new multigrid hierarchy (a checkpoint was written:
+    /// a run restarted from it has none to reuse).
+    multigrid_stale: AtomicBool,
     pool: Arc<rayon::ThreadPool>,
     threads: usize,
     work: Workspace<S>,
@@ -342,6 +345,7 @@ impl<S: Space> Solver<S> {
             settings,
             stats: SolverStats::default(),
             output_seconds: AtomicU64::new(0),
+            multigrid_stale: AtomicBool::new(false),
             pool: Arc::new(thread_pool(1)?),
             threads: 1,
             work: Workspace::default(),
@@ -567,6 +571,7 @@ impl<S: Space> Solver<S> {
         }
         self.surface = OnceLock::new();
         self.mode = mode;
+        self.work.project.invalidate_multigrid();
     }
 
     /// The settings.
@@ -620,6 +625,7 @@ impl<S: Space> Solver<S> {
         self.surface = OnceLock::new();
         self.settings = settings;
         self.smoothing = smoothing;
+        self.work.project.invalidate_multigrid();
         Ok(())
     }
 
@@ -678,6 +684,13 @@ impl<S: Space> Solver<S> {
             });
     }
 
+    /// Makes the next step build a new multigrid hierarchy for its PPE instead of reusing the
+    /// last one (`SolverSettings::ppe_multigrid_reuse`). Writing a checkpoint calls it, so that
+    /// the run goes on as one restarted from the checkpoint does.
+    pub fn renew_multigrid(&self) {
+        self.multigrid_stale.store(true, Ordering::Relaxed);
+    }
+
     /// Sets the velocity (interleaved u0, v0, u1, v1, ...); every value must be finite.
     pub fn set_velocity(&mut self, interleaved: &[f64]) -> Result<()> {
         self.check_field("velocity", interleaved, S::D)?;
@@ -709,6 +722,7 @@ impl<S: Space> Solver<S> {
         self.particles = particles;
         self.density = OnceLock::new();
         self.surface = OnceLock::new();
+        self.work.project.invalidate_multigrid();
         Ok(())
     }
 
@@ -816,6 +830,9 @@ impl<S: Space> Solver<S> {
             },
         };
         let w = &mut self.work;
+        if self.multigrid_stale.swap(false, Ordering::Relaxed) {
+            w.project.invalidate_multigrid();
+        }
         let stats = &mut self.stats;
         // A step refused before the shifting phase leaves a zero budget, not the last one.
         stats.last_energy = EnergyBudget::default();

@@ -50,6 +50,11 @@ pub(crate) struct ProjectWork<S: Space> {
 }
 
 impl<S: Space> ProjectWork<S> {
+    /// Makes the next PPE solve build a new multigrid hierarchy.
+    pub(crate) fn invalidate_multigrid(&mut self) {
+        self.ppe_work.invalidate_multigrid();
+    }
+
     /// The derivative stencils built at r* by the last [`build`].
     pub(crate) fn derivative(&self) -> &Stencils<S> {
         &self.derivative
@@ -304,6 +309,7 @@ pub(crate) fn solve<S: Space>(
         &mut flight.pressure,
         s.ppe_tolerance,
         s.ppe_max_iterations,
+        s.ppe_multigrid_reuse,
         &mut work.ppe_work,
     )
 }

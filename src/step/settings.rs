@@ -91,6 +91,8 @@ pub struct SolverSettings {
     pub ppe_tolerance: f64,
     /// Iteration limit of the iterative PPE solver.
     pub ppe_max_iterations: usize,
+    /// Solves that share one multigrid hierarchy (AMG solver): 1 rebuilds it for every solve.
+    pub ppe_multigrid_reuse: usize,
     /// The PPE solver.
     pub ppe_solver: PpeSolverKind,
     /// Discretisation of the PPE source.
@@ -500,7 +502,7 @@ fn flag(on: bool) -> f64 {
 }
 
 /// Every setting of a solver, in code order. Codes are stable: new settings get new codes.
-pub static PARAMETERS: [Parameter; 39] = [
+pub static PARAMETERS: [Parameter; 40] = [
     Parameter {
         name: "DENSITY",
         code: 0,
@@ -935,6 +937,19 @@ pub static PARAMETERS: [Parameter; 39] = [
         get: |s| s.gravity[2],
         set: |s, v| s.gravity[2] = v,
     },
+    Parameter {
+        name: "PPE_MULTIGRID_REUSE",
+        code: 39,
+        kind: ParameterKind::Integer { min: 1, max: 1000 },
+        default: 4.0,
+        doc: "solves that share one multigrid hierarchy of the AMG PPE solver (1: rebuilt for \
+              every solve); the hierarchy preconditions only, so each solve still reaches the \
+              PPE tolerance on its own matrix; it is rebuilt early when the boundary rows \
+              change, when a solve with it fails, and after a checkpoint is written (so a run \
+              restarted from the checkpoint repeats the uninterrupted one bitwise)",
+        get: |s| s.ppe_multigrid_reuse as f64,
+        set: |s, v| s.ppe_multigrid_reuse = v as usize,
+    },
 ];
 
 impl Default for SolverSettings {
@@ -946,6 +961,7 @@ impl Default for SolverSettings {
             gravity: [0.0; 3],
             ppe_tolerance: 0.0,
             ppe_max_iterations: 0,
+            ppe_multigrid_reuse: 0,
             ppe_solver: PpeSolverKind::BiCgStabAmg,
             source_form: SourceForm::HighOrder,
             source_rule: None,

@@ -198,26 +198,36 @@ pub fn c_taylor_green(d_large: f64, d_small: f64, threads: usize) -> (*mut Mrisp
     (s, n)
 }
 
-/// Every field of a solver (positions, velocity, pressure, density, spacing, smoothing length)
-/// and its time, as bits.
-pub fn c_state(s: *const MrisphSolver, n: usize) -> Vec<u64> {
-    let mut out = Vec::new();
-    for (field, width) in [
+/// Every field of a solver through the C ABI: positions, velocity, pressure, density, spacing,
+/// smoothing length (one vector each, interleaved where a field has several values).
+pub fn c_fields(s: *const MrisphSolver, n: usize) -> Vec<Vec<f64>> {
+    [
         (MRISPH_FIELD_POSITION, 2),
         (MRISPH_FIELD_VELOCITY, 2),
         (MRISPH_FIELD_PRESSURE, 1),
         (MRISPH_FIELD_DENSITY, 1),
         (MRISPH_FIELD_SPACING, 1),
         (MRISPH_FIELD_SMOOTHING_LENGTH, 1),
-    ] {
+    ]
+    .into_iter()
+    .map(|(field, width)| {
         let mut buf = vec![0.0; width * n];
         // SAFETY: a buffer of the length passed.
         assert_eq!(
             unsafe { mrisph_solver_get_field(s, field, buf.as_mut_ptr(), buf.len()) },
             MRISPH_OK
         );
-        out.extend(buf.iter().map(|v| v.to_bits()));
-    }
+        buf
+    })
+    .collect()
+}
+
+/// Every field of a solver ([`c_fields`]) and its time, as bits.
+pub fn c_state(s: *const MrisphSolver, n: usize) -> Vec<u64> {
+    let mut out: Vec<u64> = c_fields(s, n)
+        .iter()
+        .flat_map(|f| f.iter().map(|v| v.to_bits()))
+        .collect();
     let mut t = 0.0;
     // SAFETY: a valid out-pointer.
     assert_eq!(unsafe { mrisph_solver_time(s, &mut t) }, MRISPH_OK);
