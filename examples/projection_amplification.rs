@@ -68,7 +68,7 @@ fn main() {
         for k in 1..=applications {
             st.divergence(&[&u, &v], &mut div);
             p.fill(0.0);
-            let report = ppe.solve(PpeSolverKind::SparseLu, &div, &mut p, 1e-6, 1, &mut work);
+            let report = ppe.solve(PpeSolverKind::SparseLu, &div, &mut p, 1e-6, 1, 1, &mut work);
             assert!(report.converged, "LU solve failed: {report:?}");
             st.gradient(&p, &mut grad);
             for i in 0..n {

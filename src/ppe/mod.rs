@@ -494,8 +494,11 @@ impl PpeMatrix {
         self.shift != 0.0
     }
 
-    /// Solves for p given the right-hand side b; `p` holds the warm start on entry.
-    /// Returns the report; the pressure is left with zero volume-weighted mean.
+    /// Solves for p given the right-hand side b; `p` holds the warm start on entry. With the
+    /// AMG solver, `multigrid_reuse` solves share one hierarchy (1: a new one for every solve;
+    /// `buffers` keeps it between solves). Returns the report; the pressure is left with zero
+    /// volume-weighted mean.
+    #[allow(clippy::too_many_arguments)]
     pub fn solve(
         &self,
         kind: PpeSolverKind,
