@@ -169,8 +169,6 @@ pub trait Space:
     /// A moment matrix from its entries: `entry(a, b)` for b <= a (the lower triangle, row by
     /// row).
     fn moments_from(entry: impl FnMut(usize, usize) -> f64) -> Self::Moments;
-    /// Row k of an inverse moment matrix (a column: the matrix is symmetric).
-    fn inverse_row(inv: &Self::MomentInverse, k: usize) -> Self::Coeffs;
     /// A coefficient row from its entries.
     fn coeffs(f: impl FnMut(usize) -> f64) -> Self::Coeffs;
     /// The inverse of a moment matrix by Cholesky with its 1-norm condition number; None when
@@ -304,11 +302,6 @@ macro_rules! least_squares {
                 }
             }
             m
-        }
-
-        #[inline]
-        fn inverse_row(inv: &Self::MomentInverse, k: usize) -> Self::Coeffs {
-            std::array::from_fn(|a| inv[(a, k)])
         }
 
         #[inline]

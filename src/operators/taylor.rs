@@ -7,7 +7,7 @@
 //! with S = diag(s, ..., s^2, ...). The stencil reproduces every quadratic polynomial exactly
 //! where M_i is invertible.
 //!
-//! The second-order fit works on a particle's neighbours laid out in columns
+//! The second-order fit works on a particle's neighbours laid out in columns, a chunk at a time
 //! ([`FitScratch`]): the weights, each monomial and each field difference as one contiguous
 //! array, so that every sum over the pairs is a dot product of two columns. The dot products
 //! keep [`LANES`] partial sums, added in a fixed order at the end: the compiler vectorises them
@@ -22,94 +22,129 @@ use crate::space::Space;
 /// Partial sums per dot product of the batched fit.
 pub(super) const LANES: usize = 4;
 
-/// The dot product of two columns whose length is a multiple of [`LANES`], with [`LANES`]
-/// partial sums added pairwise at the end (a fixed order).
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    debug_assert_eq!(a.len(), b.len());
-    debug_assert_eq!(a.len() % LANES, 0);
-    let mut acc = [0.0; LANES];
-    for (x, y) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)) {
-        for l in 0..LANES {
-            acc[l] += x[l] * y[l];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3])
-}
+/// Neighbours per chunk of the batched sums (a multiple of [`LANES`]): one chunk's columns stay
+/// in the first-level cache even for the 9 monomials of a wide 3-D row.
+const CHUNK: usize = 64;
 
-/// One particle's neighbours in columns for the second-order fit, padded with zero weights to
-/// a multiple of [`LANES`]; reused from particle to particle (no allocation once grown).
+/// The sums of one particle's second-order fit, chunk by chunk over its neighbours laid out in
+/// columns (the weights, each monomial, each weighted monomial, each field difference as one
+/// array of a chunk, padded with zeros to a multiple of [`LANES`]); reused from particle to
+/// particle (no allocation once grown).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct FitScratch<S: Space> {
     /// The neighbours of the particle being fitted.
     pub neighbours: Vec<Neighbour<S>>,
     /// Full coefficient rows (the fallbacks, the stored stencils).
     pub row: Vec<S::Coeffs>,
-    /// Column length: the neighbour count rounded up to a multiple of [`LANES`].
-    stride: usize,
-    /// omega_ij.
+    /// omega_ij of every neighbour.
     w: Vec<f64>,
-    /// The scaled monomials p_ij, NCOEF columns.
+    /// The chunk's scaled monomials p_ij, NCOEF columns of [`CHUNK`].
     p: Vec<f64>,
-    /// omega_ij p_ij, NCOEF columns.
+    /// The chunk's omega_ij p_ij, NCOEF columns of [`CHUNK`].
     wp: Vec<f64>,
-    /// Field differences phi_j - phi_i (one column per field), or coefficient columns.
-    extra: Vec<f64>,
+    /// The chunk's field differences phi_j - phi_i, one column of [`CHUNK`] per field.
+    d: Vec<f64>,
+    /// The lanes of the moment sums (the packed lower triangle of M_i).
+    moment_lanes: Vec<[f64; LANES]>,
+    /// The lanes of the field moments b_f (NCOEF per field).
+    field_lanes: Vec<[f64; LANES]>,
+}
+
+/// acc[l] += a[k] b[k] over the k of lane l (lengths a multiple of [`LANES`]).
+#[inline]
+fn add_lanes(acc: &mut [f64; LANES], a: &[f64], b: &[f64]) {
+    debug_assert_eq!(a.len(), b.len());
+    debug_assert_eq!(a.len() % LANES, 0);
+    for (x, y) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)) {
+        for l in 0..LANES {
+            acc[l] += x[l] * y[l];
+        }
+    }
+}
+
+/// The lanes of a sum added in a fixed order.
+#[inline]
+fn reduce(acc: &[f64; LANES]) -> f64 {
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
 impl<S: Space> FitScratch<S> {
-    /// Monomial column `a`.
-    #[inline]
-    fn p(&self, a: usize) -> &[f64] {
-        &self.p[a * self.stride..(a + 1) * self.stride]
-    }
-
-    /// Weighted monomial column `a`.
-    #[inline]
-    fn wp(&self, a: usize) -> &[f64] {
-        &self.wp[a * self.stride..(a + 1) * self.stride]
-    }
-
-    /// Extra column `f`.
-    #[inline]
-    fn extra(&self, f: usize) -> &[f64] {
-        &self.extra[f * self.stride..(f + 1) * self.stride]
-    }
-
-    /// Fills the weight and monomial columns from `self.neighbours` (particle i, scale 1/s) and
-    /// sizes `extra` for `extra_columns` columns (zeroed).
-    fn load(&mut self, input: &StencilInput<'_, S>, i: usize, inv_s: f64, extra_columns: usize) {
+    /// The weights of `self.neighbours` (particle i) into `self.w`.
+    fn load_weights(&mut self, input: &StencilInput<'_, S>, i: usize) {
         let n = self.neighbours.len();
-        let stride = n.next_multiple_of(LANES);
-        self.stride = stride;
-        // Every entry below n is written; only the padding is zeroed (the buffers only grow).
-        grow(&mut self.w, stride);
+        grow(&mut self.w, n);
         weights(input, i, &self.neighbours, &mut self.w[..n]);
-        self.w[n..stride].fill(0.0);
-        grow(&mut self.p, S::NCOEF * stride);
-        grow(&mut self.wp, S::NCOEF * stride);
-        for (k, nb) in self.neighbours.iter().enumerate() {
-            let m = S::monomials(&nb.dx, inv_s);
-            let w = self.w[k];
+    }
+
+    /// The moment matrix M_i and, for the `F` fields, the moments b_f of `self.neighbours`
+    /// (weights loaded), summed chunk by chunk with [`LANES`] partial sums each.
+    fn sums<const F: usize>(
+        &mut self,
+        inv_s: f64,
+        fields: [&[f64]; F],
+        at_i: [f64; F],
+    ) -> (S::Moments, [S::Coeffs; F]) {
+        let n = self.neighbours.len();
+        let triangle = S::NCOEF * (S::NCOEF + 1) / 2;
+        self.moment_lanes.clear();
+        self.moment_lanes.resize(triangle, [0.0; LANES]);
+        self.field_lanes.clear();
+        self.field_lanes.resize(F * S::NCOEF, [0.0; LANES]);
+        grow(&mut self.p, S::NCOEF * CHUNK);
+        grow(&mut self.wp, S::NCOEF * CHUNK);
+        grow(&mut self.d, F * CHUNK);
+        for start in (0..n).step_by(CHUNK) {
+            let len = CHUNK.min(n - start);
+            let padded = len.next_multiple_of(LANES);
+            let chunk = &self.neighbours[start..start + len];
+            for (k, (nb, &w)) in chunk.iter().zip(&self.w[start..start + len]).enumerate() {
+                let m = S::monomials(&nb.dx, inv_s);
+                for a in 0..S::NCOEF {
+                    self.p[a * CHUNK + k] = m[a];
+                    self.wp[a * CHUNK + k] = w * m[a];
+                }
+                for f in 0..F {
+                    self.d[f * CHUNK + k] = fields[f][nb.j] - at_i[f];
+                }
+            }
             for a in 0..S::NCOEF {
-                self.p[a * stride + k] = m[a];
-                self.wp[a * stride + k] = w * m[a];
+                self.p[a * CHUNK + len..a * CHUNK + padded].fill(0.0);
+                self.wp[a * CHUNK + len..a * CHUNK + padded].fill(0.0);
+            }
+            for f in 0..F {
+                self.d[f * CHUNK + len..f * CHUNK + padded].fill(0.0);
+            }
+            fn column(v: &[f64], c: usize, padded: usize) -> &[f64] {
+                &v[c * CHUNK..c * CHUNK + padded]
+            }
+            let mut t = 0;
+            for a in 0..S::NCOEF {
+                for b in 0..=a {
+                    add_lanes(
+                        &mut self.moment_lanes[t],
+                        column(&self.wp, a, padded),
+                        column(&self.p, b, padded),
+                    );
+                    t += 1;
+                }
+            }
+            for f in 0..F {
+                for a in 0..S::NCOEF {
+                    add_lanes(
+                        &mut self.field_lanes[f * S::NCOEF + a],
+                        column(&self.wp, a, padded),
+                        column(&self.d, f, padded),
+                    );
+                }
             }
         }
-        for a in 0..S::NCOEF {
-            self.p[a * stride + n..(a + 1) * stride].fill(0.0);
-            self.wp[a * stride + n..(a + 1) * stride].fill(0.0);
-        }
-        grow(&mut self.extra, extra_columns * stride);
-        for f in 0..extra_columns {
-            self.extra[f * stride + n..(f + 1) * stride].fill(0.0);
-        }
-    }
-
-    /// The moment matrix M_i of the loaded columns.
-    #[inline]
-    fn moments(&self) -> S::Moments {
-        S::moments_from(|a, b| dot(self.wp(a), self.p(b)))
+        let mut t = 0;
+        let moments = S::moments_from(|_, _| {
+            t += 1;
+            reduce(&self.moment_lanes[t - 1])
+        });
+        let b = std::array::from_fn(|f| S::coeffs(|a| reduce(&self.field_lanes[f * S::NCOEF + a])));
+        (moments, b)
     }
 }
 
@@ -189,32 +224,24 @@ pub(super) fn build_row<S: Space>(
     scratch.row.clear();
     scratch.row.resize(n, S::Coeffs::default());
     if order == OperatorOrder::Second {
-        scratch.load(input, i, inv_s, S::NCOEF);
-        if let Some((inv, cond)) = S::moments_inverse(&scratch.moments()) {
+        scratch.load_weights(input, i);
+        let (moments, _) = scratch.sums(inv_s, [], []);
+        if let Some((inv, cond)) = S::moments_inverse(&moments) {
             if cond.is_finite() {
                 condition = cond;
             }
             if cond.is_finite() && cond <= max_condition {
-                // Coefficient column k: c_jk = S_k omega_ij (M^-1 p_ij)_k.
+                // c_ij = S omega_ij M^-1 p_ij, pair by pair (a row of NCOEF values each: the
+                // columns would take NCOEF passes over NCOEF columns, more than L1 holds for
+                // the wide 3-D rows).
                 let scale = S::coefficient_scales(inv_s);
-                let stride = scratch.stride;
                 let FitScratch {
-                    p, w, extra, row, ..
+                    neighbours, w, row, ..
                 } = scratch;
-                for k in 0..S::NCOEF {
-                    let inv_k = S::inverse_row(&inv, k);
-                    let column = &mut extra[k * stride..(k + 1) * stride];
-                    for (j, c) in column.iter_mut().enumerate() {
-                        let mut acc = inv_k[0] * p[j];
-                        for a in 1..S::NCOEF {
-                            acc += inv_k[a] * p[a * stride + j];
-                        }
-                        *c = acc * w[j] * scale[k];
-                    }
-                }
-                for (j, c) in row.iter_mut().enumerate() {
+                for ((nb, c), &w) in neighbours.iter().zip(row.iter_mut()).zip(w.iter()) {
+                    let a = S::moments_apply(&inv, &S::monomials(&nb.dx, inv_s), w);
                     for k in 0..S::NCOEF {
-                        c[k] = extra[k * stride + j];
+                        c[k] = a[k] * scale[k];
                     }
                 }
                 return (OperatorOrder::Second, condition);
@@ -290,21 +317,13 @@ pub(super) fn fit_fields<S: Space, const F: usize, V: PairVisitor<S>>(
     let at_i = fields.map(|f| f[i]);
     scratch.neighbours.clear();
     pairs.visit(i, |nb: Neighbour<S>| scratch.neighbours.push(nb));
-    scratch.load(input, i, inv_s, F);
-    let stride = scratch.stride;
-    for f in 0..F {
-        let column = &mut scratch.extra[f * stride..(f + 1) * stride];
-        for (d, nb) in column.iter_mut().zip(&scratch.neighbours) {
-            *d = fields[f][nb.j] - at_i[f];
-        }
-    }
-    let moments = scratch.moments();
+    scratch.load_weights(input, i);
+    let (moments, b) = scratch.sums(inv_s, fields, at_i);
     if let Some((inv, cond)) = S::moments_inverse(&moments) {
         if cond.is_finite() && cond <= input.settings.max_condition {
             let scale = S::coefficient_scales(inv_s);
             let out = std::array::from_fn(|f| {
-                let b = S::coeffs(|a| dot(scratch.wp(a), scratch.extra(f)));
-                let mut x = S::moments_solve(&inv, &b);
+                let mut x = S::moments_solve(&inv, &b[f]);
                 for k in 0..S::NCOEF {
                     x[k] *= scale[k];
                 }
