@@ -29,6 +29,7 @@ mod operators_3d;
 mod periodic_3d;
 mod report;
 mod walls_3d;
+mod work_precision;
 mod spheric;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -244,6 +245,8 @@ enum Command {
         #[arg(long)]
         csv: Option<String>,
     },
+    /// Taylor-Green error against computer time over resolutions (band MR modes, uniform).
+    WorkPrecision(work_precision::WorkPrecision),
     /// The periodic 3-D cases (extruded Taylor-Green vortex, ABC flow) and their cost.
     #[command(name = "periodic-3d")]
     Periodic3d(periodic_3d::Periodic3d),
@@ -295,6 +298,7 @@ fn taylor_green_runs(
 fn run(command: Command) -> Result<(), String> {
     match command {
         Command::Periodic3d(c) => periodic_3d::run(c),
+        Command::WorkPrecision(c) => work_precision::run(c),
         Command::TaylorGreen(c) => {
             let (set, d_min) = taylor_green_particles(c.scale, 0);
             let t = c.threads as usize;

@@ -283,7 +283,7 @@ pub fn shifting_terms<S: Space>(
         settings.separation_threshold,
     );
     // One gradient term: V_j [1 + R (W_ij / W(d_i, h))^n] grad_i W_ij / x_ij for the kernel at
-    // length h; `reference` caches W(d_i, h) for the last h.
+    // length h; `reference` caches 1 / W(d_i, h) for the last h.
     let term = |i: usize,
                 j: usize,
                 r: f64,
@@ -296,9 +296,9 @@ pub fn shifting_terms<S: Space>(
         }
         // The reference kernel value depends on the pair only through h.
         if reference.0 != h {
-            *reference = (h, kernel.w(spacing[i]));
+            *reference = (h, 1.0 / kernel.w(spacing[i]));
         }
-        let ratio = wij / reference.1;
+        let ratio = wij * reference.1;
         let power = if n_ac == 4 {
             let r2 = ratio * ratio;
             r2 * r2
