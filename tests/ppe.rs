@@ -168,8 +168,8 @@ fn a_reused_multigrid_hierarchy_preconditions_other_matrices() {
         );
     }
     // A different operator on the same rows: the hierarchy is offered, the solve fails on it
-    // within the limit a fresh hierarchy needs (16), and is repeated on a new one (measured:
-    // 32 reported, the failed 16 and the fresh 16).
+    // within the limit a fresh hierarchy needs (16), and is repeated on a new one (the report
+    // gives the repeated solve's 16).
     let (wide, b_wide) = matrix_of(MrMode::Fixed, &particles);
     let (wide_fresh, _) = solve(&wide, &b_wide, 2000, 4, &mut PpeWork::default());
     let mut work = PpeWork::default();
@@ -180,8 +180,5 @@ fn a_reused_multigrid_hierarchy_preconditions_other_matrices() {
         fresh.iterations, wide_fresh.iterations, r.iterations
     );
     assert!(r.converged && built, "{r:?}");
-    assert!(
-        r.iterations > wide_fresh.iterations,
-        "the failed attempt is counted"
-    );
+    assert_eq!(r.iterations, wide_fresh.iterations);
 }

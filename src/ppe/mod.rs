@@ -111,9 +111,18 @@ pub struct PpeReport {
 pub struct PpeWork {
     residual: Vec<f64>,
     krylov: BicgstabWork,
+    /// The kept multigrid hierarchy (or one being built in its place).
     amg: Amg,
-    /// What the multigrid hierarchy was built for (None: no hierarchy, or it is stale).
-    built: Option<MultigridUse>,
+    /// The hierarchy of a solve that failed on the kept one, for that solve.
+    spare: Amg,
+    /// What the kept hierarchy was built for and how many kept solves it served (None: no
+    /// hierarchy, or it is stale or being rebuilt).
+    kept: Option<MultigridUse>,
+    /// What the last solve did to the hierarchy, kept by [`PpeWork::commit`] (or by the next
+    /// solve) and dropped by [`PpeWork::discard`].
+    pending: Option<Pending>,
+    /// Whether the last AMG solve built a hierarchy.
+    last_built: bool,
     /// The warm start of a solve on a reused hierarchy (restored if that solve fails).
     warm_start: Vec<f64>,
 }
@@ -131,6 +140,16 @@ struct MultigridUse {
 }
 
 impl MultigridUse {
+    /// The use of a hierarchy just built for `a`.
+    fn built_for(a: &PpeMatrix) -> Self {
+        Self {
+            ones: a.ones.clone(),
+            shift: a.shift,
+            dimension: a.dimension,
+            solves: 1,
+        }
+    }
+
     /// Whether a hierarchy built for this matrix may serve `a` after `reuse` solves at most.
     fn serves(&self, a: &PpeMatrix, reuse: usize) -> bool {
         // The shift and the row scale follow the matrix's entries: only whether the matrix is
@@ -142,32 +161,78 @@ impl MultigridUse {
     }
 }
 
+/// The effect of a solve on the kept hierarchy, applied when the solve is kept.
+#[derive(Debug)]
+enum Pending {
+    /// The kept hierarchy served one more solve.
+    Reused,
+    /// A hierarchy was built in the kept one's place.
+    Built(MultigridUse),
+    /// The solve failed on the kept hierarchy and succeeded or failed on the spare one.
+    BuiltSpare(MultigridUse),
+}
+
 impl PpeWork {
     /// Drops the multigrid hierarchy's reuse: the next AMG solve builds a new one.
     pub fn invalidate_multigrid(&mut self) {
-        self.built = None;
+        self.kept = None;
+        self.pending = None;
+    }
+
+    /// Keeps what the last solve did to the multigrid hierarchy (a solver calls it when the
+    /// step commits; a new solve does it for the one before unless [`PpeWork::discard`] came
+    /// in between).
+    pub fn commit(&mut self) {
+        match self.pending.take() {
+            None => {}
+            Some(Pending::Reused) => {
+                if let Some(kept) = self.kept.as_mut() {
+                    kept.solves += 1;
+                }
+            }
+            Some(Pending::Built(use_)) => self.kept = Some(use_),
+            Some(Pending::BuiltSpare(use_)) => {
+                std::mem::swap(&mut self.amg, &mut self.spare);
+                self.kept = Some(use_);
+            }
+        }
+    }
+
+    /// Forgets what the last solve did to the multigrid hierarchy (a failed step): the next
+    /// solve sees the hierarchy as it was kept before it, or builds one where the failed solve
+    /// rebuilt it in place.
+    pub fn discard(&mut self) {
+        self.pending = None;
     }
 
     /// Whether the last AMG solve built its hierarchy (false when it reused one).
     pub fn multigrid_was_built(&self) -> bool {
-        self.built.as_ref().is_some_and(|b| b.solves == 1)
+        self.last_built
     }
 
     /// Unknowns per level of the last multigrid hierarchy (empty before the first AMG solve).
     pub fn multigrid_sizes(&self) -> Vec<usize> {
-        self.amg.sizes()
+        self.last_amg().sizes()
     }
 
     /// Operator complexity of the last multigrid hierarchy (entries of all levels over the
     /// finest level's).
     pub fn multigrid_complexity(&self) -> f64 {
-        self.amg.complexity()
+        self.last_amg().complexity()
     }
 
     /// Whether the last hierarchy's coarsest level was factorised (false where coarsening
     /// stalled with too many unknowns left, and that level was smoothed instead).
     pub fn multigrid_coarsest_is_dense(&self) -> bool {
-        self.amg.coarsest_is_dense()
+        self.last_amg().coarsest_is_dense()
+    }
+
+    /// The hierarchy the last AMG solve ended on.
+    fn last_amg(&self) -> &Amg {
+        match self.pending {
+            Some(Pending::BuiltSpare(_)) => &self.spare,
+            _ => &self.amg,
+        }
     }
 }
 
@@ -391,10 +456,11 @@ impl PpeMatrix {
             });
     }
 
-    /// BiCGSTAB with the multigrid preconditioner, on the hierarchy of an earlier solve where
-    /// it may serve this matrix (`reuse` solves per hierarchy), else on a new one. A solve on
-    /// a reused hierarchy that does not converge is repeated from the same warm start on a new
-    /// hierarchy, so reuse never makes a solve fail that a fresh hierarchy would pass.
+    /// BiCGSTAB with the multigrid preconditioner, on the hierarchy of earlier solves where it
+    /// may serve this matrix (`reuse` solves per hierarchy), else on a new one built in its
+    /// place. A solve on a reused hierarchy that does not converge is repeated from the same
+    /// warm start on a new one (the spare), so reuse never makes a solve fail that a fresh
+    /// hierarchy would pass. What the solve did to the hierarchy is pending until kept.
     #[allow(clippy::too_many_arguments)]
     fn solve_amg(
         &self,
@@ -406,16 +472,18 @@ impl PpeMatrix {
         reuse: usize,
         buffers: &mut PpeWork,
     ) -> (Outcome, usize) {
+        buffers.commit();
         let reused = buffers
-            .built
+            .kept
             .as_ref()
-            .is_some_and(|built| built.serves(self, reuse));
-        // Iterations of a failed solve on the reused hierarchy, counted in the report.
-        let mut spent = 0;
-        if reused {
-            buffers.warm_start.clear();
-            buffers.warm_start.extend_from_slice(p);
-            let result = bicgstab(
+            .is_some_and(|kept| kept.serves(self, reuse));
+        if !reused {
+            // The kept hierarchy is overwritten: until this solve is kept there is none.
+            buffers.kept = None;
+            self.setup_amg(&mut buffers.amg);
+            buffers.pending = Some(Pending::Built(MultigridUse::built_for(self)));
+            buffers.last_built = true;
+            return bicgstab(
                 op,
                 &buffers.amg,
                 b,
@@ -424,22 +492,9 @@ impl PpeMatrix {
                 max_iterations,
                 &mut buffers.krylov,
             );
-            if let Some(built) = buffers.built.as_mut() {
-                built.solves += 1;
-            }
-            if result.0 == Outcome::Converged {
-                return result;
-            }
-            p.copy_from_slice(&buffers.warm_start);
-            spent = result.1;
         }
-        self.setup_amg(&mut buffers.amg);
-        let built = buffers.built.get_or_insert_with(MultigridUse::default);
-        built.ones.clear();
-        built.ones.extend_from_slice(&self.ones);
-        built.shift = self.shift;
-        built.dimension = self.dimension;
-        built.solves = 1;
+        buffers.warm_start.clear();
+        buffers.warm_start.extend_from_slice(p);
         let (outcome, iterations) = bicgstab(
             op,
             &buffers.amg,
@@ -449,7 +504,26 @@ impl PpeMatrix {
             max_iterations,
             &mut buffers.krylov,
         );
-        (outcome, spent + iterations)
+        buffers.last_built = false;
+        if outcome == Outcome::Converged {
+            buffers.pending = Some(Pending::Reused);
+            return (outcome, iterations);
+        }
+        // The report gives the repeated solve's iterations, so that the iteration limit reads
+        // as the limit of one solve.
+        p.copy_from_slice(&buffers.warm_start);
+        self.setup_amg(&mut buffers.spare);
+        buffers.pending = Some(Pending::BuiltSpare(MultigridUse::built_for(self)));
+        buffers.last_built = true;
+        bicgstab(
+            op,
+            &buffers.spare,
+            b,
+            p,
+            tolerance,
+            max_iterations,
+            &mut buffers.krylov,
+        )
     }
 
     /// Sets up the multigrid preconditioner of the augmented operator.

@@ -622,10 +622,13 @@ impl<S: Space> Solver<S> {
         {
             self.density = OnceLock::new();
         }
+        if settings.operators != self.settings.operators {
+            // Other stencils make another matrix: its own hierarchy.
+            self.work.project.invalidate_multigrid();
+        }
         self.surface = OnceLock::new();
         self.settings = settings;
         self.smoothing = smoothing;
-        self.work.project.invalidate_multigrid();
         Ok(())
     }
 
@@ -686,7 +689,9 @@ impl<S: Space> Solver<S> {
 
     /// Makes the next step build a new multigrid hierarchy for its PPE instead of reusing the
     /// last one (`SolverSettings::ppe_multigrid_reuse`). Writing a checkpoint calls it, so that
-    /// the run goes on as one restarted from the checkpoint does.
+    /// the run goes on as one restarted from the checkpoint does. (A failed step leaves the
+    /// hierarchy as it found it; setting the mode, the positions or other operator settings
+    /// renews it.)
     pub fn renew_multigrid(&self) {
         self.multigrid_stale.store(true, Ordering::Relaxed);
     }
@@ -786,6 +791,8 @@ impl<S: Space> Solver<S> {
                 Ok(())
             }
             Err(e) => {
+                // The next attempt sees the multigrid hierarchy as this one found it.
+                self.work.project.discard_multigrid();
                 self.stats.failed_steps += 1;
                 Err(e)
             }
@@ -922,6 +929,7 @@ impl<S: Space> Solver<S> {
 
     /// Makes the in-flight state the new state.
     fn commit(&mut self, dt: f64) {
+        self.work.project.commit_multigrid();
         let f = &mut self.work.flight;
         std::mem::swap(&mut self.u, &mut f.u_new);
         std::mem::swap(&mut self.pressure, &mut f.pressure);

@@ -55,6 +55,16 @@ impl<S: Space> ProjectWork<S> {
         self.ppe_work.invalidate_multigrid();
     }
 
+    /// Keeps what the step's PPE solve did to the multigrid hierarchy (the step commits).
+    pub(crate) fn commit_multigrid(&mut self) {
+        self.ppe_work.commit();
+    }
+
+    /// Forgets what the step's PPE solve did to the multigrid hierarchy (the step failed).
+    pub(crate) fn discard_multigrid(&mut self) {
+        self.ppe_work.discard();
+    }
+
     /// The derivative stencils built at r* by the last [`build`].
     pub(crate) fn derivative(&self) -> &Stencils<S> {
         &self.derivative
