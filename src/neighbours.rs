@@ -273,9 +273,6 @@ pub struct CellGrid<S: Space = D2> {
 /// Upper bound on cells per particle before the cells are made larger (sparse sets).
 const MAX_CELLS_PER_PARTICLE: usize = 4;
 
-/// Candidates tested at once by [`CellGrid::visit`] before the kept ones are visited.
-const CANDIDATE_CHUNK: usize = 32;
-
 /// Cells per smallest cut-off: finer cells let the scan follow the circle of each particle.
 const CELLS_PER_CUTOFF: f64 = 2.0;
 
@@ -538,35 +535,25 @@ impl<S: Space> CellGrid<S> {
                         continue;
                     }
                     let (from, to) = (base + a as usize, base + b as usize);
-                    let run = &self.entries[self.cell_start[from]..self.cell_start[to + 1]];
-                    // The candidates in chunks: the squared-distance test writes each one and
-                    // advances past it only when it passes (no branch on the test, which is
-                    // taken about half the time), then the kept ones are visited in order.
-                    for chunk in run.chunks(CANDIDATE_CHUNK) {
-                        let mut kept = [(0usize, S::Vector::default(), 0.0); CANDIDATE_CHUNK];
-                        let mut count = 0;
-                        for e in chunk {
-                            let dx = match periodic {
-                                Some(b) => S::vector(|d| b.minimum_image(e.at[d] - at_i[d], d)),
-                                None => S::vector(|d| e.at[d] - at_i[d]),
-                            };
-                            let cut = match rule {
-                                SmoothingRule::Large => large_cut,
-                                SmoothingRule::PairMean => hi + e.h,
-                            };
-                            let r2 = S::norm2(&dx);
-                            kept[count] = (e.j, dx, cut);
-                            count += usize::from((r2 < cut * cut * margin) & (e.j != i));
+                    for e in &self.entries[self.cell_start[from]..self.cell_start[to + 1]] {
+                        if e.j == i {
+                            continue;
                         }
-                        // The square roots in a pass of their own (vectorised).
-                        let mut distance = [0.0; CANDIDATE_CHUNK];
-                        for (r, (_, dx, _)) in distance.iter_mut().zip(&kept[..count]) {
-                            *r = S::norm2(dx).sqrt();
+                        let dx = match periodic {
+                            Some(b) => S::vector(|d| b.minimum_image(e.at[d] - at_i[d], d)),
+                            None => S::vector(|d| e.at[d] - at_i[d]),
+                        };
+                        let cut = match rule {
+                            SmoothingRule::Large => large_cut,
+                            SmoothingRule::PairMean => hi + e.h,
+                        };
+                        let r2 = S::norm2(&dx);
+                        if r2 >= cut * cut * margin {
+                            continue;
                         }
-                        for (&(j, dx, cut), &r) in kept[..count].iter().zip(&distance) {
-                            if r < cut {
-                                visit(Neighbour { j, dx, r });
-                            }
+                        let r = r2.sqrt();
+                        if r < cut {
+                            visit(Neighbour { j: e.j, dx, r });
                         }
                     }
                 }

@@ -25,12 +25,37 @@ fn jittered_band() -> ParticleSet {
     p
 }
 
+/// The PPE matrix of `mode` on `particles` (default operators, volumes d^2) and the right-hand
+/// side b = A p_e for the field `exact`.
+fn known_pressure_problem(
+    particles: &ParticleSet,
+    mode: MrMode,
+    exact: &[f64],
+) -> (PpeMatrix, Vec<f64>) {
+    let settings = OperatorSettings::default();
+    let smoothing = Smoothing::new(particles.spacing(), settings.smoothing_ratio).unwrap();
+    let volumes: Vec<f64> = particles.spacing().iter().map(|d| d * d).collect();
+    let mut stencils = Stencils::new();
+    stencils
+        .build(
+            particles,
+            &smoothing,
+            mode.derivative_rule(),
+            OperatorOrder::Second,
+            &settings,
+        )
+        .unwrap();
+    let mut matrix = PpeMatrix::new();
+    matrix.assemble(&stencils, &volumes);
+    let mut b = vec![0.0; particles.len()];
+    matrix.multiply(exact, &mut b);
+    (matrix, b)
+}
+
 #[test]
 fn every_solver_recovers_a_known_pressure() {
     let particles = jittered_band();
     let n = particles.len();
-    let settings = OperatorSettings::default();
-    let smoothing = Smoothing::new(particles.spacing(), settings.smoothing_ratio).unwrap();
     let volumes: Vec<f64> = particles.spacing().iter().map(|d| d * d).collect();
     let total: f64 = volumes.iter().sum();
     // A smooth field with both Taylor-Green wave numbers and a non-zero mean.
@@ -46,20 +71,7 @@ fn every_solver_recovers_a_known_pressure() {
         .collect();
     let mean: f64 = exact.iter().zip(&volumes).map(|(p, v)| p * v).sum::<f64>() / total;
     for mode in [MrMode::Hybrid, MrMode::Fixed] {
-        let mut stencils = Stencils::new();
-        stencils
-            .build(
-                &particles,
-                &smoothing,
-                mode.derivative_rule(),
-                OperatorOrder::Second,
-                &settings,
-            )
-            .unwrap();
-        let mut matrix = PpeMatrix::new();
-        matrix.assemble(&stencils, &volumes);
-        let mut b = vec![0.0; n];
-        matrix.multiply(&exact, &mut b);
+        let (matrix, b) = known_pressure_problem(&particles, mode, &exact);
         let mut iterations = Vec::new();
         for kind in PpeSolverKind::all() {
             let mut p = vec![0.0; n];
@@ -87,8 +99,8 @@ fn every_solver_recovers_a_known_pressure() {
         );
         println!("{mode:?}: iterations AMG {amg}, Jacobi {jacobi}");
         // From a zero guess at 1e-10 on these 4,000 jittered particles: AMG measured 16
-        // iterations in both modes (bound 20), Jacobi 104 (hybrid, 6.5 times as many; bound 5)
-        // and 55 (fixed, 3.4 times; bound 3). Jacobi's grow with the resolution (about 1/h),
+        // iterations in both modes (bound 20), Jacobi 90 (hybrid, 5.6 times as many; bound 5)
+        // and 56 (fixed, 3.5 times; bound 3). Jacobi's grow with the resolution (about 1/h),
         // AMG's do not: docs/performance.md's 7.6x and 4.7x are at 25,000 particles and 1e-8.
         assert!(amg <= 20, "{mode:?}: AMG needed {amg} iterations");
         let ratio = if mode == MrMode::Hybrid { 5 } else { 3 };
@@ -108,30 +120,10 @@ fn every_solver_recovers_a_known_pressure() {
 fn a_reused_multigrid_hierarchy_preconditions_other_matrices() {
     let particles = jittered_band();
     let n = particles.len();
-    let settings = OperatorSettings::default();
-    let smoothing = Smoothing::new(particles.spacing(), settings.smoothing_ratio).unwrap();
-    let volumes: Vec<f64> = particles.spacing().iter().map(|d| d * d).collect();
     let (x, y) = (particles.x(), particles.y());
     let exact: Vec<f64> = (0..n)
         .map(|i| (2.0 * std::f64::consts::PI * (x[i] + 2.0 * y[i])).sin())
         .collect();
-    let matrix_of = |mode: MrMode, particles: &ParticleSet| {
-        let mut stencils = Stencils::new();
-        stencils
-            .build(
-                particles,
-                &smoothing,
-                mode.derivative_rule(),
-                OperatorOrder::Second,
-                &settings,
-            )
-            .unwrap();
-        let mut matrix = PpeMatrix::new();
-        matrix.assemble(&stencils, &volumes);
-        let mut b = vec![0.0; n];
-        matrix.multiply(&exact, &mut b);
-        (matrix, b)
-    };
     // The same particles moved by up to 0.05 of a spacing: the next step's matrix.
     let mut moved = particles.clone();
     let mut rng = Lcg(0x9e37_79b9_7f4a_7c15);
@@ -140,8 +132,8 @@ fn a_reused_multigrid_hierarchy_preconditions_other_matrices() {
             *c += 0.1 * particles.spacing()[k] * (rng.next() - 0.5);
         }
     }
-    let (first, b1) = matrix_of(MrMode::Hybrid, &particles);
-    let (second, b2) = matrix_of(MrMode::Hybrid, &moved);
+    let (first, b1) = known_pressure_problem(&particles, MrMode::Hybrid, &exact);
+    let (second, b2) = known_pressure_problem(&moved, MrMode::Hybrid, &exact);
     let amg = PpeSolverKind::BiCgStabAmg;
     let solve = |m: &PpeMatrix, b: &[f64], limit: usize, reuse: usize, work: &mut PpeWork| {
         let mut p = vec![0.0; n];
@@ -170,7 +162,7 @@ fn a_reused_multigrid_hierarchy_preconditions_other_matrices() {
     // A different operator on the same rows: the hierarchy is offered, the solve fails on it
     // within the limit a fresh hierarchy needs (16), and is repeated on a new one (the report
     // gives the repeated solve's 16).
-    let (wide, b_wide) = matrix_of(MrMode::Fixed, &particles);
+    let (wide, b_wide) = known_pressure_problem(&particles, MrMode::Fixed, &exact);
     let (wide_fresh, _) = solve(&wide, &b_wide, 2000, 4, &mut PpeWork::default());
     let mut work = PpeWork::default();
     solve(&first, &b1, 2000, 4, &mut work);

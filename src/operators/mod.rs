@@ -206,8 +206,9 @@ where
     out.par_chunks_mut(K * FUSED_BLOCK)
         .zip(rows.par_chunks_mut(FUSED_BLOCK))
         .enumerate()
-        .for_each(|(b, (out, rows))| {
-            let mut scratch = FitScratch::default();
+        // One scratch per rayon task, reused over its blocks (its contents never reach a
+        // result: every entry read is written first).
+        .for_each_init(FitScratch::default, |scratch, (b, (out, rows))| {
             for (k, row) in rows.iter_mut().enumerate() {
                 let i = b * FUSED_BLOCK + k;
                 if !active.is_empty() && !active[i] {
@@ -215,8 +216,7 @@ where
                     *row = (OperatorOrder::Second, f64::NAN);
                     continue;
                 }
-                let (d, level, condition) =
-                    taylor::fit_fields(&input, i, fields, pairs, &mut scratch);
+                let (d, level, condition) = taylor::fit_fields(&input, i, fields, pairs, scratch);
                 out[K * k..K * (k + 1)].copy_from_slice(&combine(d));
                 *row = (level, condition);
             }

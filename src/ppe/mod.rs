@@ -140,14 +140,13 @@ struct MultigridUse {
 }
 
 impl MultigridUse {
-    /// The use of a hierarchy just built for `a`.
-    fn built_for(a: &PpeMatrix) -> Self {
-        Self {
-            ones: a.ones.clone(),
-            shift: a.shift,
-            dimension: a.dimension,
-            solves: 1,
-        }
+    /// Makes this the use of a hierarchy just built for `a` (reusing the buffer).
+    fn set_built_for(&mut self, a: &PpeMatrix) {
+        self.ones.clear();
+        self.ones.extend_from_slice(&a.ones);
+        self.shift = a.shift;
+        self.dimension = a.dimension;
+        self.solves = 1;
     }
 
     /// Whether a hierarchy built for this matrix may serve `a` after `reuse` solves at most.
@@ -479,9 +478,10 @@ impl PpeMatrix {
             .is_some_and(|kept| kept.serves(self, reuse));
         if !reused {
             // The kept hierarchy is overwritten: until this solve is kept there is none.
-            buffers.kept = None;
+            let mut use_ = buffers.kept.take().unwrap_or_default();
+            use_.set_built_for(self);
             self.setup_amg(&mut buffers.amg);
-            buffers.pending = Some(Pending::Built(MultigridUse::built_for(self)));
+            buffers.pending = Some(Pending::Built(use_));
             buffers.last_built = true;
             return bicgstab(
                 op,
@@ -513,7 +513,9 @@ impl PpeMatrix {
         // as the limit of one solve.
         p.copy_from_slice(&buffers.warm_start);
         self.setup_amg(&mut buffers.spare);
-        buffers.pending = Some(Pending::BuiltSpare(MultigridUse::built_for(self)));
+        let mut use_ = MultigridUse::default();
+        use_.set_built_for(self);
+        buffers.pending = Some(Pending::BuiltSpare(use_));
         buffers.last_built = true;
         bicgstab(
             op,
