@@ -270,6 +270,18 @@ pub struct CellGrid<S: Space = D2> {
     fill: Vec<usize>,
 }
 
+/// `x.floor() as isize` without the rounding call (a library function on baseline x86-64,
+/// called twice per scanned row): truncation, one less where it rounded a negative number up.
+#[inline]
+fn floor_index(x: f64) -> isize {
+    let t = x as isize;
+    if x < t as f64 {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
 /// Upper bound on cells per particle before the cells are made larger (sparse sets).
 const MAX_CELLS_PER_PARTICLE: usize = 4;
 
@@ -427,8 +439,8 @@ impl<S: Space> CellGrid<S> {
     fn span(&self, at: f64, reach: f64, d: usize) -> (isize, isize) {
         let n = self.cells[d] as isize;
         let inv = 1.0 / self.cell_size[d];
-        let lo = ((at - reach) * inv).floor() as isize;
-        let hi = ((at + reach) * inv).floor() as isize;
+        let lo = floor_index((at - reach) * inv);
+        let hi = floor_index((at + reach) * inv);
         if self.periodic_axes[d] {
             if hi - lo + 1 >= n {
                 (0, n - 1)
@@ -567,6 +579,16 @@ mod tests {
     use super::*;
     use crate::particles::PeriodicBox;
     use crate::space::D3;
+
+    #[test]
+    fn floor_index_is_floor() {
+        let mut values = vec![0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 2.999999999, -2.000000001];
+        values.extend([1e300, -1e300, f64::INFINITY, f64::NEG_INFINITY, f64::NAN]);
+        values.extend((0..2000).map(|k| (k as f64 - 1000.0) * 0.0173));
+        for x in values {
+            assert_eq!(floor_index(x), x.floor() as isize, "{x}");
+        }
+    }
 
     #[test]
     fn two_particles_at_the_cut_off() {

@@ -329,6 +329,7 @@ fn energy_budget_projection_matches_the_first_order_loss() {
             * dt
             * e0;
         let ratio = b.projection / predicted;
+        println!("{mode:?}, theta {theta}: projection / prediction {ratio:.4}");
         assert!(
             (ratio - 1.0).abs() <= 0.15,
             "{mode:?}, theta {theta}: projection {:e} against {predicted:e}",

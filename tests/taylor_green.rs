@@ -1,17 +1,25 @@
 //! The Taylor-Green vortex (docs/method.md, "Benchmark 2") against its exact solution, in every
 //! MR mode.
 
+mod common;
+
+use common::parameter_code;
 use mrisph::layout::{band_layout, uniform_layout};
 use mrisph::step::Solver;
 use mrisph::taylor_green::TaylorGreen;
 use mrisph::{MrMode, ParticleSet};
 
-/// The band layout at resolution scale 0.4: 4,000 particles, d = 0.025 / 0.0125.
-fn band_04() -> ParticleSet {
-    let (pos, spacing) = band_layout(0.025, 0.0125, 0.0);
+/// The band layout with coarse and fine spacings `d_large` and `d_small`.
+fn band(d_large: f64, d_small: f64) -> ParticleSet {
+    let (pos, spacing) = band_layout(d_large, d_small, 0.0);
     let mut p = ParticleSet::new();
     p.add(&pos, &spacing).unwrap();
     p
+}
+
+/// The band layout at resolution scale 0.4: 4,000 particles, d = 0.025 / 0.0125.
+fn band_04() -> ParticleSet {
+    band(0.025, 0.0125)
 }
 
 const D_LARGE: f64 = 0.025;
@@ -136,20 +144,14 @@ fn viscous_decay_at_re_100() {
 /// r^n + theta dt u*, a particle loses (2 theta - 1) dt^2 |grad p / rho0|^2 per step, and for
 /// this vortex <|grad p / rho0|^2> / <|u|^2> = 2 pi^2 U^2, so going from theta = 1 to 0.6 saves
 /// 0.8 * 2 pi^2 U^2 dt of the energy per second. Measured on the coarse band layout
-/// (d = 0.05 / 0.025, hybrid, 53 steps): 0.066 against 0.059 predicted; the bound, 25 %,
-/// leaves room for the discretisation at this coarse resolution.
+/// (d = 0.05 / 0.025, hybrid, 53 steps, the carried divergence removed as by default):
+/// 5.79e-2 against 5.92e-2 predicted, 2.2 % off (6.6e-2 without the removal); bound 10 %.
 #[test]
 fn ppe_position_fraction_removes_the_first_order_energy_loss() {
-    let (pos, spacing) = band_layout(0.05, 0.025, 0.0);
-    let mut p = ParticleSet::new();
-    p.add(&pos, &spacing).unwrap();
+    let p = band(0.05, 0.025);
     let tg = TaylorGreen::RE_1E6;
     let dt = 0.15 * 0.025;
-    let code = mrisph::step::PARAMETERS
-        .iter()
-        .find(|q| q.name == "PPE_POSITION_FRACTION")
-        .unwrap()
-        .code;
+    let code = parameter_code("PPE_POSITION_FRACTION");
     let loss_per_second = |theta: f64| {
         let mut s = solver(&tg, &p, MrMode::Hybrid);
         s.set_parameter(code, theta).unwrap();
@@ -166,8 +168,89 @@ fn ppe_position_fraction_removes_the_first_order_energy_loss() {
     let (study, earlier) = (loss_per_second(1.0), loss_per_second(0.6));
     let predicted = 0.8 * 2.0 * std::f64::consts::PI.powi(2) * tg.speed.powi(2) * dt;
     let saved = study - earlier;
+    println!("theta 1 loses {study:.4e}/s, 0.6 {earlier:.4e}/s: saved {saved:.4e}, predicted {predicted:.4e}");
     assert!(
-        (saved - predicted).abs() <= 0.25 * predicted,
+        (saved - predicted).abs() <= 0.1 * predicted,
         "theta 1 loses {study:.4e}/s, 0.6 {earlier:.4e}/s: saved {saved:.4e}, predicted {predicted:.4e}"
     );
+}
+
+/// The root mean square of the high-order divergence (h_large rule, the hybrid mode's source
+/// rule) of the solver's velocity at its positions.
+fn rms_divergence(s: &Solver) -> f64 {
+    use mrisph::{OperatorOrder, OperatorSettings, Smoothing, SmoothingRule, Stencils};
+    let p = s.particles();
+    let smoothing = Smoothing::new(p.spacing(), 1.3).unwrap();
+    let mut stencils = Stencils::new();
+    stencils
+        .build(
+            p,
+            &smoothing,
+            SmoothingRule::Large,
+            OperatorOrder::Second,
+            &OperatorSettings::default(),
+        )
+        .unwrap();
+    let u = s.velocity();
+    let mut div = vec![0.0; p.len()];
+    stencils.divergence(&[&u[0], &u[1]], &mut div);
+    (div.iter().map(|d| d * d).sum::<f64>() / div.len() as f64).sqrt()
+}
+
+/// Deviation 11's carried divergence (docs/method.md): with the PPE at r^n + theta dt u* and the
+/// source (rho0 / (theta dt)) div u*, a divergence that u^n already has is multiplied by
+/// 1 - 1/theta per step (-2/3 at theta = 0.6); with MRISPH_PARAM_PPE_CARRIED_DIVERGENCE (the
+/// default) the source takes (1/theta - 1) div u^n at r^n back and the step removes it as with
+/// theta = 1. u^n is the vortex plus the divergent field a grad phi, phi = cos(2 pi x)
+/// cos(2 pi y), |a grad phi| <= 0.1 U; one hybrid step, shifting off; the ratio of the RMS
+/// divergence after the step to that before. Measured: theta = 1: 0.06695; 0.6 without: 0.5677
+/// (2/3 less what the projection's discretisation removes); 0.6 with: 0.06696, 2.5e-4 of it
+/// from theta = 1 (bound 1e-3).
+#[test]
+fn a_carried_divergence_is_removed_below_theta_one() {
+    let p = band(0.05, 0.025);
+    let tg = TaylorGreen::RE_1E6;
+    let code = parameter_code;
+    let tau = 2.0 * std::f64::consts::PI;
+    let a = 0.1 * tg.speed / tau;
+    let ratio = |mode: MrMode, theta: f64, carried: f64| {
+        let mut s = solver(&tg, &p, mode);
+        s.set_parameter(code("PPE_POSITION_FRACTION"), theta)
+            .unwrap();
+        s.set_parameter(code("PPE_CARRIED_DIVERGENCE"), carried)
+            .unwrap();
+        s.set_parameter(code("SHIFTING_COEFFICIENT"), 0.0).unwrap();
+        let (x, y) = (s.particles().x().to_vec(), s.particles().y().to_vec());
+        let (u, v) = (&s.velocity()[0], &s.velocity()[1]);
+        let velocity: Vec<f64> = (0..x.len())
+            .flat_map(|i| {
+                let (sx, cx) = (tau * x[i]).sin_cos();
+                let (sy, cy) = (tau * y[i]).sin_cos();
+                [u[i] - a * tau * sx * cy, v[i] - a * tau * cx * sy]
+            })
+            .collect();
+        s.set_velocity(&velocity).unwrap();
+        let before = rms_divergence(&s);
+        s.step(0.15 * 0.025).unwrap();
+        rms_divergence(&s) / before
+    };
+    for mode in [MrMode::Hybrid, MrMode::Fixed] {
+        let study = ratio(mode, 1.0, 1.0);
+        let (plain, carried) = (ratio(mode, 0.6, 0.0), ratio(mode, 0.6, 1.0));
+        println!(
+            "{mode:?}: theta 1: {study:.6}, 0.6 plain: {plain:.6}, 0.6 carried removed: {carried:.6}"
+        );
+        assert!(
+            study < 0.1,
+            "{mode:?}: theta = 1 leaves {study} of the divergence"
+        );
+        assert!(
+            (carried - study).abs() <= 1e-3 * study,
+            "{mode:?}: theta 0.6 with the carried divergence removed leaves {carried}, theta 1 {study}"
+        );
+        assert!(
+            (0.5..=0.7).contains(&plain),
+            "{mode:?}: theta 0.6 plain leaves {plain} (1/theta - 1 = 2/3)"
+        );
+    }
 }

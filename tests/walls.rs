@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{run_to, state_bits};
+use common::{parameter_code, run_to, state_bits};
 use mrisph::cases::{dam_break, poiseuille, tank, wave, Case, Layout, G};
 use mrisph::{MrMode, ParticleKind, ParticleSet, PeriodicBox, Solver};
 
@@ -520,6 +520,34 @@ fn checkpoints_before_the_per_mode_filter_keep_the_variable_modes_filter() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A checkpoint written before the carried divergence existed (parameter 40 absent) continues a
+/// run at theta below 1 with the plain source, as it was computed; a current file keeps the
+/// term (the default).
+#[test]
+fn checkpoints_before_the_carried_divergence_keep_the_plain_source() {
+    let code = parameter_code("PPE_CARRIED_DIVERGENCE");
+    assert_eq!(code, 40);
+    let (dir, s, payload) = saved_taylor_green("carried", |s| {
+        s.set_parameter(parameter_code("PPE_POSITION_FRACTION"), 0.6)
+            .unwrap();
+        s.step(0.01).unwrap();
+    });
+    assert!(s.settings().ppe_carried_divergence, "the default");
+    let (old, _) = without_parameters_from(&payload, code as u32, 1.0);
+    // Format 5: the dimension first, then the payload as saved_taylor_green returns it.
+    let mut file = vec![2u8];
+    file.extend_from_slice(&old);
+    let path = dir.join("before.ckpt");
+    write_checkpoint_file(&path, 5, &file);
+    let loaded = mrisph::io::checkpoint::load::<mrisph::D2>(&path).unwrap();
+    assert!(!loaded.settings().ppe_carried_divergence);
+    assert_eq!(loaded.settings().ppe_position_fraction, 0.6);
+    assert_eq!(state_bits(&loaded), state_bits(&s));
+    let current = mrisph::io::checkpoint::load::<mrisph::D2>(&dir.join("current.ckpt")).unwrap();
+    assert!(current.settings().ppe_carried_divergence);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Fluid thrown out of an open tank (no gravity, upward velocity, no margin) is refused with
 /// `Error::LeftDomain` naming the particle, not carried on as NaN; the refused step changes
 /// nothing.
@@ -530,13 +558,7 @@ fn fluid_leaving_the_tank_is_refused() {
     fluid_block(&mut p, [0.0, 0.5], [1.0, 0.9], d);
     walls(&mut p, d, 3);
     let mut s = Solver::new(&p).unwrap();
-    let code = |name: &str| {
-        mrisph::step::PARAMETERS
-            .iter()
-            .find(|q| q.name == name)
-            .unwrap()
-            .code
-    };
+    let code = parameter_code;
     s.set_parameter(code("DOMAIN_MARGIN"), 0.0).unwrap();
     let vel: Vec<f64> = (0..p.len())
         .flat_map(|i| {
@@ -578,13 +600,7 @@ fn moving_walls_end_the_step_where_their_velocity_takes_them() {
     let mut p = ParticleSet::new();
     fluid_block(&mut p, [0.0, 0.0], [1.0, 0.6], d);
     walls(&mut p, d, 3);
-    let code = |name: &str| {
-        mrisph::step::PARAMETERS
-            .iter()
-            .find(|q| q.name == name)
-            .unwrap()
-            .code
-    };
+    let code = parameter_code;
     let dt = 0.01;
     for theta in [1.0, 0.6] {
         let mut s = Solver::new(&p).unwrap();

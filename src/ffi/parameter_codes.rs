@@ -149,17 +149,18 @@ pub const MRISPH_PARAM_SURFACE_NEGATIVITY: c_int = 33;
 
 /// Parameter: theta in the fixed and hybrid modes where free-surface detection is off: the PPE and
 /// the pressure gradient are evaluated at r^n + theta dt u* with the source (rho0 / (theta dt)) div
-/// u* (1, default: the study's predicted positions r*; below 1 the projection keeps the fraction 2
-/// theta - 1 of its first-order energy loss but a divergence left from earlier steps is only
-/// multiplied by 1 - 1/theta per step: 0.75 halves the loss, but of two full-resolution hybrid runs
-/// with it one lost accuracy after t = 0.5 s, and the fixed mode, which has no velocity filter,
-/// grew interface noise; 0.6 refused a full-resolution run; 0.5 leaves that divergence undamped);
-/// the step ends at r^n + dt u^{n+1} (default 1; accepted [0.5, 1]).
+/// u*, less the carried divergence (MRISPH_PARAM_PPE_CARRIED_DIVERGENCE) (1, default: the study's
+/// predicted positions r*; below 1 the projection keeps the fraction 2 theta - 1 of its first-order
+/// energy loss: with 0.6 a full-resolution hybrid run ends with half the pressure error of 1, but
+/// one with 0.01 % longer steps ended t = 1 s with larger errors than 1; with 0.75 both beat 1 in
+/// every figure, but the fixed mode, which has no velocity filter, ends with a larger interface
+/// error); the step ends at r^n + dt u^{n+1} (default 1; accepted [0.5, 1]).
 pub const MRISPH_PARAM_PPE_POSITION_FRACTION: c_int = 34;
 
 /// Parameter: theta where free-surface detection is on (MRISPH_PARAM_FREE_SURFACE) and in the
-/// variable mode; default 1, the study's: below 1 the multi-resolution standing wave turned noisy
-/// and the variable-mode Taylor-Green vortex blew up (default 1; accepted [0.5, 1]).
+/// variable mode; default 1, the study's: with 0.6 (the carried divergence removed) the standing
+/// wave and the variable-mode Taylor-Green vortex gain accuracy, but the dam break blew up or was
+/// refused in every layout (default 1; accepted [0.5, 1]).
 pub const MRISPH_PARAM_PPE_POSITION_FRACTION_OTHER: c_int = 35;
 
 /// Parameter: epsilon of the velocity filter (MRISPH_PARAM_HYPERVISCOSITY) in the variable mode:
@@ -187,6 +188,14 @@ pub const MRISPH_PARAM_GRAVITY_Z: c_int = 38;
 /// after a checkpoint is written (so a run restarted from the checkpoint repeats the uninterrupted
 /// one bitwise) (default 4; a whole number in [1, 1000]).
 pub const MRISPH_PARAM_PPE_MULTIGRID_REUSE: c_int = 39;
+
+/// Parameter: 1: where theta (MRISPH_PARAM_PPE_POSITION_FRACTION, ..._OTHER) is below 1, the PPE
+/// source subtracts (rho0 / dt) (1/theta - 1) div u^n at r^n (high-order, on the source rule), so
+/// that a divergence carried from earlier steps is removed as with theta = 1 while the 1/theta
+/// scaling still serves the step's own growth (one more fit per step); 0: the plain (rho0 / (theta
+/// dt)) div u*, which multiplies a carried divergence by 1 - 1/theta per step; no effect at theta =
+/// 1 (default 1; 0 or 1).
+pub const MRISPH_PARAM_PPE_CARRIED_DIVERGENCE: c_int = 40;
 
 /// Smoothing-length choice: as the MR mode's table says.
 pub const MRISPH_SMOOTHING_MODE: c_int = 0;

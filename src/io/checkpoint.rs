@@ -382,6 +382,15 @@ fn read_settings<S: Space>(
         // with the filter it was computed with.
         settings.hyperviscosity_variable = settings.hyperviscosity;
     }
+    let carried = PARAMETERS
+        .iter()
+        .find(|p| p.name == "PPE_CARRIED_DIVERGENCE")
+        .map(|p| p.code as u32);
+    if carried.is_some_and(|code| !seen.contains(&code)) {
+        // Written before the carried divergence was subtracted below theta = 1: continue as
+        // the run was computed.
+        settings.ppe_carried_divergence = false;
+    }
     settings.validate().map_err(|e| e.to_string())?;
     Ok(settings)
 }

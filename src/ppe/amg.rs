@@ -30,7 +30,9 @@ pub(crate) struct Csr {
     rows: usize,
     cols: usize,
     offsets: Vec<usize>,
-    columns: Vec<usize>,
+    /// 32-bit column indices (a quarter of a level's bytes less than `usize` ones: the
+    /// V-cycle's products are bound by memory).
+    columns: Vec<u32>,
     values: Vec<f64>,
 }
 
@@ -48,7 +50,8 @@ impl Csr {
     /// Appends an entry to the current row.
     #[inline]
     pub(crate) fn push(&mut self, column: usize, value: f64) {
-        self.columns.push(column);
+        debug_assert!(u32::try_from(column).is_ok());
+        self.columns.push(column as u32);
         self.values.push(value);
     }
 
@@ -59,7 +62,7 @@ impl Csr {
     }
 
     #[inline]
-    fn row(&self, i: usize) -> (&[usize], &[f64]) {
+    fn row(&self, i: usize) -> (&[u32], &[f64]) {
         let (lo, hi) = (self.offsets[i], self.offsets[i + 1]);
         (&self.columns[lo..hi], &self.values[lo..hi])
     }
@@ -88,7 +91,7 @@ impl Csr {
             .with_min_len(512)
             .for_each(|(i, y)| {
                 let (c, v) = self.row(i);
-                *y = sparse_dot(v, c, x, |j| j);
+                *y = sparse_dot(v, c, x, |j| j as usize);
             });
     }
 
@@ -99,7 +102,7 @@ impl Csr {
             .with_min_len(512)
             .for_each(|(i, y)| {
                 let (c, v) = self.row(i);
-                *y += sparse_dot(v, c, x, |j| j);
+                *y += sparse_dot(v, c, x, |j| j as usize);
             });
     }
 
@@ -110,7 +113,7 @@ impl Csr {
         out.offsets.clear();
         out.offsets.resize(self.cols + 1, 0);
         for &j in &self.columns {
-            out.offsets[j + 1] += 1;
+            out.offsets[j as usize + 1] += 1;
         }
         for k in 0..self.cols {
             out.offsets[k + 1] += out.offsets[k];
@@ -124,13 +127,19 @@ impl Csr {
         for i in 0..self.rows {
             let (c, v) = self.row(i);
             for (&j, &a) in c.iter().zip(v) {
-                out.columns[fill[j]] = i;
+                let j = j as usize;
+                out.columns[fill[j]] = i as u32;
                 out.values[fill[j]] = a;
                 fill[j] += 1;
             }
         }
     }
 }
+
+/// Entries per parallel task of the V-cycle's vector updates: the coarse levels' few hundred
+/// to few thousand entries are updated on one thread (splitting them costs more than it
+/// saves).
+const VECTOR_TASK: usize = 2048;
 
 /// Rows per parallel task of a sparse product.
 const PRODUCT_ROWS: usize = 512;
@@ -140,7 +149,7 @@ const PRODUCT_ROWS: usize = 512;
 struct ProductChunk {
     marker: Vec<usize>,
     lengths: Vec<usize>,
-    columns: Vec<usize>,
+    columns: Vec<u32>,
     values: Vec<f64>,
 }
 
@@ -162,13 +171,13 @@ fn product_into(a: &Csr, b: &Csr, c: &mut Csr, chunks: &mut Vec<ProductChunk>) {
                 let start = chunk.columns.len();
                 let (ac, av) = a.row(i);
                 for (&m, &aim) in ac.iter().zip(av) {
-                    let (bc, bv) = b.row(m);
+                    let (bc, bv) = b.row(m as usize);
                     for (&j, &bmj) in bc.iter().zip(bv) {
-                        let at = chunk.marker[j];
+                        let at = chunk.marker[j as usize];
                         if at != usize::MAX && at >= start {
                             chunk.values[at] += aim * bmj;
                         } else {
-                            chunk.marker[j] = chunk.columns.len();
+                            chunk.marker[j as usize] = chunk.columns.len();
                             chunk.columns.push(j);
                             chunk.values.push(aim * bmj);
                         }
@@ -417,7 +426,7 @@ impl Amg {
             let mut dense = DMatrix::<f64>::zeros(n, n);
             for i in 0..n {
                 let (c, v) = last.a.row(i);
-                for (&j, &x) in c.iter().zip(v) {
+                for (j, &x) in c.iter().map(|&j| j as usize).zip(v) {
                     dense[(i, j)] += x;
                 }
                 for j in 0..n {
@@ -487,6 +496,7 @@ impl Amg {
                         s.x.par_iter_mut()
                             .zip(s.residual.par_iter().zip(&s.b))
                             .zip(level.smoother.par_iter().zip(ones))
+                            .with_min_len(VECTOR_TASK)
                             .for_each(|((x, (r, b)), (d, u))| *x += d * (b - r - c * u));
                     }
                 }
@@ -498,11 +508,13 @@ impl Amg {
         s.x.par_iter_mut()
             .zip(&s.b)
             .zip(&level.smoother)
+            .with_min_len(VECTOR_TASK)
             .for_each(|((x, b), d)| *x = d * b);
         level.a.multiply(&s.x, &mut s.residual);
         s.residual
             .par_iter_mut()
             .zip(&s.b)
+            .with_min_len(VECTOR_TASK)
             .for_each(|(r, b)| *r = b - *r);
         level.r.multiply(&s.residual, &mut below[0].b);
         self.cycle(l + 1, below);
@@ -512,6 +524,7 @@ impl Amg {
         s.x.par_iter_mut()
             .zip(&s.b)
             .zip(s.residual.par_iter().zip(&level.smoother))
+            .with_min_len(VECTOR_TASK)
             .for_each(|((x, b), (r, d))| *x += d * (b - r));
     }
 }
@@ -544,12 +557,12 @@ where
                 let (diagonal, c, v) = row(i);
                 let largest = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
                 let start = chunk.columns.len();
-                chunk.columns.push(i);
+                chunk.columns.push(i as u32);
                 chunk.values.push(diagonal);
                 let mut dropped = 0.0;
                 for (&j, &x) in c.iter().zip(v) {
                     if x.abs() >= theta * largest {
-                        chunk.columns.push(j as usize);
+                        chunk.columns.push(j);
                         chunk.values.push(x);
                     } else {
                         dropped += x;
@@ -579,7 +592,7 @@ fn smoothed_prolongator(
         let own = aggregate[i];
         // A row outside every aggregate (isolated) has an empty prolongator row.
         let mut seen_own = own == NO_AGGREGATE;
-        for (&j, &x) in c.iter().zip(v) {
+        for (j, &x) in c.iter().map(|&j| j as usize).zip(v) {
             let mut value = -smoother[i] * x;
             if j == own {
                 value += 1.0;
@@ -602,7 +615,7 @@ fn smoother_into(a: &Csr, out: &mut Vec<f64>) {
     for (i, d) in out.iter_mut().enumerate() {
         let (c, v) = a.row(i);
         let mut sum = 0.0;
-        for (&j, &x) in c.iter().zip(v) {
+        for (j, &x) in c.iter().map(|&j| j as usize).zip(v) {
             if j == i {
                 *d = x;
             }
@@ -638,7 +651,7 @@ fn aggregate(a: &Csr, theta: f64, buffers: &mut SetupBuffers) -> usize {
     largest.resize(n, 0.0);
     for (i, m) in largest.iter_mut().enumerate() {
         let (c, v) = a.row(i);
-        for (&j, &x) in c.iter().zip(v) {
+        for (j, &x) in c.iter().map(|&j| j as usize).zip(v) {
             if j != i {
                 *m = m.max(x.abs());
             }
@@ -656,14 +669,15 @@ fn aggregate(a: &Csr, theta: f64, buffers: &mut SetupBuffers) -> usize {
         let (c, v) = a.row(i);
         let free = c
             .iter()
+            .map(|&j| j as usize)
             .zip(v)
-            .all(|(&j, &x)| !strong(i, j, x) || aggregate[j] == NONE);
+            .all(|(j, &x)| !strong(i, j, x) || aggregate[j] == NONE);
         // An isolated row (no off-diagonal entry) roots no aggregate (pass 3).
         if !free || largest[i] == 0.0 {
             continue;
         }
         aggregate[i] = count;
-        for (&j, &x) in c.iter().zip(v) {
+        for (j, &x) in c.iter().map(|&j| j as usize).zip(v) {
             if strong(i, j, x) {
                 aggregate[j] = count;
             }
@@ -679,7 +693,7 @@ fn aggregate(a: &Csr, theta: f64, buffers: &mut SetupBuffers) -> usize {
         }
         let (c, v) = a.row(i);
         let mut best = (NONE, 0.0);
-        for (&j, &x) in c.iter().zip(v) {
+        for (j, &x) in c.iter().map(|&j| j as usize).zip(v) {
             if strong(i, j, x) && first_pass[j] != NONE && x.abs() > best.1 {
                 best = (first_pass[j], x.abs());
             }
@@ -725,7 +739,7 @@ mod tests {
         let mut d = vec![vec![0.0; a.cols]; a.rows];
         for (i, row) in d.iter_mut().enumerate() {
             let (c, v) = a.row(i);
-            for (&j, &x) in c.iter().zip(v) {
+            for (j, &x) in c.iter().map(|&j| j as usize).zip(v) {
                 row[j] += x;
             }
         }

@@ -224,6 +224,15 @@ impl<S: Space> StepInput<'_, S> {
     pub fn is_fluid(&self, i: usize) -> bool {
         self.fluid.is_empty() || self.fluid[i]
     }
+
+    /// Whether the PPE source takes back (1/theta - 1) div u^n at r^n (theta below 1 with
+    /// `ppe_carried_divergence` and the high-order source; docs/method.md, deviation 11).
+    pub(crate) fn removes_carried_divergence(&self) -> bool {
+        let s = self.settings;
+        self.ppe_position_fraction < 1.0
+            && s.ppe_carried_divergence
+            && s.source_form == SourceForm::HighOrder
+    }
 }
 
 /// The state a step builds before it is committed: positions, velocities and pressure.
@@ -244,6 +253,12 @@ pub(crate) struct InFlight<S: Space = D2> {
     pub usable: Vec<bool>,
     /// The dry wall particles (p = 0; empty without walls).
     pub dry: Vec<bool>,
+    /// The divergence of u^n at r^n on the source rule, where the source removes it
+    /// ([`StepInput::removes_carried_divergence`]).
+    pub carried: Vec<f64>,
+    /// Whether the prediction's viscous fit filled `carried` this step (the two fits share
+    /// their rule and pairs).
+    pub carried_fitted: bool,
 }
 
 /// The buffers of one step, one slice per phase, reused between steps.
@@ -858,7 +873,13 @@ impl<S: Space> Solver<S> {
         stats.times.prediction += clock.lap();
         guards::check_cfl(&input, &w.flight)?;
 
-        let built = project::build(&input, &mut w.flight, &mut w.project, &mut w.grid);
+        let built = project::build(
+            &input,
+            self.u.as_ref(),
+            &mut w.flight,
+            &mut w.project,
+            &mut w.grid,
+        );
         stats.times.ppe_build += clock.lap();
         let built = built?;
         stats.last_rules[Operation::PpeSource.index()] = built.source_rule;

@@ -26,6 +26,8 @@ pub(crate) struct PredictWork {
     fused_rows: Vec<(OperatorOrder, f64)>,
     /// The Laplacians of the D velocity components of every particle, interleaved.
     lap_u: Vec<f64>,
+    /// The D Laplacians and the divergence of every particle, interleaved (the fused fit).
+    lap_div: Vec<f64>,
 }
 
 /// What the viscous fit used and how many of its particles fell back to a lower order.
@@ -80,6 +82,61 @@ fn fit_velocity<S: Space, V: PairVisitor<S>>(
     }
 }
 
+/// The viscous fit that also gives the divergence of u^n (the carried divergence of
+/// deviation 11) where both use the same rule and the same pairs (no walls): into
+/// `work.lap_u` and `carried`.
+fn fit_velocity_and_divergence<S: Space, V: PairVisitor<S>>(
+    input: &StepInput<'_, S>,
+    pairs: &V,
+    u: &[Vec<f64>],
+    work: &mut PredictWork,
+    carried: &mut Vec<f64>,
+) -> FallbackReport {
+    let n = input.particles.len();
+    let rule = input.rules.viscous;
+    let (out, rows) = (&mut work.lap_div, &mut work.fused_rows);
+    out.resize((S::D + 1) * n, 0.0);
+    let (particles, smoothing, operators) =
+        (input.particles, input.smoothing, &input.settings.operators);
+    // The same call in both dimensions, with D fields and D + 1 outputs.
+    macro_rules! fit {
+        ($u:expr, $combine:expr) => {
+            fused_derivatives(
+                particles,
+                smoothing,
+                rule,
+                operators,
+                pairs,
+                $u,
+                $combine,
+                out,
+                rows,
+                &[],
+            )
+        };
+    }
+    let report = if S::D == 2 {
+        let combine = |d: [S::Coeffs; 2]| -> [f64; 3] {
+            let div = d[0][0] + d[1][1];
+            [laplacian_of::<S>(&d[0]), laplacian_of::<S>(&d[1]), div]
+        };
+        fit!([&u[0][..], &u[1][..]], combine)
+    } else {
+        let combine = |d: [S::Coeffs; 3]| -> [f64; 4] {
+            let div = d[0][0] + d[1][1] + d[2][2];
+            let lap = |f: usize| laplacian_of::<S>(&d[f]);
+            [lap(0), lap(1), lap(2), div]
+        };
+        fit!([&u[0][..], &u[1][..], &u[2][..]], combine)
+    };
+    carried.resize(n, 0.0);
+    for (i, values) in out.chunks_exact(S::D + 1).enumerate() {
+        work.lap_u[S::D * i..S::D * (i + 1)].copy_from_slice(&values[..S::D]);
+        carried[i] = values[S::D];
+    }
+    report
+}
+
 /// Computes u* and r* into `flight`; `u` holds u^n, one column per axis.
 pub(crate) fn predict<S: Space>(
     input: &StepInput<'_, S>,
@@ -98,7 +155,12 @@ pub(crate) fn predict<S: Space>(
         let rule = input.rules.viscous;
         let pairs = grid_pairs(rule, grid, particles, input.smoothing)?;
         report.rule = pairs.grid.rule();
-        report.fallbacks = if input.fluid.is_empty() {
+        flight.carried_fitted = input.removes_carried_divergence()
+            && input.fluid.is_empty()
+            && input.rules.source == rule;
+        report.fallbacks = if flight.carried_fitted {
+            fit_velocity_and_divergence(input, &pairs, u, work, &mut flight.carried)
+        } else if input.fluid.is_empty() {
             fit_velocity(input, rule, &pairs, u, work, &[])
         } else {
             let viscous = ViscousPairs {
@@ -109,6 +171,7 @@ pub(crate) fn predict<S: Space>(
             fit_velocity(input, rule, &viscous, u, work, input.fluid)
         };
     } else {
+        flight.carried_fitted = false;
         work.lap_u.fill(0.0);
     }
     let (nu, g) = (s.viscosity, s.gravity_in::<S>());

@@ -175,10 +175,12 @@ fn near_surface<S: Space>(
 }
 
 /// Builds the derivative stencils at r* and the PPE right-hand side
-/// lap p = (rho0 / (theta dt)) div u* (theta = 1: Drho/Dt = -rho0 div u*), after the walls' extrapolation and the
-/// free-surface flags.
+/// lap p = (rho0 / (theta dt)) div u* (theta = 1: Drho/Dt = -rho0 div u*), less
+/// (rho0 / dt) (1/theta - 1) div u^n at r^n below theta = 1 with the carried divergence removed
+/// (`u` holds u^n), after the walls' extrapolation and the free-surface flags.
 pub(crate) fn build<S: Space>(
     input: &StepInput<'_, S>,
+    u: &[Vec<f64>],
     flight: &mut InFlight<S>,
     work: &mut ProjectWork<S>,
     grid: &mut CellGrid<S>,
@@ -267,9 +269,28 @@ pub(crate) fn build<S: Space>(
     // At r^n + theta dt u* the carried field's divergence has grown over theta dt only: the
     // pressure that makes u^{n+1} divergence-free at the end of the step is 1/theta times the
     // one that would make it so here (docs/method.md, deviations).
-    let scale = s.density / (input.ppe_position_fraction * input.dt);
+    let theta = input.ppe_position_fraction;
+    let scale = s.density / (theta * input.dt);
     work.rhs.clear();
     work.rhs.extend(work.divergence.iter().map(|d| scale * d));
+    if input.removes_carried_divergence() {
+        // The divergence u^n already had at r^n is not the step's growth: 1/theta times it
+        // would be removed 1/theta times over (a carried divergence multiplied by
+        // 1 - 1/theta per step); the part above one removal is taken back.
+        if !flight.carried_fitted {
+            let out = &mut flight.carried;
+            let report = carried_divergence(input, u, usable, out, &mut work.fused_rows, grid)?;
+            if report.total() > built.source.total() {
+                built.source = report;
+            }
+        }
+        let back = s.density * (1.0 / theta - 1.0) / input.dt;
+        for (i, (rhs, d)) in work.rhs.iter_mut().zip(&flight.carried).enumerate() {
+            if input.is_fluid(i) {
+                *rhs -= back * d;
+            }
+        }
+    }
     Ok(built)
 }
 
@@ -448,14 +469,30 @@ pub(crate) fn correct<S: Space>(
     })
 }
 
-/// The scale-selective velocity filter u <- u - eps L(L u) / A_ii^2 (docs/method.md,
-/// deviations), with L the stencils' Laplacian and A_ii its diagonal (the PPE matrix's). A
-/// mode with L u = lambda u loses the fraction eps (lambda / A_ii)^2: about eps for
-/// particle-scale modes, eps (k h)^4 times less for smooth ones. Each filtered value is clipped
-/// to the velocity's range over the particle's stencil (a damping filter makes no new
-/// extremum; where the clip acts the loss is not that fraction). The scratch buffers hold L u,
-/// L(L u) and the ranges. Only the particles `active` flags are filtered (every particle when
-/// it is empty).
+/// The list-free high-order divergence of u^n (`u`) at r^n on the source rule into `out`, with
+/// the `usable` particles (all when empty) as neighbours.
+fn carried_divergence<S: Space>(
+    input: &StepInput<'_, S>,
+    u: &[Vec<f64>],
+    usable: &[bool],
+    out: &mut Vec<f64>,
+    rows: &mut Vec<(OperatorOrder, f64)>,
+    grid: &mut CellGrid<S>,
+) -> Result<FallbackReport> {
+    let particles = input.particles;
+    let pairs = grid_pairs(input.rules.source, grid, particles, input.smoothing)?;
+    let pairs = OnlyPairs {
+        pairs: &pairs,
+        keep: usable,
+    };
+    out.resize(particles.len(), 0.0);
+    Ok(if S::D == 2 {
+        fit_divergence(input, particles, &pairs, [&u[0], &u[1]], out, rows)
+    } else {
+        fit_divergence(input, particles, &pairs, [&u[0], &u[1], &u[2]], out, rows)
+    })
+}
+
 /// The list-free high-order divergence of the F = D velocity columns `u` into `out`.
 fn fit_divergence<S: Space, const F: usize, V: PairVisitor<S>>(
     input: &StepInput<'_, S>,
@@ -485,6 +522,14 @@ fn fit_divergence<S: Space, const F: usize, V: PairVisitor<S>>(
     )
 }
 
+/// The scale-selective velocity filter u <- u - eps L(L u) / A_ii^2 (docs/method.md,
+/// deviations), with L the stencils' Laplacian and A_ii its diagonal (the PPE matrix's). A
+/// mode with L u = lambda u loses the fraction eps (lambda / A_ii)^2: about eps for
+/// particle-scale modes, eps (k h)^4 times less for smooth ones. Each filtered value is clipped
+/// to the velocity's range over the particle's stencil (a damping filter makes no new
+/// extremum; where the clip acts the loss is not that fraction). The scratch buffers hold L u,
+/// L(L u) and the ranges. Only the particles `active` flags are filtered (every particle when
+/// it is empty).
 pub(crate) fn velocity_filter<S: Space>(
     stencils: &Stencils<S>,
     diagonal: &[f64],

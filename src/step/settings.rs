@@ -151,6 +151,10 @@ pub struct SolverSettings {
     /// theta elsewhere: where free-surface detection is on, and in the variable mode (default
     /// 1, the study's).
     pub ppe_position_fraction_other: f64,
+    /// Below theta = 1, subtract (1/theta - 1) times the divergence of u^n at r^n from the
+    /// PPE source, so that a divergence carried from earlier steps is removed as with
+    /// theta = 1 (docs/method.md, deviation 11).
+    pub ppe_carried_divergence: bool,
 }
 
 /// One value of an enumerated parameter.
@@ -502,7 +506,7 @@ fn flag(on: bool) -> f64 {
 }
 
 /// Every setting of a solver, in code order. Codes are stable: new settings get new codes.
-pub static PARAMETERS: [Parameter; 40] = [
+pub static PARAMETERS: [Parameter; 41] = [
     Parameter {
         name: "DENSITY",
         code: 0,
@@ -879,13 +883,14 @@ pub static PARAMETERS: [Parameter; 40] = [
         default: 1.0,
         doc: "theta in the fixed and hybrid modes where free-surface detection is off: the PPE \
               and the pressure gradient are evaluated at r^n + theta dt u* with the source \
-              (rho0 / (theta dt)) div u* (1, default: the study's predicted positions r*; \
-              below 1 the projection keeps the fraction 2 theta - 1 of its first-order energy \
-              loss but a divergence left from earlier steps is only multiplied by \
-              1 - 1/theta per step: 0.75 halves the loss, but of two full-resolution hybrid \
-              runs with it one lost accuracy after t = 0.5 s, and the fixed mode, which has no \
-              velocity filter, grew interface noise; 0.6 refused a full-resolution run; 0.5 \
-              leaves that divergence undamped); the step ends at r^n + dt u^{n+1}",
+              (rho0 / (theta dt)) div u*, less the carried divergence \
+              (MRISPH_PARAM_PPE_CARRIED_DIVERGENCE) (1, default: the study's predicted \
+              positions r*; below 1 the projection keeps the fraction 2 theta - 1 of its \
+              first-order energy loss: with 0.6 a full-resolution hybrid run ends with half \
+              the pressure error of 1, but one with 0.01 % longer steps ended t = 1 s with \
+              larger errors than 1; with 0.75 both beat 1 in every figure, but the fixed \
+              mode, which has no velocity filter, ends with a larger interface error); the \
+              step ends at r^n + dt u^{n+1}",
         get: |s| s.ppe_position_fraction,
         set: |s, v| s.ppe_position_fraction = v,
     },
@@ -895,8 +900,9 @@ pub static PARAMETERS: [Parameter; 40] = [
         kind: closed(0.5, 1.0),
         default: 1.0,
         doc: "theta where free-surface detection is on (MRISPH_PARAM_FREE_SURFACE) and in the \
-              variable mode; default 1, the study's: below 1 the multi-resolution standing \
-              wave turned noisy and the variable-mode Taylor-Green vortex blew up",
+              variable mode; default 1, the study's: with 0.6 (the carried divergence removed) \
+              the standing wave and the variable-mode Taylor-Green vortex gain accuracy, but \
+              the dam break blew up or was refused in every layout",
         get: |s| s.ppe_position_fraction_other,
         set: |s, v| s.ppe_position_fraction_other = v,
     },
@@ -950,6 +956,20 @@ pub static PARAMETERS: [Parameter; 40] = [
         get: |s| s.ppe_multigrid_reuse as f64,
         set: |s, v| s.ppe_multigrid_reuse = v as usize,
     },
+    Parameter {
+        name: "PPE_CARRIED_DIVERGENCE",
+        code: 40,
+        kind: ParameterKind::Flag,
+        default: 1.0,
+        doc: "1: where theta (MRISPH_PARAM_PPE_POSITION_FRACTION, ..._OTHER) is below 1, the \
+              PPE source subtracts (rho0 / dt) (1/theta - 1) div u^n at r^n (high-order, on \
+              the source rule), so that a divergence carried from earlier steps is removed as \
+              with theta = 1 while the 1/theta scaling still serves the step's own growth \
+              (one more fit per step); 0: the plain (rho0 / (theta dt)) div u*, which \
+              multiplies a carried divergence by 1 - 1/theta per step; no effect at theta = 1",
+        get: |s| flag(s.ppe_carried_divergence),
+        set: |s, v| s.ppe_carried_divergence = v == 1.0,
+    },
 ];
 
 impl Default for SolverSettings {
@@ -994,6 +1014,7 @@ impl Default for SolverSettings {
             surface_negativity: 0.0,
             ppe_position_fraction: 0.0,
             ppe_position_fraction_other: 0.0,
+            ppe_carried_divergence: false,
         };
         for p in &PARAMETERS {
             (p.set)(&mut s, p.default);

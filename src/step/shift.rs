@@ -303,7 +303,7 @@ pub fn shifting_terms<S: Space>(
             let r2 = ratio * ratio;
             r2 * r2
         } else {
-            ratio.powi(n_ac)
+            integer_power(ratio, n_ac)
         };
         // grad_i W_ij = dW/dr (r_i - r_j) / r = -(dW/dr / r) x_ij.
         -S::volume(spacing[j]) * (1.0 + r_ac * power) * kernel.dw_dr_over_r(r)
@@ -353,6 +353,25 @@ pub fn shifting_terms<S: Space>(
         });
         *o = acc;
     });
+}
+
+/// x^n for n >= 0 by binary powering in the order of the runtime's `__powidf2` (the call
+/// `powi` makes for an exponent known only at run time; a library call on baseline x86-64,
+/// which the compiler kept in the shifting loop even on the n = 4 path's branch), so that
+/// every exponent gives the bits `powi` gave.
+#[inline]
+fn integer_power(mut x: f64, mut n: i32) -> f64 {
+    let mut p = 1.0;
+    loop {
+        if n & 1 == 1 {
+            p *= x;
+        }
+        n /= 2;
+        if n == 0 {
+            return p;
+        }
+        x *= x;
+    }
 }
 
 #[cfg(test)]
@@ -436,6 +455,19 @@ mod tests {
             gi[4]
         );
         assert!(gi[5].abs() < 1e-12);
+    }
+
+    /// The shifting loop's power equals `powi` bit for bit for every accepted exponent (the
+    /// exponent hidden from the compiler, as the run-time setting is).
+    #[test]
+    fn integer_power_is_powi() {
+        for n in 0..=16 {
+            for x in [0.0, 0.37, 0.999, 1.0, 1.7, 0.123456789] {
+                let n = std::hint::black_box(n);
+                let (a, b) = (integer_power(x, n), f64::powi(x, n));
+                assert_eq!(a.to_bits(), b.to_bits(), "{x}^{n}: {a} against {b}");
+            }
+        }
     }
 
     /// On the initial two-resolution band lattice (resolution 0.4, periodic) the close-pair

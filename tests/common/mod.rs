@@ -335,3 +335,12 @@ pub fn run_to<S: mrisph::Space>(solver: &mut mrisph::Solver<S>, t: f64, dt: f64)
             .unwrap_or_else(|e| panic!("t = {}: {e}", solver.time()));
     }
 }
+
+/// The code of the parameter named `name` (an MRISPH_PARAM_* name without the prefix).
+pub fn parameter_code(name: &str) -> i32 {
+    mrisph::step::PARAMETERS
+        .iter()
+        .find(|q| q.name == name)
+        .unwrap_or_else(|| panic!("no parameter {name}"))
+        .code
+}
