@@ -203,9 +203,10 @@ fn rms_divergence(s: &Solver) -> f64 {
 /// default) the source takes (1/theta - 1) div u^n at r^n back and the step removes it as with
 /// theta = 1. u^n is the vortex plus the divergent field a grad phi, phi = cos(2 pi x)
 /// cos(2 pi y), |a grad phi| <= 0.1 U; one hybrid step, shifting off; the ratio of the RMS
-/// divergence after the step to that before. Measured: theta = 1: 0.06695; 0.6 without: 0.5677
-/// (2/3 less what the projection's discretisation removes); 0.6 with: 0.06696, 2.5e-4 of it
-/// from theta = 1 (bound 1e-3).
+/// divergence after the step to that before. Measured, hybrid: theta = 1: 0.06695; 0.6 without:
+/// 0.5677 (2/3 less what the projection's discretisation removes); 0.6 with: 0.06696, 2.5e-4 of
+/// it from theta = 1 (bound 1e-3). Fixed: 0.07967, 0.5458, 0.07969 (the divergence from the
+/// viscous fit), the same to six digits inviscid (from a fit of its own).
 #[test]
 fn a_carried_divergence_is_removed_below_theta_one() {
     let p = band(0.05, 0.025);
@@ -213,8 +214,11 @@ fn a_carried_divergence_is_removed_below_theta_one() {
     let code = parameter_code;
     let tau = 2.0 * std::f64::consts::PI;
     let a = 0.1 * tg.speed / tau;
-    let ratio = |mode: MrMode, theta: f64, carried: f64| {
+    let ratio = |(mode, inviscid): (MrMode, bool), theta: f64, carried: f64| {
         let mut s = solver(&tg, &p, mode);
+        if inviscid {
+            s.set_parameter(code("VISCOSITY"), 0.0).unwrap();
+        }
         s.set_parameter(code("PPE_POSITION_FRACTION"), theta)
             .unwrap();
         s.set_parameter(code("PPE_CARRIED_DIVERGENCE"), carried)
@@ -234,7 +238,12 @@ fn a_carried_divergence_is_removed_below_theta_one() {
         s.step(0.15 * 0.025).unwrap();
         rms_divergence(&s) / before
     };
-    for mode in [MrMode::Hybrid, MrMode::Fixed] {
+    // Fixed and inviscid: no viscous fit to share, the carried divergence has a fit of its own.
+    for mode in [
+        (MrMode::Hybrid, false),
+        (MrMode::Fixed, false),
+        (MrMode::Fixed, true),
+    ] {
         let study = ratio(mode, 1.0, 1.0);
         let (plain, carried) = (ratio(mode, 0.6, 0.0), ratio(mode, 0.6, 1.0));
         println!(
