@@ -202,7 +202,7 @@ fn rms_divergence(s: &Solver) -> f64 {
 /// 1 - 1/theta per step (-2/3 at theta = 0.6); with MRISPH_PARAM_PPE_CARRIED_DIVERGENCE (the
 /// default) the source takes (1/theta - 1) div u^n at r^n back and the step removes it as with
 /// theta = 1. u^n is the vortex plus the divergent field a grad phi, phi = cos(2 pi x)
-/// cos(2 pi y), |a grad phi| <= 0.1 U; one hybrid step, shifting off; the ratio of the RMS
+/// cos(2 pi y), |a grad phi| <= 0.1 U; one step, shifting off; the ratio of the RMS
 /// divergence after the step to that before. Measured, hybrid: theta = 1: 0.06695; 0.6 without:
 /// 0.5677 (2/3 less what the projection's discretisation removes); 0.6 with: 0.06696, 2.5e-4 of
 /// it from theta = 1 (bound 1e-3). Fixed: 0.07967, 0.5458, 0.07969 (the divergence from the
