@@ -4,12 +4,10 @@
 
 mod common;
 
-use common::Lcg;
+use common::{stencils_on, Lcg};
 use mrisph::layout::band_layout;
 use mrisph::ppe::{PpeMatrix, PpeSolverKind, PpeWork};
-use mrisph::{
-    MrMode, OperatorOrder, OperatorSettings, ParticleSet, PeriodicBox, Smoothing, Stencils,
-};
+use mrisph::{MrMode, OperatorOrder, OperatorSettings, ParticleSet, PeriodicBox};
 
 /// The band layout at resolution 0.4 (4,000 particles), periodic, each particle moved by up to
 /// 0.1 of its spacing (a fixed pseudo-random pattern).
@@ -33,18 +31,13 @@ fn known_pressure_problem(
     exact: &[f64],
 ) -> (PpeMatrix, Vec<f64>) {
     let settings = OperatorSettings::default();
-    let smoothing = Smoothing::new(particles.spacing(), settings.smoothing_ratio).unwrap();
     let volumes: Vec<f64> = particles.spacing().iter().map(|d| d * d).collect();
-    let mut stencils = Stencils::new();
-    stencils
-        .build(
-            particles,
-            &smoothing,
-            mode.derivative_rule(),
-            OperatorOrder::Second,
-            &settings,
-        )
-        .unwrap();
+    let stencils = stencils_on(
+        particles,
+        mode.derivative_rule(),
+        OperatorOrder::Second,
+        &settings,
+    );
     let mut matrix = PpeMatrix::new();
     matrix.assemble(&stencils, &volumes);
     let mut b = vec![0.0; particles.len()];

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::parameter_code;
+use common::{parameter_code, stencils_on};
 use mrisph::layout::{band_layout, uniform_layout};
 use mrisph::step::Solver;
 use mrisph::taylor_green::TaylorGreen;
@@ -178,19 +178,10 @@ fn ppe_position_fraction_removes_the_first_order_energy_loss() {
 /// The root mean square of the high-order divergence (h_large rule, the hybrid mode's source
 /// rule) of the solver's velocity at its positions.
 fn rms_divergence(s: &Solver) -> f64 {
-    use mrisph::{OperatorOrder, OperatorSettings, Smoothing, SmoothingRule, Stencils};
+    use mrisph::{OperatorOrder, OperatorSettings, SmoothingRule};
     let p = s.particles();
-    let smoothing = Smoothing::new(p.spacing(), 1.3).unwrap();
-    let mut stencils = Stencils::new();
-    stencils
-        .build(
-            p,
-            &smoothing,
-            SmoothingRule::Large,
-            OperatorOrder::Second,
-            &OperatorSettings::default(),
-        )
-        .unwrap();
+    let settings = OperatorSettings::default();
+    let stencils = stencils_on(p, SmoothingRule::Large, OperatorOrder::Second, &settings);
     let u = s.velocity();
     let mut div = vec![0.0; p.len()];
     stencils.divergence(&[&u[0], &u[1]], &mut div);

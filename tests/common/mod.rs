@@ -7,7 +7,10 @@ use std::ffi::CStr;
 use std::ptr::null_mut;
 
 use mrisph::ffi::*;
-use mrisph::{MrMode, OperatorOrder, OperatorSettings, ParticleSet, Smoothing, Solver, Stencils};
+use mrisph::{
+    MrMode, OperatorOrder, OperatorSettings, ParticleSet, Smoothing, SmoothingRule, Solver,
+    Stencils,
+};
 
 /// G(x, y) = -(x^3 + y^3) + exp(-((x-b)/a)^2 - ((y-b)/a)^2) and its derivatives.
 pub struct TestFunction {
@@ -88,17 +91,7 @@ pub fn benchmark_fields(
     let n = particles.len();
     let (xs, ys) = (particles.x(), particles.y());
     let phi: Vec<f64> = (0..n).map(|i| f.value(xs[i], ys[i])).collect();
-    let smoothing = Smoothing::new(particles.spacing(), settings.smoothing_ratio).unwrap();
-    let mut stencils = Stencils::new();
-    stencils
-        .build(
-            particles,
-            &smoothing,
-            mode.derivative_rule(),
-            order,
-            settings,
-        )
-        .unwrap();
+    let stencils = stencils_on(particles, mode.derivative_rule(), order, settings);
     let mut grad = vec![0.0; 2 * n];
     stencils.gradient(&phi, &mut grad);
     let mut lap = vec![0.0; n];
@@ -343,4 +336,19 @@ pub fn parameter_code(name: &str) -> i32 {
         .find(|q| q.name == name)
         .unwrap_or_else(|| panic!("no parameter {name}"))
         .code
+}
+
+/// The stencils of `particles` on `rule` at `order` (the smoothing ratio of `settings`).
+pub fn stencils_on(
+    particles: &ParticleSet,
+    rule: SmoothingRule,
+    order: OperatorOrder,
+    settings: &OperatorSettings,
+) -> Stencils {
+    let smoothing = Smoothing::new(particles.spacing(), settings.smoothing_ratio).unwrap();
+    let mut stencils = Stencils::new();
+    stencils
+        .build(particles, &smoothing, rule, order, settings)
+        .unwrap();
+    stencils
 }
