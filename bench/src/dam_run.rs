@@ -51,6 +51,8 @@ pub struct Options {
     /// Also run the MR layout with walls of two spacings
     /// (`mrisph::cases::dam_break::case_with_graded_walls`) in each mode.
     pub graded_walls: bool,
+    /// Run only the uniform layout (a reference for the runs of other processes).
+    pub uniform_only: bool,
 }
 
 /// The walls of a run's layout.
@@ -75,6 +77,8 @@ struct DamRun {
     series: Vec<(f64, f64)>,
     /// Z/a at T = SAMPLE_EVERY, 2 SAMPLE_EVERY, ... (interpolated between steps).
     fronts: Vec<f64>,
+    /// Z/a every DENSE_EVERY from T = SAMPLE_EVERY on, as far as the run reached.
+    fronts_dense: Vec<f64>,
     /// Why the run stopped before t_end, if it did.
     stopped: Option<String>,
 }
@@ -125,6 +129,7 @@ fn run_one(o: &Options, layout: Layout, walls: Walls, mode: MrMode) -> Result<Da
         times: PhaseTimes::default(),
         series: vec![(0.0, dam_break::front(&solver) / dam_break::WIDTH)],
         fronts: Vec::new(),
+        fronts_dense: Vec::new(),
         stopped: None,
     };
     // The library's policy, its defaults (as the driver's): a suggested step below 1e-3 of the
@@ -163,6 +168,11 @@ fn run_one(o: &Options, layout: Layout, walls: Walls, mode: MrMode) -> Result<Da
     run.seconds = clock.elapsed().as_secs_f64();
     run.fronts = (1..)
         .map(|k| k as f64 * SAMPLE_EVERY)
+        .take_while(|&ts| ts <= o.t_end + 1e-12)
+        .map_while(|ts| dam_break::interpolate(&run.series, ts))
+        .collect();
+    run.fronts_dense = (0..)
+        .map(|k| SAMPLE_EVERY + k as f64 * DENSE_EVERY)
         .take_while(|&ts| ts <= o.t_end + 1e-12)
         .map_while(|ts| dam_break::interpolate(&run.series, ts))
         .collect();
@@ -239,12 +249,14 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
         ));
     }
     let mut configs = vec![(Layout::Uniform, Walls::Fine, MrMode::Hybrid)];
-    configs.extend(
-        o.modes
-            .iter()
-            .map(|&m| (Layout::MultiResolution, Walls::Fine, m)),
-    );
-    if o.graded_walls {
+    if !o.uniform_only {
+        configs.extend(
+            o.modes
+                .iter()
+                .map(|&m| (Layout::MultiResolution, Walls::Fine, m)),
+        );
+    }
+    if o.graded_walls && !o.uniform_only {
         configs.extend(
             o.modes
                 .iter()
@@ -388,6 +400,8 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
             "modes": o.modes.iter().map(|m| m.name()).collect::<Vec<_>>(),
             "graded_walls": o.graded_walls,
             "front_sampled_every_T": SAMPLE_EVERY,
+            "front_dense_every_T": DENSE_EVERY,
+            "front_dense_from_T": SAMPLE_EVERY,
             "runs": runs.iter().zip(&experiments).map(|(r, (_, ko, mm))| serde_json::json!({
                 "label": r.label,
                 "particles": r.particles,
@@ -404,6 +418,7 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
                     "shifting": r.times.shifting,
                 },
                 "front_over_a": r.fronts,
+                "front_dense_over_a": r.fronts_dense,
                 "worst_front_vs_koshizuka_oka": ko,
                 "worst_front_vs_martin_moyce": mm,
                 "stopped": r.stopped,

@@ -208,6 +208,9 @@ enum Command {
         /// Also run the MR layout with walls of two spacings (a fine skin, coarse behind).
         #[arg(long)]
         graded_walls: bool,
+        /// Run only the uniform layout (a reference front for the runs of other processes).
+        #[arg(long)]
+        uniform_only: bool,
         /// Also write the numbers as JSON.
         #[arg(long)]
         json: Option<String>,
@@ -392,6 +395,7 @@ fn run(command: Command) -> Result<(), String> {
             cfl,
             threads,
             graded_walls,
+            uniform_only,
             json,
         } => {
             if !(t_end.is_finite() && t_end > 0.0) {
@@ -404,6 +408,7 @@ fn run(command: Command) -> Result<(), String> {
                 threads: threads as usize,
                 modes: modes.iter().map(|&m| m.into()).collect(),
                 graded_walls,
+                uniform_only,
             };
             dam_run::dam_run(&options, json.as_deref())
         }

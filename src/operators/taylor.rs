@@ -51,7 +51,7 @@ pub(crate) struct FitScratch<S: Space> {
 }
 
 /// acc[l] += a[k] b[k] over the k of lane l (lengths a multiple of [`LANES`]).
-#[inline]
+#[inline(always)]
 fn add_lanes(acc: &mut [f64; LANES], a: &[f64], b: &[f64]) {
     debug_assert_eq!(a.len(), b.len());
     debug_assert_eq!(a.len() % LANES, 0);
@@ -63,7 +63,7 @@ fn add_lanes(acc: &mut [f64; LANES], a: &[f64], b: &[f64]) {
 }
 
 /// The lanes of a sum added in a fixed order.
-#[inline]
+#[inline(always)]
 fn reduce(acc: &[f64; LANES]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
@@ -78,7 +78,41 @@ impl<S: Space> FitScratch<S> {
 
     /// The moment matrix M_i and, for the `F` fields, the moments b_f of `self.neighbours`
     /// (weights loaded), summed chunk by chunk with [`LANES`] partial sums each.
+    ///
+    /// On x86-64 CPUs with AVX2 the same code is compiled a second time for it and chosen at
+    /// run time: the four lanes are one 256-bit register instead of two 128-bit ones, with the
+    /// same operations in the same order (no fused multiply-add), so the result has the same
+    /// bits on every x86-64 CPU.
     fn sums<const F: usize>(
+        &mut self,
+        inv_s: f64,
+        fields: [&[f64]; F],
+        at_i: [f64; F],
+    ) -> (S::Moments, [S::Coeffs; F]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above), all `sums_avx2` requires.
+            #[allow(unsafe_code)]
+            return unsafe { self.sums_avx2(inv_s, fields, at_i) };
+        }
+        self.sums_portable(inv_s, fields, at_i)
+    }
+
+    /// [`FitScratch::sums`] compiled for AVX2 (to be called only where the CPU has it).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn sums_avx2<const F: usize>(
+        &mut self,
+        inv_s: f64,
+        fields: [&[f64]; F],
+        at_i: [f64; F],
+    ) -> (S::Moments, [S::Coeffs; F]) {
+        self.sums_portable(inv_s, fields, at_i)
+    }
+
+    /// The body of [`FitScratch::sums`], inlined into each compiled version.
+    #[inline(always)]
+    fn sums_portable<const F: usize>(
         &mut self,
         inv_s: f64,
         fields: [&[f64]; F],
@@ -359,4 +393,61 @@ fn deficient_fit<S: Space, const F: usize>(
         acc
     });
     (out, level, condition)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::space::{D2, D3};
+
+    /// The AVX2 build of the fit's sums gives the portable build's bits, in 2-D and 3-D, over
+    /// a neighbour count that leaves a partial chunk and a partial group of lanes, with two
+    /// fields (on a CPU without AVX2 only the portable build runs, against itself).
+    #[test]
+    fn the_avx2_sums_are_the_portable_sums() {
+        fn check<S: Space>()
+        where
+            S::Moments: AsRef<[f64]>,
+            S::Coeffs: AsRef<[f64]>,
+        {
+            let n = 2 * CHUNK + 23;
+            let field = |a: f64| -> Vec<f64> { (0..n).map(|k| (a * k as f64).sin()).collect() };
+            let (u, v) = (field(0.31), field(0.17));
+            let mut scratch = FitScratch::<S> {
+                neighbours: (0..n)
+                    .map(|k| {
+                        let dx = S::vector(|d| (0.7 * k as f64 + 1.3 * d as f64).cos() * 0.02);
+                        Neighbour {
+                            j: (7 * k) % n,
+                            dx,
+                            r: S::norm2(&dx).sqrt(),
+                        }
+                    })
+                    .collect(),
+                w: (0..n).map(|k| 1.0 + (0.11 * k as f64).sin()).collect(),
+                ..FitScratch::default()
+            };
+            let bits = |(m, b): (S::Moments, [S::Coeffs; 2])| -> Vec<u64> {
+                let mut all: Vec<u64> = m.as_ref().iter().map(|x| x.to_bits()).collect();
+                for f in &b {
+                    all.extend(f.as_ref().iter().map(|x| x.to_bits()));
+                }
+                all
+            };
+            let (inv_s, at_i) = (1.0 / 0.013, [u[3], v[3]]);
+            let portable = bits(scratch.sums_portable(inv_s, [&u, &v], at_i));
+            assert!(portable.iter().any(|&b| b != 0));
+            let dispatched = bits(scratch.sums(inv_s, [&u, &v], at_i));
+            assert_eq!(portable, dispatched);
+            #[cfg(target_arch = "x86_64")]
+            if std::is_x86_feature_detected!("avx2") {
+                #[allow(unsafe_code)]
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                let wide = bits(unsafe { scratch.sums_avx2(inv_s, [&u, &v], at_i) });
+                assert_eq!(portable, wide);
+            }
+        }
+        check::<D2>();
+        check::<D3>();
+    }
 }
