@@ -9,7 +9,7 @@ at a finer spacing): the RMS and the largest |Z / Z_ref - 1| over those times, a
 time of the whole run from rest to T = 3 (log-log), one line per configuration over its
 resolutions. Writes the figures to SUMMARY.json and draws IMAGE.png.
 
-The default window ends before T = 1.47, where the thin tip of the a/112 reference's front parts
+The default window ends before T = 1.45, where the thin tip of the a/112 reference's front parts
 from the fluid behind it (docs/performance.md): from there on the front is a particle-scale
 event's and does not converge with the resolution; the summary also gives every run's figures
 over 0.5 <= T <= 3.
@@ -31,7 +31,7 @@ FULL_WINDOW = (0.5, 3.0)
 
 
 def configuration(label):
-    """'dam MR graded hybrid' -> 'MR hybrid, graded walls'; 'dam uniform fine hybrid' -> 'uniform'."""
+    """'dam MR graded hybrid' -> 'MR hybrid, graded walls'; 'dam uniform fine hybrid' -> 'uniform fine'."""
     words = label.split()[1:]
     if words[0] == "uniform":
         return "uniform fine"

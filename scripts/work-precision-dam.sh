@@ -10,7 +10,7 @@
 # reference's coarse spacings per width, its uniform spacing being a/(2 REF_N); default 56),
 # MODES (default fixed,variable,hybrid), THREADS (default 2).
 # Writes OUT_DIR/dam_n*.json, OUT_DIR/dam_reference.json, docs/data/work_precision_dam.json and
-# docs/img/work_precision_dam.png. About 25 minutes on 2 cores with the defaults.
+# docs/img/work_precision_dam.png. About 15 minutes on 2 cores with the defaults.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-output/work_precision_dam}"

@@ -29,8 +29,8 @@
 //! geometry: what [`Solver::walls`] returns), [`layout`] and [`cases`] (the benchmark
 //! layouts and the wall-bounded cases with their reference solutions), [`taylor_green`],
 //! [`io`] (VTK, PNG, checkpoints), [`parallel`] (the thread pool) and [`ffi`] (the C ABI,
-//! the only module with unsafe code but one call: the second-order fit's AVX2 build, chosen
-//! after a run-time check of the CPU). The kernel, the error type's module and the particle
+//! the module with unsafe code; elsewhere one unsafe call, in `operators::taylor`: the
+//! second-order fit's sums built for AVX2, called after a run-time check of the CPU). The kernel, the error type's module and the particle
 //! set's module are private; their items are re-exported here.
 //!
 //! Features: `png` (default) enables the PNG maps of [`io::png`] and `mrisph_write_png`;

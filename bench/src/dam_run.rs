@@ -233,8 +233,8 @@ fn against(run: &DamRun, uniform: &DamRun) -> Against {
     }
 }
 
-/// The dam break to `o.t_end` in the uniform layout and the MR layout in each mode (with
-/// `o.graded_walls`, also with walls of two spacings); prints a line as each run ends, then the
+/// The dam break to `o.t_end` in the uniform layout and (unless `o.uniform_only`) the MR
+/// layout in each mode (with `o.graded_walls`, also with walls of two spacings); prints a line as each run ends, then the
 /// table, the MR/uniform ratios (and graded/fine-walled ones) and the fronts against the
 /// experiments; writes JSON when asked. An error when a run failed to start or stopped early
 /// (after printing and writing the others).
@@ -397,7 +397,12 @@ pub fn dam_run(o: &Options, json: Option<&str>) -> Result<(), String> {
             "cfl": o.cfl,
             "threads": o.threads,
             "coarse_spacings_per_width": o.n,
-            "modes": o.modes.iter().map(|m| m.name()).collect::<Vec<_>>(),
+            "modes": if o.uniform_only {
+                Vec::new()
+            } else {
+                o.modes.iter().map(|m| m.name()).collect::<Vec<_>>()
+            },
+            "uniform_only": o.uniform_only,
             "graded_walls": o.graded_walls,
             "front_sampled_every_T": SAMPLE_EVERY,
             "front_dense_every_T": DENSE_EVERY,

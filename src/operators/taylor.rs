@@ -402,7 +402,9 @@ mod tests {
 
     /// The AVX2 build of the fit's sums gives the portable build's bits, in 2-D and 3-D, over
     /// a neighbour count that leaves a partial chunk and a partial group of lanes, with two
-    /// fields (on a CPU without AVX2 only the portable build runs, against itself).
+    /// fields (on a CPU without AVX2 only the portable build runs, against itself; in a build
+    /// for a CPU with AVX2, `-C target-cpu=native`, both are AVX2 and only the dispatch is
+    /// checked). It fails if the AVX2 build fused or reordered the operations.
     #[test]
     fn the_avx2_sums_are_the_portable_sums() {
         fn check<S: Space>()
