@@ -160,7 +160,8 @@ pub const MRISPH_PARAM_PPE_POSITION_FRACTION: c_int = 34;
 /// Parameter: theta where free-surface detection is on (MRISPH_PARAM_FREE_SURFACE) and in the
 /// variable mode; default 1, the study's: with 0.6 (the carried divergence removed) the standing
 /// wave and the variable-mode Taylor-Green vortex gain accuracy, but the dam break blew up or was
-/// refused in every layout (default 1; accepted [0.5, 1]).
+/// refused in every layout (with 0.75: in the uniform and MR fixed layouts) (default 1; accepted
+/// [0.5, 1]).
 pub const MRISPH_PARAM_PPE_POSITION_FRACTION_OTHER: c_int = 35;
 
 /// Parameter: epsilon of the velocity filter (MRISPH_PARAM_HYPERVISCOSITY) in the variable mode:

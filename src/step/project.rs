@@ -17,6 +17,7 @@ use crate::free_surface::{flag_surface, position_divergence};
 use crate::mr::SmoothingRule;
 use crate::neighbours::{grid_pairs, CellGrid, OnlyPairs, PairVisitor};
 use crate::operators::{fused_derivatives, FallbackReport, OperatorOrder, Stencils};
+use crate::particles::ParticleSet;
 use crate::ppe::{Boundaries, PpeMatrix, PpeReport, PpeWork};
 use crate::space::Space;
 use crate::walls::{extend_slip, stop_approach, WallRows};
@@ -237,19 +238,10 @@ pub(crate) fn build<S: Space>(
         built.source_rule = work.derivative.rule();
     } else if s.source_form == SourceForm::HighOrder {
         // The source's divergence is used once: fitted list-free on a grid at r*.
-        let pairs = grid_pairs(rules.source, grid, star, input.smoothing)?;
-        built.source_rule = pairs.grid.rule();
-        let pairs = OnlyPairs {
-            pairs: &pairs,
-            keep: usable,
-        };
         let u = flight.u_star.as_ref();
         let (out, rows) = (&mut work.divergence, &mut work.fused_rows);
-        built.source = if S::D == 2 {
-            fit_divergence(input, star, &pairs, [&u[0], &u[1]], out, rows)
-        } else {
-            fit_divergence(input, star, &pairs, [&u[0], &u[1], &u[2]], out, rows)
-        };
+        built.source = source_divergence(input, star, u, usable, out, rows, grid)?;
+        built.source_rule = grid.rule();
     } else {
         work.source.build_for(
             star,
@@ -278,8 +270,9 @@ pub(crate) fn build<S: Space>(
         // would be removed 1/theta times over (a carried divergence multiplied by
         // 1 - 1/theta per step); the part above one removal is taken back.
         if !flight.carried_fitted {
-            let out = &mut flight.carried;
-            let report = carried_divergence(input, u, usable, out, &mut work.fused_rows, grid)?;
+            let (particles, out) = (input.particles, &mut flight.carried);
+            let rows = &mut work.fused_rows;
+            let report = source_divergence(input, particles, u, usable, out, rows, grid)?;
             if report.total() > built.source.total() {
                 built.source = report;
             }
@@ -469,17 +462,18 @@ pub(crate) fn correct<S: Space>(
     })
 }
 
-/// The list-free high-order divergence of u^n (`u`) at r^n on the source rule into `out`, with
-/// the `usable` particles (all when empty) as neighbours.
-fn carried_divergence<S: Space>(
+/// The list-free high-order divergence of the velocity `u` at the positions of `particles`
+/// on the source rule into `out`, with the `usable` particles (all when empty) as neighbours
+/// (the PPE source's divergence of u* at r*, the carried divergence of u^n at r^n).
+fn source_divergence<S: Space>(
     input: &StepInput<'_, S>,
+    particles: &ParticleSet<S>,
     u: &[Vec<f64>],
     usable: &[bool],
     out: &mut Vec<f64>,
     rows: &mut Vec<(OperatorOrder, f64)>,
     grid: &mut CellGrid<S>,
 ) -> Result<FallbackReport> {
-    let particles = input.particles;
     let pairs = grid_pairs(input.rules.source, grid, particles, input.smoothing)?;
     let pairs = OnlyPairs {
         pairs: &pairs,

@@ -902,7 +902,8 @@ pub static PARAMETERS: [Parameter; 41] = [
         doc: "theta where free-surface detection is on (MRISPH_PARAM_FREE_SURFACE) and in the \
               variable mode; default 1, the study's: with 0.6 (the carried divergence removed) \
               the standing wave and the variable-mode Taylor-Green vortex gain accuracy, but \
-              the dam break blew up or was refused in every layout",
+              the dam break blew up or was refused in every layout (with 0.75: in the uniform \
+              and MR fixed layouts)",
         get: |s| s.ppe_position_fraction_other,
         set: |s, v| s.ppe_position_fraction_other = v,
     },
