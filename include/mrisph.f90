@@ -81,6 +81,7 @@ module mrisph
   integer(c_int), parameter, public :: MRISPH_PARAM_GRAVITY_Z = 38
   integer(c_int), parameter, public :: MRISPH_PARAM_PPE_MULTIGRID_REUSE = 39
   integer(c_int), parameter, public :: MRISPH_PARAM_PPE_CARRIED_DIVERGENCE = 40
+  integer(c_int), parameter, public :: MRISPH_PARAM_PPE_WARM_START_ORDER = 41
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_MODE = 0
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_LARGE = 1
   integer(c_int), parameter, public :: MRISPH_SMOOTHING_PAIR_MEAN = 2

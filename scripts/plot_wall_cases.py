@@ -173,7 +173,10 @@ def dam_frames(out, img):
     with open(pvd) as f:
         frames = re.findall(r'timestep="([^"]*)"[^>]*file="([^"]*)"', f.read())
     unit = (1.0 / (2 * 9.81)) ** 0.5  # t = T sqrt(a / 2g), a = 1 m
-    wanted = [1.0, 3.0, 3.5, 4.5, 6.0, 8.0]
+    # The column, the impact, then four frames evenly from the run-up to the run's last frame
+    # (T = 8 when it got there).
+    t_end = min(8.0, max(float(fr[0]) / unit for fr in frames))
+    wanted = [1.0, 3.0] + [3.5 + k * (t_end - 3.5) / 3 for k in range(4)]
     fig, axes = plt.subplots(2, 3, figsize=(12, 8.5), sharex=True, sharey=True)
     for ax, target in zip(axes.flat, wanted):
         t, name = min(frames, key=lambda fr: abs(float(fr[0]) / unit - target))

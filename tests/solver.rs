@@ -471,3 +471,50 @@ fn brute_force_density_and_pairs(s: &Solver, rule: SmoothingRule) -> (Vec<f64>, 
         .collect();
     (density, pairs)
 }
+
+/// The PPE's extrapolated warm start (`PPE_WARM_START_ORDER`, default 2) on the band layout in
+/// the hybrid mode, against the last pressure alone (0): the first three steps from rest are
+/// bitwise alike (the extrapolations through the initial zero pressure start further from the
+/// solution and are refused for the last pressure), after them the solves take fewer
+/// iterations, and the fields agree to the PPE tolerance's footprint. Measured over 12 steps:
+/// 149 iterations from the last pressure, 122 extrapolated (steps 5 to 12: 12 to 13 against 8
+/// to 10 per solve); the largest difference over the field's largest value after them:
+/// pressure 1.1e-8, velocity 1.8e-10. Bounds: 5 % more iterations than measured, a saving of
+/// at least 20, three times each difference.
+#[test]
+fn the_extrapolated_warm_start_takes_fewer_iterations_to_the_same_answer() {
+    let order = mrisph::step::PARAMETERS
+        .iter()
+        .find(|p| p.name == "PPE_WARM_START_ORDER")
+        .unwrap();
+    assert_eq!(order.default, 2.0);
+    let dt = 3.75e-3;
+    let (mut plain, mut extrapolated) = (tg_solver(MrMode::Hybrid), tg_solver(MrMode::Hybrid));
+    plain.set_parameter(order.code, 0.0).unwrap();
+    for step in 0..12 {
+        plain.step(dt).unwrap();
+        extrapolated.step(dt).unwrap();
+        if step < 3 {
+            assert_eq!(snapshot(&plain), snapshot(&extrapolated), "step {step}");
+        }
+    }
+    let (a, b) = (
+        plain.stats().total_ppe_iterations,
+        extrapolated.stats().total_ppe_iterations,
+    );
+    let gap = |x: &[f64], y: &[f64]| {
+        let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        x.iter()
+            .zip(y)
+            .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()))
+            / scale
+    };
+    let pressure = gap(plain.pressure(), extrapolated.pressure());
+    let velocity = gap(&plain.velocity()[0], &extrapolated.velocity()[0]);
+    assert!(
+        b <= 128 && a >= b + 20,
+        "iterations {a} plain, {b} extrapolated"
+    );
+    assert!(pressure <= 3.4e-8, "pressure {pressure:e}");
+    assert!(velocity <= 5.4e-10, "velocity {velocity:e}");
+}

@@ -88,18 +88,24 @@ fn channel_flow_matches_the_series_solution() {
 /// rest to t = 20 sqrt(H/g): hydrostatic to round-off below the flagged surface, at rest to
 /// round-off, the surface height where it started, the flags on the top layer only, no particle
 /// in a wall. Measured (pressure rel L2, max speed / sqrt(gH), surface drift): uniform hybrid
-/// 1.0e-8, 4.6e-10, 1.0e-11; MR hybrid 1.1e-7, 6.2e-10, 1.3e-10; MR fixed 1.5e-8, 8.5e-10,
-/// 5.5e-10; MR variable 4.1e-8, 4.2e-10, 1.8e-10. The bounds are three times each run's
-/// pressure and speed (the benchmark's targets, 1e-2 and 1e-3, are seven orders above) and
-/// 2e-9 of the drift for all: the step is bitwise the same whatever the threads, so the
+/// 1.85e-8, 5.5e-10, 3.0e-9; MR hybrid 8.1e-8, 2.1e-9, 2.6e-11; MR fixed 6.9e-9, 5.2e-9,
+/// 3.6e-10; MR variable 1.4e-8, 1.4e-9, 2.6e-10. The bounds are three times each run's
+/// pressure and speed (the benchmark's targets, 1e-2 and 1e-3, are six orders above) and
+/// 1e-8 of the drift for all: the step is bitwise the same whatever the threads, so the
 /// margin only covers the rounding's accumulation over the 633 steps under another compiler.
+/// These are the PPE tolerance's (1e-8) footprint: from the last pressure alone
+/// (`PPE_WARM_START_ORDER` 0) the same runs measured 1.0e-8, 4.6e-10, 1.0e-11 (uniform
+/// hybrid), 1.1e-7, 6.0e-10, 6.3e-10 (MR hybrid), 4.0e-8, 5.2e-10, 9.4e-10 (MR fixed) and
+/// 3.3e-9, 3.8e-10, 3.4e-10 (MR variable), with 274, 437, 267, 441 PPE iterations in all
+/// against 159, 202, 243, 223 with the default extrapolated warm start, which carries each
+/// solve's error within the tolerance into the next guess instead of repeating the last one.
 #[test]
 fn still_tank_stays_hydrostatic() {
     for (layout, mode, pressure_bound, speed_bound) in [
-        (Layout::Uniform, MrMode::Hybrid, 3e-8, 1.5e-9),
-        (Layout::MultiResolution, MrMode::Hybrid, 3.3e-7, 2e-9),
-        (Layout::MultiResolution, MrMode::Fixed, 4.5e-8, 2.5e-9),
-        (Layout::MultiResolution, MrMode::Variable, 1.2e-7, 1.3e-9),
+        (Layout::Uniform, MrMode::Hybrid, 5.6e-8, 1.7e-9),
+        (Layout::MultiResolution, MrMode::Hybrid, 2.5e-7, 6.4e-9),
+        (Layout::MultiResolution, MrMode::Fixed, 2.1e-8, 1.6e-8),
+        (Layout::MultiResolution, MrMode::Variable, 4.2e-8, 4.2e-9),
     ] {
         let case = tank::case(10, layout).unwrap();
         let mut s = case.solver(mode, 2).unwrap();
@@ -112,7 +118,7 @@ fn still_tank_stays_hydrostatic() {
         assert!(f.pressure_error <= pressure_bound, "{what}");
         assert!(f.max_speed <= speed_bound, "{what}");
         let drift = (f.surface_height - start.surface_height).abs() / start.surface_height;
-        assert!(drift <= 2e-9, "{what}: drift {drift:.2e}");
+        assert!(drift <= 1e-8, "{what}: drift {drift:.2e}");
         assert_eq!(f.interior_flagged + f.top_missed + f.outside, 0, "{what}");
     }
 }
@@ -636,4 +642,26 @@ fn moving_walls_end_the_step_where_their_velocity_takes_them() {
         );
         assert!(u.iter().chain(v).all(|x| x.is_finite()));
     }
+}
+
+/// A checkpoint written before the extrapolated warm start existed (parameter 41 absent)
+/// continues with the last pressure as each solve's initial guess, as the run was computed; a
+/// current file keeps its own order (the default, 2).
+#[test]
+fn checkpoints_before_the_warm_start_order_start_from_the_last_pressure() {
+    let code = parameter_code("PPE_WARM_START_ORDER");
+    assert_eq!(code, 41);
+    let (dir, s, payload) = saved_taylor_green("warm", |s| s.step(0.01).unwrap());
+    assert_eq!(s.settings().ppe_warm_start_order, 2, "the default");
+    let (old, _) = without_parameters_from(&payload, code as u32, 2.0);
+    let mut file = vec![2u8];
+    file.extend_from_slice(&old);
+    let path = dir.join("before.ckpt");
+    write_checkpoint_file(&path, 5, &file);
+    let loaded = mrisph::io::checkpoint::load::<mrisph::D2>(&path).unwrap();
+    assert_eq!(loaded.settings().ppe_warm_start_order, 0);
+    assert_eq!(state_bits(&loaded), state_bits(&s));
+    let current = mrisph::io::checkpoint::load::<mrisph::D2>(&dir.join("current.ckpt")).unwrap();
+    assert_eq!(current.settings().ppe_warm_start_order, 2);
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -14,13 +14,15 @@ use mrisph::{MrMode, ParticleKind, ParticleSet, Solver, D3};
 /// 0.25 sqrt(d_fine / g) in the hybrid mode: hydrostatic below the flagged surface, at rest,
 /// the flags exactly on the top layer (the edge columns, where three walls meet the surface's
 /// corners, included), no particle in a wall. Measured (pressure rel L2, max speed / sqrt(gH)):
-/// uniform 1.2e-9, 4.4e-9 (2,684 particles); MR 2.3e-8, 6.3e-9 (9,512). Bounds three times
-/// those (the benchmark's 1e-6 and 1e-6 are above them).
+/// uniform 1.1e-8, 3.9e-9 (2,684 particles); MR 2.1e-8, 7.5e-9 (9,512). Bounds three times
+/// those (the benchmark's 1e-6 and 1e-6 are above them). The PPE tolerance's footprint: from
+/// the last pressure alone (`PPE_WARM_START_ORDER` 0) uniform 3.3e-9, 2.6e-9 (18 PPE
+/// iterations in all against 16 with the default extrapolation), MR 1.8e-8, 8.0e-9 (15, 15).
 #[test]
 fn still_tank_3d_stays_hydrostatic() {
     for (n, layout, steps, pressure_bound, speed_bound) in [
-        (8, Layout::Uniform, 20, 3.6e-9, 1.3e-8),
-        (6, Layout::MultiResolution, 12, 7.0e-8, 1.9e-8),
+        (8, Layout::Uniform, 20, 3.4e-8, 1.2e-8),
+        (6, Layout::MultiResolution, 12, 6.4e-8, 2.3e-8),
     ] {
         let case = still_tank_3d::case(n, layout).unwrap();
         let mut s = case.solver(MrMode::Hybrid, 2).unwrap();

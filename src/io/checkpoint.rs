@@ -391,6 +391,15 @@ fn read_settings<S: Space>(
         // the run was computed.
         settings.ppe_carried_divergence = false;
     }
+    let warm_start = PARAMETERS
+        .iter()
+        .find(|p| p.name == "PPE_WARM_START_ORDER")
+        .map(|p| p.code as u32);
+    if warm_start.is_some_and(|code| !seen.contains(&code)) {
+        // Written when every solve started from the last pressure: continue as the run was
+        // computed.
+        settings.ppe_warm_start_order = 0;
+    }
     settings.validate().map_err(|e| e.to_string())?;
     Ok(settings)
 }

@@ -38,6 +38,8 @@ pub(crate) struct FitScratch<S: Space> {
     pub row: Vec<S::Coeffs>,
     /// omega_ij of every neighbour.
     w: Vec<f64>,
+    /// The chunk's separations x_ij, D columns of [`CHUNK`].
+    x: Vec<f64>,
     /// The chunk's scaled monomials p_ij, NCOEF columns of [`CHUNK`].
     p: Vec<f64>,
     /// The chunk's omega_ij p_ij, NCOEF columns of [`CHUNK`].
@@ -50,16 +52,32 @@ pub(crate) struct FitScratch<S: Space> {
     field_lanes: Vec<[f64; LANES]>,
 }
 
-/// acc[l] += a[k] b[k] over the k of lane l (lengths a multiple of [`LANES`]).
+/// Sums side by side in [`add_lanes_group`]: with the x column, six 4-lane accumulators and a
+/// loaded column fit in the 16 vector registers of x86-64 (AVX2) and of AArch64's lower half.
+const GROUP: usize = 6;
+
+/// acc[g][l] += x[k] ys[g][k] over the k of lane l, for the first G of GROUP sums at once
+/// (each sum's additions in the order of k: lane l adds k = l, l + LANES, ...).
 #[inline(always)]
-fn add_lanes(acc: &mut [f64; LANES], a: &[f64], b: &[f64]) {
-    debug_assert_eq!(a.len(), b.len());
-    debug_assert_eq!(a.len() % LANES, 0);
-    for (x, y) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)) {
-        for l in 0..LANES {
-            acc[l] += x[l] * y[l];
+fn add_lanes_group<const G: usize>(
+    acc: &mut [[f64; LANES]; GROUP],
+    x: &[f64],
+    ys: &[&[f64]; GROUP],
+) {
+    let n = x.len();
+    debug_assert_eq!(n % LANES, 0);
+    let ys: [&[f64]; G] = std::array::from_fn(|g| &ys[g][..n]);
+    let mut local: [[f64; LANES]; G] = std::array::from_fn(|g| acc[g]);
+    for k in (0..n).step_by(LANES) {
+        let xv = &x[k..k + LANES];
+        for g in 0..G {
+            let yv = &ys[g][k..k + LANES];
+            for l in 0..LANES {
+                local[g][l] += xv[l] * yv[l];
+            }
         }
     }
+    acc[..G].copy_from_slice(&local);
 }
 
 /// The lanes of a sum added in a fixed order.
@@ -124,6 +142,7 @@ impl<S: Space> FitScratch<S> {
         self.moment_lanes.resize(triangle, [0.0; LANES]);
         self.field_lanes.clear();
         self.field_lanes.resize(F * S::NCOEF, [0.0; LANES]);
+        grow(&mut self.x, S::D * CHUNK);
         grow(&mut self.p, S::NCOEF * CHUNK);
         grow(&mut self.wp, S::NCOEF * CHUNK);
         grow(&mut self.d, F * CHUNK);
@@ -131,14 +150,24 @@ impl<S: Space> FitScratch<S> {
             let len = CHUNK.min(n - start);
             let padded = len.next_multiple_of(LANES);
             let chunk = &self.neighbours[start..start + len];
-            for (k, (nb, &w)) in chunk.iter().zip(&self.w[start..start + len]).enumerate() {
-                let m = S::monomials(&nb.dx, inv_s);
-                for a in 0..S::NCOEF {
-                    self.p[a * CHUNK + k] = m[a];
-                    self.wp[a * CHUNK + k] = w * m[a];
+            // The separations first as D columns, so that the monomials are computed on whole
+            // columns (vectorised) rather than one neighbour's at a time.
+            for (k, nb) in chunk.iter().enumerate() {
+                for d in 0..S::D {
+                    self.x[d * CHUNK + k] = nb.dx[d];
                 }
-                for f in 0..F {
-                    self.d[f * CHUNK + k] = fields[f][nb.j] - at_i[f];
+            }
+            monomial_columns::<S>(
+                &self.x,
+                &self.w[start..start + len],
+                inv_s,
+                &mut self.p,
+                &mut self.wp,
+            );
+            for f in 0..F {
+                let column = &mut self.d[f * CHUNK..f * CHUNK + len];
+                for (out, nb) in column.iter_mut().zip(chunk) {
+                    *out = fields[f][nb.j] - at_i[f];
                 }
             }
             for a in 0..S::NCOEF {
@@ -148,27 +177,56 @@ impl<S: Space> FitScratch<S> {
             for f in 0..F {
                 self.d[f * CHUNK + len..f * CHUNK + padded].fill(0.0);
             }
-            fn column(v: &[f64], c: usize, padded: usize) -> &[f64] {
-                &v[c * CHUNK..c * CHUNK + padded]
-            }
-            let mut t = 0;
+            // Every product of a chunk multiplies a weighted monomial column wp_a: moment
+            // (a, b <= a) with p_b, field moment (f, a) with d_f. They are summed a column of
+            // wp_a at a time, up to GROUP sums side by side in registers, each sum's additions
+            // in the same order as one sum at a time (so the same bits), but independent of
+            // each other, so that the additions overlap instead of waiting for one another.
+            let (wp, p, d) = (&self.wp, &self.p, &self.d);
+            let (moment_lanes, field_lanes) = (&mut self.moment_lanes, &mut self.field_lanes);
             for a in 0..S::NCOEF {
-                for b in 0..=a {
-                    add_lanes(
-                        &mut self.moment_lanes[t],
-                        column(&self.wp, a, padded),
-                        column(&self.p, b, padded),
-                    );
-                    t += 1;
-                }
-            }
-            for f in 0..F {
-                for a in 0..S::NCOEF {
-                    add_lanes(
-                        &mut self.field_lanes[f * S::NCOEF + a],
-                        column(&self.wp, a, padded),
-                        column(&self.d, f, padded),
-                    );
+                let x = &wp[a * CHUNK..a * CHUNK + padded];
+                let first = a * (a + 1) / 2;
+                let total = a + 1 + F;
+                let mut q0 = 0;
+                while q0 < total {
+                    let g = (total - q0).min(GROUP);
+                    let column = |q: usize| -> &[f64] {
+                        let c = if q <= a {
+                            &p[q * CHUNK..]
+                        } else {
+                            &d[(q - a - 1) * CHUNK..]
+                        };
+                        &c[..padded]
+                    };
+                    let mut acc = [[0.0; LANES]; GROUP];
+                    let mut cols: [&[f64]; GROUP] = [x; GROUP];
+                    for k in 0..g {
+                        let q = q0 + k;
+                        cols[k] = column(q);
+                        acc[k] = if q <= a {
+                            moment_lanes[first + q]
+                        } else {
+                            field_lanes[(q - a - 1) * S::NCOEF + a]
+                        };
+                    }
+                    match g {
+                        1 => add_lanes_group::<1>(&mut acc, x, &cols),
+                        2 => add_lanes_group::<2>(&mut acc, x, &cols),
+                        3 => add_lanes_group::<3>(&mut acc, x, &cols),
+                        4 => add_lanes_group::<4>(&mut acc, x, &cols),
+                        5 => add_lanes_group::<5>(&mut acc, x, &cols),
+                        _ => add_lanes_group::<GROUP>(&mut acc, x, &cols),
+                    }
+                    for (k, sums) in acc.iter().take(g).enumerate() {
+                        let q = q0 + k;
+                        if q <= a {
+                            moment_lanes[first + q] = *sums;
+                        } else {
+                            field_lanes[(q - a - 1) * S::NCOEF + a] = *sums;
+                        }
+                    }
+                    q0 += g;
                 }
             }
         }
@@ -179,6 +237,25 @@ impl<S: Space> FitScratch<S> {
         });
         let b = std::array::from_fn(|f| S::coeffs(|a| reduce(&self.field_lanes[f * S::NCOEF + a])));
         (moments, b)
+    }
+}
+
+/// The monomial columns p_a and the weighted ones omega p_a of a chunk's `w.len()` neighbours
+/// from its separation columns `x` (D columns of [`CHUNK`]), column by column.
+#[inline(always)]
+fn monomial_columns<S: Space>(x: &[f64], w: &[f64], inv_s: f64, p: &mut [f64], wp: &mut [f64]) {
+    let len = w.len();
+    let columns: [&[f64]; 3] = std::array::from_fn(|d| {
+        let d = d.min(S::D - 1);
+        &x[d * CHUNK..d * CHUNK + len]
+    });
+    let (p, wp) = (&mut p[..S::NCOEF * CHUNK], &mut wp[..S::NCOEF * CHUNK]);
+    for k in 0..len {
+        let m = S::monomials(&S::vector(|d| columns[d][k]), inv_s);
+        for a in 0..S::NCOEF {
+            p[a * CHUNK + k] = m[a];
+            wp[a * CHUNK + k] = w[k] * m[a];
+        }
     }
 }
 

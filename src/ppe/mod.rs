@@ -19,6 +19,9 @@
 
 mod amg;
 mod krylov;
+mod warm_start;
+
+pub(crate) use warm_start::PressureHistory;
 
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Conj, MatMut};
@@ -125,6 +128,8 @@ pub struct PpeWork {
     last_built: bool,
     /// The warm start of a solve on a reused hierarchy (restored if that solve fails).
     warm_start: Vec<f64>,
+    /// The other candidate of [`PpeMatrix::choose_initial_guess`] with its level removed.
+    candidate: Vec<f64>,
 }
 
 /// The matrix a multigrid hierarchy was built from, as far as reusing it is concerned, and how
@@ -565,6 +570,54 @@ impl PpeMatrix {
             .for_each(|(v, u)| *v += c * u);
     }
 
+    /// Removes the level of `x` where the augmented operator is solved (its solution has
+    /// w . p = gamma / s, close to zero) and returns |b - (A + s u w^T) x| (the plain A with a
+    /// free surface), summed serially so that it does not depend on the threads.
+    fn starting_residual(&self, b: &[f64], x: &mut [f64], work: &mut Vec<f64>) -> f64 {
+        if self.is_augmented() {
+            let mean = self.weighted_sum(x);
+            x.iter_mut().for_each(|v| *v -= mean);
+        }
+        work.clear();
+        work.resize(self.len(), 0.0);
+        self.multiply_augmented(x, work);
+        b.iter()
+            .zip(work.iter())
+            .map(|(b, a)| (b - a) * (b - a))
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    /// Of two initial guesses for [`PpeMatrix::solve`], leaves in `p` the one with the smaller
+    /// starting residual: `p` itself (ties included) or `other`; returns whether `other` was
+    /// taken. The extrapolated warm start goes through it with the last pressure as `other`,
+    /// so that no solve starts further from its solution than the last pressure would (the
+    /// first steps from rest, where the earliest pressure is no solution, or an impact).
+    pub fn choose_initial_guess(
+        &self,
+        b: &[f64],
+        p: &mut [f64],
+        other: &[f64],
+        buffers: &mut PpeWork,
+    ) -> bool {
+        let PpeWork {
+            residual,
+            candidate,
+            ..
+        } = buffers;
+        let kept = self.starting_residual(b, p, residual);
+        candidate.clear();
+        candidate.extend_from_slice(other);
+        let offered = self.starting_residual(b, candidate, residual);
+        // A NaN residual is never taken over a finite one.
+        let take = offered < kept || kept.is_nan() && !offered.is_nan();
+        if take {
+            // As given, so that the solve removes its level once, as from a plain warm start.
+            p.copy_from_slice(other);
+        }
+        take
+    }
+
     /// Whether the matrix is solved through the augmented operator (no free-surface row).
     pub fn is_augmented(&self) -> bool {
         self.shift != 0.0
@@ -590,23 +643,8 @@ impl PpeMatrix {
             nonzeros: self.nonzeros(),
             ..PpeReport::default()
         };
-        // Start from the warm start with its level removed: the augmented operator's solution
-        // has w . p = gamma / s, close to zero.
-        if self.is_augmented() {
-            let mean = self.weighted_sum(p);
-            p.iter_mut().for_each(|v| *v -= mean);
-        }
         // The starting residual of the augmented system, to recognise a diverging solve.
-        let work = &mut buffers.residual;
-        work.clear();
-        work.resize(n, 0.0);
-        self.multiply_augmented(p, work);
-        let initial: f64 = b
-            .iter()
-            .zip(work.iter())
-            .map(|(b, a)| (b - a) * (b - a))
-            .sum::<f64>()
-            .sqrt();
+        let initial = self.starting_residual(b, p, &mut buffers.residual);
         // A Krylov breakdown (rho or omega vanishing: no progress is possible) counts as
         // divergence unless the residual happens to meet the tolerance.
         let mut breakdown = false;

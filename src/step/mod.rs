@@ -36,6 +36,7 @@ use crate::mr::{MrMode, Operation, Smoothing, SmoothingRule};
 use crate::neighbours::{grid_pairs, CellGrid};
 use crate::parallel::{resolve_threads, thread_pool};
 use crate::particles::ParticleSet;
+use crate::ppe::PressureHistory;
 use crate::space::{Space, D2};
 use crate::walls::WallGeometry;
 
@@ -299,6 +300,8 @@ pub struct Solver<S: Space = D2> {
     /// Velocity, one column per axis.
     u: S::Columns,
     pressure: Vec<f64>,
+    /// The pressures of earlier steps, for the PPE's extrapolated warm start.
+    pressure_history: PressureHistory,
     /// The kernel-sum density at the current positions, computed when first read (it feeds
     /// nothing in the step).
     density: OnceLock<Density>,
@@ -317,8 +320,9 @@ pub struct Solver<S: Space = D2> {
     stats: SolverStats,
     /// Seconds spent writing output through functions that only read the solver (f64 bits).
     output_seconds: AtomicU64,
-    /// Set when the next step must build a new multigrid hierarchy (a checkpoint was written:
-    /// a run restarted from it has none to reuse).
+    /// Set when the next step must build a new multigrid hierarchy and start from the last
+    /// pressure alone (a checkpoint was written: a run restarted from it has neither a
+    /// hierarchy to reuse nor earlier pressures).
     multigrid_stale: AtomicBool,
     pool: Arc<rayon::ThreadPool>,
     threads: usize,
@@ -349,6 +353,7 @@ impl<S: Space> Solver<S> {
             smoothing,
             u: columns::<S>(n),
             pressure: vec![0.0; n],
+            pressure_history: PressureHistory::default(),
             density: OnceLock::new(),
             surface: OnceLock::new(),
             walls,
@@ -587,6 +592,7 @@ impl<S: Space> Solver<S> {
         self.surface = OnceLock::new();
         self.mode = mode;
         self.work.project.invalidate_multigrid();
+        self.pressure_history.clear();
     }
 
     /// The settings.
@@ -702,11 +708,14 @@ impl<S: Space> Solver<S> {
             });
     }
 
-    /// Makes the next step build a new multigrid hierarchy for its PPE instead of reusing the
-    /// last one (`SolverSettings::ppe_multigrid_reuse`). Writing a checkpoint calls it, so that
-    /// the run goes on as one restarted from the checkpoint does. (A failed step leaves the
-    /// hierarchy as it found it; setting the mode, the positions or other operator settings
-    /// renews it.)
+    /// Makes the next step start its PPE as a run restarted from a checkpoint does: with a new
+    /// multigrid hierarchy instead of the last one (`SolverSettings::ppe_multigrid_reuse`) and
+    /// from the last pressure alone instead of the extrapolation through earlier ones
+    /// (`SolverSettings::ppe_warm_start_order`; a checkpoint saves only the last pressure).
+    /// Writing a checkpoint calls it, so that the run goes on as one restarted from the
+    /// checkpoint does. (A failed step leaves the hierarchy and the earlier pressures as it
+    /// found them; setting the mode, the positions or other operator settings renews the
+    /// hierarchy, and setting any state or settings forgets the earlier pressures.)
     pub fn renew_multigrid(&self) {
         self.multigrid_stale.store(true, Ordering::Relaxed);
     }
@@ -720,6 +729,7 @@ impl<S: Space> Solver<S> {
                 u[a][k] = c[a];
             }
         }
+        self.pressure_history.clear();
         Ok(())
     }
 
@@ -743,6 +753,7 @@ impl<S: Space> Solver<S> {
         self.density = OnceLock::new();
         self.surface = OnceLock::new();
         self.work.project.invalidate_multigrid();
+        self.pressure_history.clear();
         Ok(())
     }
 
@@ -750,6 +761,7 @@ impl<S: Space> Solver<S> {
     pub fn set_pressure(&mut self, values: &[f64]) -> Result<()> {
         self.check_field("pressure", values, 1)?;
         self.pressure.copy_from_slice(values);
+        self.pressure_history.clear();
         Ok(())
     }
 
@@ -854,6 +866,7 @@ impl<S: Space> Solver<S> {
         let w = &mut self.work;
         if self.multigrid_stale.swap(false, Ordering::Relaxed) {
             w.project.invalidate_multigrid();
+            self.pressure_history.clear();
         }
         let stats = &mut self.stats;
         // A step refused before the shifting phase leaves a zero budget, not the last one.
@@ -890,9 +903,15 @@ impl<S: Space> Solver<S> {
         project::assemble(&input, &w.flight, &mut w.project);
         stats.times.ppe_build += clock.lap();
 
-        w.flight.pressure.clear();
-        w.flight.pressure.extend_from_slice(&self.pressure);
-        let solved = project::solve(&input, &mut w.flight, &mut w.project);
+        let extrapolated = self.pressure_history.warm_start(
+            self.settings.ppe_warm_start_order,
+            self.time,
+            &self.pressure,
+            self.time + dt,
+            &mut w.flight.pressure,
+        );
+        let last = extrapolated.then_some(&self.pressure[..]);
+        let solved = project::solve(&input, &mut w.flight, &mut w.project, last);
         stats.times.ppe_solve += clock.lap();
         stats.last_ppe_iterations = solved.iterations;
         stats.last_ppe_residual = solved.relative_residual;
@@ -954,6 +973,8 @@ impl<S: Space> Solver<S> {
         let f = &mut self.work.flight;
         std::mem::swap(&mut self.u, &mut f.u_new);
         std::mem::swap(&mut self.pressure, &mut f.pressure);
+        // p^n joins the history; the buffer of the oldest pressure goes back to the flight.
+        self.pressure_history.push(self.time, &mut f.pressure);
         std::mem::swap(&mut self.particles, &mut f.star);
         self.density = OnceLock::new();
         self.surface = OnceLock::new();

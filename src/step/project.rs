@@ -320,13 +320,21 @@ pub(crate) fn assemble<S: Space>(
         .assemble_with(&work.derivative, &work.volumes, &boundaries, &mut work.rhs);
 }
 
-/// Solves the PPE for `flight.pressure`, which holds the warm start on entry.
+/// Solves the PPE for `flight.pressure`, which holds the warm start on entry; where that is
+/// an extrapolation, `last` is the last pressure, taken instead when it leaves the smaller
+/// starting residual.
 pub(crate) fn solve<S: Space>(
     input: &StepInput<'_, S>,
     flight: &mut InFlight<S>,
     work: &mut ProjectWork<S>,
+    last: Option<&[f64]>,
 ) -> PpeReport {
     let s = input.settings;
+    if let Some(last) = last {
+        let (b, p) = (&work.rhs, &mut flight.pressure);
+        work.ppe
+            .choose_initial_guess(b, p, last, &mut work.ppe_work);
+    }
     work.ppe.solve(
         s.ppe_solver,
         &work.rhs,

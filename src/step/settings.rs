@@ -93,6 +93,9 @@ pub struct SolverSettings {
     pub ppe_max_iterations: usize,
     /// Solves that share one multigrid hierarchy (AMG solver): 1 rebuilds it for every solve.
     pub ppe_multigrid_reuse: usize,
+    /// Degree of the polynomial in time through the last pressures that gives the PPE's
+    /// initial guess (0: the last pressure).
+    pub ppe_warm_start_order: usize,
     /// The PPE solver.
     pub ppe_solver: PpeSolverKind,
     /// Discretisation of the PPE source.
@@ -506,7 +509,7 @@ fn flag(on: bool) -> f64 {
 }
 
 /// Every setting of a solver, in code order. Codes are stable: new settings get new codes.
-pub static PARAMETERS: [Parameter; 41] = [
+pub static PARAMETERS: [Parameter; 42] = [
     Parameter {
         name: "DENSITY",
         code: 0,
@@ -971,6 +974,22 @@ pub static PARAMETERS: [Parameter; 41] = [
         get: |s| flag(s.ppe_carried_divergence),
         set: |s, v| s.ppe_carried_divergence = v == 1.0,
     },
+    Parameter {
+        name: "PPE_WARM_START_ORDER",
+        code: 41,
+        kind: ParameterKind::Integer { min: 0, max: 2 },
+        default: 2.0,
+        doc: "degree of the polynomial in time through the last pressures whose value at the \
+              new time is the PPE solve's initial guess: 0 the last pressure p^n, 1 the line \
+              through p^(n-1) and p^n, 2 the parabola through p^(n-2), p^(n-1), p^n (fewer \
+              iterations; the solve still reaches the PPE tolerance on its own matrix, and the \
+              last pressure is taken instead where it leaves the smaller starting residual); \
+              lower while fewer pressures are held: after the pressure, velocity, positions or \
+              mode are set and after a checkpoint is written (so a run restarted from the \
+              checkpoint repeats the uninterrupted one bitwise)",
+        get: |s| s.ppe_warm_start_order as f64,
+        set: |s, v| s.ppe_warm_start_order = v as usize,
+    },
 ];
 
 impl Default for SolverSettings {
@@ -983,6 +1002,7 @@ impl Default for SolverSettings {
             ppe_tolerance: 0.0,
             ppe_max_iterations: 0,
             ppe_multigrid_reuse: 0,
+            ppe_warm_start_order: 0,
             ppe_solver: PpeSolverKind::BiCgStabAmg,
             source_form: SourceForm::HighOrder,
             source_rule: None,
