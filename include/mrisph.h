@@ -497,9 +497,10 @@
  * time is the PPE solve's initial guess: 0 the last pressure p^n, 1 the line through p^(n-1) and
  * p^n, 2 the parabola through p^(n-2), p^(n-1), p^n (fewer iterations; the solve still reaches the
  * PPE tolerance on its own matrix, and the last pressure is taken instead where it leaves the
- * smaller starting residual); lower while fewer pressures are held: after the pressure, velocity,
- * positions or mode are set and after a checkpoint is written (so a run restarted from the
- * checkpoint repeats the uninterrupted one bitwise) (default 2; a whole number in [0, 2]).
+ * smaller starting residual); lower while fewer pressures are held: after the pressure, positions
+ * or mode are set and after a checkpoint is written (so a run restarted from the checkpoint
+ * repeats the uninterrupted one bitwise); not used by the direct solver (default 2; a whole number
+ * in [0, 2]).
  */
 #define MRISPH_PARAM_PPE_WARM_START_ORDER 41
 

@@ -20,7 +20,8 @@ fn temp_dir(name: &str) -> std::path::PathBuf {
 }
 
 /// N steps, save, M steps equal N steps, save, load, M steps, bitwise (writing a checkpoint
-/// makes the next step build a new multigrid hierarchy, as the restarted run must); N + M steps
+/// makes the next step build a new multigrid hierarchy and start from the last pressure alone,
+/// as the restarted run must); N + M steps
 /// without a checkpoint agree with them to the PPE tolerance; damaged files give clear errors.
 #[test]
 fn checkpoint_restart_is_bitwise_and_damage_is_detected() {
@@ -42,11 +43,13 @@ fn checkpoint_restart_is_bitwise_and_damage_is_detected() {
     steps(unsaved, 8);
     let fields = |s| common::c_fields(s, n);
     let (saved_run, plain_run) = (fields(reference), fields(unsaved));
-    // Their PPE solves are preconditioned by hierarchies built at different steps, each solve
-    // to the tolerance 1e-8. Measured (largest difference over the field's largest value):
-    // positions 2.0e-12, velocity 3.1e-10, pressure 1.03e-8, density 3.6e-11, spacing and
-    // smoothing length 0; bounds three times those.
-    let bounds = [6e-12, 1e-9, 3e-8, 1.1e-10, 0.0, 0.0];
+    // Their PPE solves are preconditioned by hierarchies built at different steps and start
+    // from different guesses (the saved run's step after the checkpoint from the last pressure
+    // alone, the other's from the extrapolation), each solve to the tolerance 1e-8. Measured
+    // (largest difference over the field's largest value): positions 6.0e-13, velocity
+    // 2.0e-10, pressure 1.57e-8, density 1.1e-11, spacing and smoothing length 0; bounds three
+    // times those.
+    let bounds = [1.8e-12, 6e-10, 4.7e-8, 3.2e-11, 0.0, 0.0];
     for (k, ((a, b), bound)) in saved_run.iter().zip(&plain_run).zip(bounds).enumerate() {
         let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let gap = a

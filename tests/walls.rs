@@ -90,7 +90,8 @@ fn channel_flow_matches_the_series_solution() {
 /// in a wall. Measured (pressure rel L2, max speed / sqrt(gH), surface drift): uniform hybrid
 /// 1.85e-8, 5.5e-10, 3.0e-9; MR hybrid 8.1e-8, 2.1e-9, 2.6e-11; MR fixed 6.9e-9, 5.2e-9,
 /// 3.6e-10; MR variable 1.4e-8, 1.4e-9, 2.6e-10. The bounds are three times each run's
-/// pressure and speed (the benchmark's targets, 1e-2 and 1e-3, are six orders above) and
+/// pressure and speed (the benchmark's targets, 1e-2 and 1e-3, are four to five orders above
+/// them) and
 /// 1e-8 of the drift for all: the step is bitwise the same whatever the threads, so the
 /// margin only covers the rounding's accumulation over the 633 steps under another compiler.
 /// These are the PPE tolerance's (1e-8) footprint: from the last pressure alone

@@ -150,8 +150,8 @@ impl<S: Space> FitScratch<S> {
             let len = CHUNK.min(n - start);
             let padded = len.next_multiple_of(LANES);
             let chunk = &self.neighbours[start..start + len];
-            // The separations first as D columns, so that the monomials are computed on whole
-            // columns (vectorised) rather than one neighbour's at a time.
+            // The separations first as D contiguous columns, from which the monomials are
+            // computed (rather than from the neighbour records).
             for (k, nb) in chunk.iter().enumerate() {
                 for d in 0..S::D {
                     self.x[d * CHUNK + k] = nb.dx[d];
@@ -241,7 +241,7 @@ impl<S: Space> FitScratch<S> {
 }
 
 /// The monomial columns p_a and the weighted ones omega p_a of a chunk's `w.len()` neighbours
-/// from its separation columns `x` (D columns of [`CHUNK`]), column by column.
+/// from its separation columns `x` (D columns of [`CHUNK`]).
 #[inline(always)]
 fn monomial_columns<S: Space>(x: &[f64], w: &[f64], inv_s: f64, p: &mut [f64], wp: &mut [f64]) {
     let len = w.len();

@@ -605,6 +605,8 @@ impl PpeMatrix {
             candidate,
             ..
         } = buffers;
+        // `p`'s level is removed here in place (the solve then removes what round-off left);
+        // `other` is measured on a copy.
         let kept = self.starting_residual(b, p, residual);
         candidate.clear();
         candidate.extend_from_slice(other);

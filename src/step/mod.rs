@@ -715,7 +715,8 @@ impl<S: Space> Solver<S> {
     /// Writing a checkpoint calls it, so that the run goes on as one restarted from the
     /// checkpoint does. (A failed step leaves the hierarchy and the earlier pressures as it
     /// found them; setting the mode, the positions or other operator settings renews the
-    /// hierarchy, and setting any state or settings forgets the earlier pressures.)
+    /// hierarchy; setting the pressure, the positions or the mode forgets the earlier
+    /// pressures, setting the velocity or the settings does not.)
     pub fn renew_multigrid(&self) {
         self.multigrid_stale.store(true, Ordering::Relaxed);
     }
@@ -729,7 +730,6 @@ impl<S: Space> Solver<S> {
                 u[a][k] = c[a];
             }
         }
-        self.pressure_history.clear();
         Ok(())
     }
 

@@ -18,7 +18,7 @@ use crate::mr::SmoothingRule;
 use crate::neighbours::{grid_pairs, CellGrid, OnlyPairs, PairVisitor};
 use crate::operators::{fused_derivatives, FallbackReport, OperatorOrder, Stencils};
 use crate::particles::ParticleSet;
-use crate::ppe::{Boundaries, PpeMatrix, PpeReport, PpeWork};
+use crate::ppe::{Boundaries, PpeMatrix, PpeReport, PpeSolverKind, PpeWork};
 use crate::space::Space;
 use crate::walls::{extend_slip, stop_approach, WallRows};
 
@@ -330,7 +330,8 @@ pub(crate) fn solve<S: Space>(
     last: Option<&[f64]>,
 ) -> PpeReport {
     let s = input.settings;
-    if let Some(last) = last {
+    // A direct solve does not start anywhere: no guess to choose.
+    if let Some(last) = last.filter(|_| s.ppe_solver != PpeSolverKind::SparseLu) {
         let (b, p) = (&work.rhs, &mut flight.pressure);
         work.ppe
             .choose_initial_guess(b, p, last, &mut work.ppe_work);

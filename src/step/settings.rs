@@ -984,9 +984,9 @@ pub static PARAMETERS: [Parameter; 42] = [
               through p^(n-1) and p^n, 2 the parabola through p^(n-2), p^(n-1), p^n (fewer \
               iterations; the solve still reaches the PPE tolerance on its own matrix, and the \
               last pressure is taken instead where it leaves the smaller starting residual); \
-              lower while fewer pressures are held: after the pressure, velocity, positions or \
-              mode are set and after a checkpoint is written (so a run restarted from the \
-              checkpoint repeats the uninterrupted one bitwise)",
+              lower while fewer pressures are held: after the pressure, positions or mode are \
+              set and after a checkpoint is written (so a run restarted from the checkpoint \
+              repeats the uninterrupted one bitwise); not used by the direct solver",
         get: |s| s.ppe_warm_start_order as f64,
         set: |s, v| s.ppe_warm_start_order = v as usize,
     },
