@@ -574,10 +574,7 @@ impl PpeMatrix {
     /// w . p = gamma / s, close to zero) and returns |b - (A + s u w^T) x| (the plain A with a
     /// free surface), summed serially so that it does not depend on the threads.
     fn starting_residual(&self, b: &[f64], x: &mut [f64], work: &mut Vec<f64>) -> f64 {
-        if self.is_augmented() {
-            let mean = self.weighted_sum(x);
-            x.iter_mut().for_each(|v| *v -= mean);
-        }
+        self.remove_level(x);
         work.clear();
         work.resize(self.len(), 0.0);
         self.multiply_augmented(x, work);
@@ -588,9 +585,18 @@ impl PpeMatrix {
             .sqrt()
     }
 
+    /// Removes the volume-weighted mean of `x` where the augmented operator is solved.
+    fn remove_level(&self, x: &mut [f64]) {
+        if self.is_augmented() {
+            let mean = self.weighted_sum(x);
+            x.iter_mut().for_each(|v| *v -= mean);
+        }
+    }
+
     /// Of two initial guesses for [`PpeMatrix::solve`], leaves in `p` the one with the smaller
-    /// starting residual: `p` itself (ties included) or `other`; returns whether `other` was
-    /// taken. The extrapolated warm start goes through it with the last pressure as `other`,
+    /// starting residual: `p` itself (ties included) or `other`; returns that residual (pass it
+    /// to [`PpeMatrix::solve_from`], which then does not compute it again). The extrapolated
+    /// warm start goes through it with the last pressure as `other`,
     /// so that no solve starts further from its solution than the last pressure would (the
     /// first steps from rest, where the earliest pressure is no solution, or an impact).
     pub fn choose_initial_guess(
@@ -599,7 +605,7 @@ impl PpeMatrix {
         p: &mut [f64],
         other: &[f64],
         buffers: &mut PpeWork,
-    ) -> bool {
+    ) -> f64 {
         let PpeWork {
             residual,
             candidate,
@@ -616,8 +622,10 @@ impl PpeMatrix {
         if take {
             // As given, so that the solve removes its level once, as from a plain warm start.
             p.copy_from_slice(other);
+            offered
+        } else {
+            kept
         }
-        take
     }
 
     /// Whether the matrix is solved through the augmented operator (no free-surface row).
@@ -640,13 +648,36 @@ impl PpeMatrix {
         multigrid_reuse: usize,
         buffers: &mut PpeWork,
     ) -> PpeReport {
+        let args = (tolerance, max_iterations, multigrid_reuse);
+        self.solve_from(kind, b, p, None, args, buffers)
+    }
+
+    /// [`PpeMatrix::solve`] with `p`'s starting residual given where it is known (from
+    /// [`PpeMatrix::choose_initial_guess`] for this `b` and `p`); `limits` are the tolerance,
+    /// the iteration limit and the solves per multigrid hierarchy.
+    pub fn solve_from(
+        &self,
+        kind: PpeSolverKind,
+        b: &[f64],
+        p: &mut [f64],
+        starting_residual: Option<f64>,
+        limits: (f64, usize, usize),
+        buffers: &mut PpeWork,
+    ) -> PpeReport {
+        let (tolerance, max_iterations, multigrid_reuse) = limits;
         let n = self.len();
         let mut report = PpeReport {
             nonzeros: self.nonzeros(),
             ..PpeReport::default()
         };
         // The starting residual of the augmented system, to recognise a diverging solve.
-        let initial = self.starting_residual(b, p, &mut buffers.residual);
+        let initial = match starting_residual {
+            Some(known) => {
+                self.remove_level(p);
+                known
+            }
+            None => self.starting_residual(b, p, &mut buffers.residual),
+        };
         // A Krylov breakdown (rho or omega vanishing: no progress is possible) counts as
         // divergence unless the residual happens to meet the tolerance.
         let mut breakdown = false;

@@ -331,18 +331,20 @@ pub(crate) fn solve<S: Space>(
 ) -> PpeReport {
     let s = input.settings;
     // A direct solve does not start anywhere: no guess to choose.
-    if let Some(last) = last.filter(|_| s.ppe_solver != PpeSolverKind::SparseLu) {
-        let (b, p) = (&work.rhs, &mut flight.pressure);
-        work.ppe
-            .choose_initial_guess(b, p, last, &mut work.ppe_work);
-    }
-    work.ppe.solve(
+    let starting = last
+        .filter(|_| s.ppe_solver != PpeSolverKind::SparseLu)
+        .map(|last| {
+            let (b, p) = (&work.rhs, &mut flight.pressure);
+            work.ppe
+                .choose_initial_guess(b, p, last, &mut work.ppe_work)
+        });
+    let limits = (s.ppe_tolerance, s.ppe_max_iterations, s.ppe_multigrid_reuse);
+    work.ppe.solve_from(
         s.ppe_solver,
         &work.rhs,
         &mut flight.pressure,
-        s.ppe_tolerance,
-        s.ppe_max_iterations,
-        s.ppe_multigrid_reuse,
+        starting,
+        limits,
         &mut work.ppe_work,
     )
 }
