@@ -55,7 +55,7 @@ pub fn dw_dr_over_r<S: Space>(r: f64, h: f64) -> f64 {
 /// The kernel at one smoothing length with its divisions done once (one reciprocal; the
 /// normalisations as powers of it): for pair loops that evaluate W and dW/dr / r many times at
 /// the same h, or once each at a pair's own h. Equal to [`w`] and [`dw_dr_over_r`] up to
-/// round-off.
+/// round-off ([`ScaledKernel::terms`]).
 #[derive(Debug, Clone, Copy)]
 pub struct ScaledKernel {
     inv_h: f64,
@@ -80,27 +80,19 @@ impl ScaledKernel {
         }
     }
 
-    /// W(r, h).
-    #[inline]
-    pub fn w(&self, r: f64) -> f64 {
+    /// Whether r lies inside the support (r < 2h), with W(r, h) and dW/dr (r, h) / r (finite at
+    /// r = 0), computed without a branch (for loops the compiler vectorises): outside the
+    /// support the two values are finite and meaningless, to be discarded by the caller.
+    #[inline(always)]
+    pub fn terms(&self, r: f64) -> (bool, f64, f64) {
         let q = r * self.inv_h;
-        if q >= SUPPORT_RADIUS {
-            return 0.0;
-        }
         let t = 1.0 - 0.5 * q;
         let t2 = t * t;
-        self.value_factor * t2 * t2 * (2.0 * q + 1.0)
-    }
-
-    /// dW/dr (r, h) / r (finite at r = 0).
-    #[inline]
-    pub fn dw_dr_over_r(&self, r: f64) -> f64 {
-        let q = r * self.inv_h;
-        if q >= SUPPORT_RADIUS {
-            return 0.0;
-        }
-        let t = 1.0 - 0.5 * q;
-        -self.over_r_factor * t * t * t
+        (
+            q < SUPPORT_RADIUS,
+            self.value_factor * t2 * t2 * (2.0 * q + 1.0),
+            -self.over_r_factor * t * t * t,
+        )
     }
 }
 
@@ -111,8 +103,8 @@ mod tests {
 
     /// The kernel with its divisions done once equals W and dW/dr / r to round-off (relative
     /// to their values at r = 0: near the end of the support 1 - q/2 cancels, so the error
-    /// relative to the value itself grows), over the support and beyond it, in both
-    /// dimensions. Measured: 6.9e-16 (2-D), 5.1e-16 (3-D); bound 2e-15.
+    /// relative to the value itself grows), over the support and beyond it (where `terms`
+    /// says the pair is outside), in both dimensions. Measured: 6.9e-16 (2-D), 5.1e-16 (3-D); bound 2e-15.
     #[test]
     fn the_scaled_kernel_is_the_kernel() {
         fn worst<S: Space>() -> f64 {
@@ -122,9 +114,12 @@ mod tests {
                 let (w0, g0) = (w::<S>(0.0, h), dw_dr_over_r::<S>(0.0, h).abs());
                 for step in 0..=220 {
                     let r = h * step as f64 / 100.0;
+                    let (inside, value, over_r) = k.terms(r);
+                    assert_eq!(inside, r < SUPPORT_RADIUS * h, "r = {r}, h = {h}");
+                    let (value, over_r) = if inside { (value, over_r) } else { (0.0, 0.0) };
                     worst = worst
-                        .max((k.w(r) - w::<S>(r, h)).abs() / w0)
-                        .max((k.dw_dr_over_r(r) - dw_dr_over_r::<S>(r, h)).abs() / g0);
+                        .max((value - w::<S>(r, h)).abs() / w0)
+                        .max((over_r - dw_dr_over_r::<S>(r, h)).abs() / g0);
                 }
             }
             worst

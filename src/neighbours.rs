@@ -285,6 +285,10 @@ fn floor_index(x: f64) -> isize {
 /// Upper bound on cells per particle before the cells are made larger (sparse sets).
 const MAX_CELLS_PER_PARTICLE: usize = 4;
 
+/// The candidates [`CellGrid::visit`] holds before visiting them (a cell run's entries are
+/// tested this many at a time).
+const VISIT_BATCH: usize = 16;
+
 /// Cells per smallest cut-off: finer cells let the scan follow the circle of each particle.
 const CELLS_PER_CUTOFF: f64 = 2.0;
 
@@ -474,6 +478,17 @@ impl<S: Space> CellGrid<S> {
         // Squared cut-offs carry a small margin so that the exact test r < cut decides.
         let margin = 1.0 + 1e-12;
         let periodic = self.periodic.as_ref();
+        let mut batch = [(0usize, S::Vector::default(), 0.0, 0.0); VISIT_BATCH];
+        let mut kept = 0;
+        // The kept candidates within the exact cut-off r < cut, visited in order.
+        let flush = |batch: &[(usize, S::Vector, f64, f64)], visit: &mut F| {
+            for &(j, dx, r2, cut) in batch {
+                let r = r2.sqrt();
+                if r < cut {
+                    visit(Neighbour { j, dx, r });
+                }
+            }
+        };
         let nx = self.cells[0] as isize;
         let ny = self.cells[1] as isize;
         // The gap between i and a slab of cells [bottom, bottom + size) along one axis.
@@ -547,30 +562,34 @@ impl<S: Space> CellGrid<S> {
                         continue;
                     }
                     let (from, to) = (base + a as usize, base + b as usize);
-                    for e in &self.entries[self.cell_start[from]..self.cell_start[to + 1]] {
-                        if e.j == i {
-                            continue;
+                    let run = &self.entries[self.cell_start[from]..self.cell_start[to + 1]];
+                    // The candidates are tested without a branch, the ones inside the squared
+                    // cut-off kept in `batch` (about half of the entries scanned fall outside,
+                    // in no order a branch predictor follows); the kept ones are visited in
+                    // scan order whenever the batch could overflow, and at the end.
+                    for block in run.chunks(VISIT_BATCH) {
+                        if kept + block.len() > VISIT_BATCH {
+                            flush(&batch[..kept], &mut visit);
+                            kept = 0;
                         }
-                        let dx = match periodic {
-                            Some(b) => S::vector(|d| b.minimum_image(e.at[d] - at_i[d], d)),
-                            None => S::vector(|d| e.at[d] - at_i[d]),
-                        };
-                        let cut = match rule {
-                            SmoothingRule::Large => large_cut,
-                            SmoothingRule::PairMean => hi + e.h,
-                        };
-                        let r2 = S::norm2(&dx);
-                        if r2 >= cut * cut * margin {
-                            continue;
-                        }
-                        let r = r2.sqrt();
-                        if r < cut {
-                            visit(Neighbour { j: e.j, dx, r });
+                        for e in block {
+                            let dx = match periodic {
+                                Some(b) => S::vector(|d| b.minimum_image(e.at[d] - at_i[d], d)),
+                                None => S::vector(|d| e.at[d] - at_i[d]),
+                            };
+                            let cut = match rule {
+                                SmoothingRule::Large => large_cut,
+                                SmoothingRule::PairMean => hi + e.h,
+                            };
+                            let r2 = S::norm2(&dx);
+                            batch[kept] = (e.j, dx, r2, cut);
+                            kept += usize::from((r2 < cut * cut * margin) & (e.j != i));
                         }
                     }
                 }
             }
         }
+        flush(&batch[..kept], &mut visit);
     }
 }
 

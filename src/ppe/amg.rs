@@ -67,16 +67,24 @@ impl Csr {
         (&self.columns[lo..hi], &self.values[lo..hi])
     }
 
-    /// Appends the rows computed chunk by chunk, in chunk order.
+    /// Appends the rows computed chunk by chunk, in chunk order (the row offsets serially, the
+    /// entries copied in parallel).
     fn append_chunks(&mut self, chunks: &[ProductChunk]) {
         for chunk in chunks {
             for &len in &chunk.lengths {
                 let last = *self.offsets.last().expect("starts with 0");
                 self.offsets.push(last + len);
             }
-            self.columns.extend_from_slice(&chunk.columns);
-            self.values.extend_from_slice(&chunk.values);
         }
+        let start = self.columns.len();
+        let added: usize = chunks.iter().map(|c| c.columns.len()).sum();
+        self.columns.resize(start + added, 0);
+        self.values.resize(start + added, 0.0);
+        copy_chunks(
+            chunks,
+            &mut self.columns[start..],
+            &mut self.values[start..],
+        );
     }
 
     /// Stored entries.
@@ -134,6 +142,29 @@ impl Csr {
             }
         }
     }
+}
+
+/// Copies the entries of `chunks`, in order, into `columns` and `values` (exactly as long as
+/// they are), splitting the chunks in halves copied in parallel.
+fn copy_chunks(chunks: &[ProductChunk], columns: &mut [u32], values: &mut [f64]) {
+    if chunks.len() <= 2 {
+        let mut at = 0;
+        for chunk in chunks {
+            let len = chunk.columns.len();
+            columns[at..at + len].copy_from_slice(&chunk.columns);
+            values[at..at + len].copy_from_slice(&chunk.values);
+            at += len;
+        }
+        return;
+    }
+    let (left, right) = chunks.split_at(chunks.len() / 2);
+    let split: usize = left.iter().map(|c| c.columns.len()).sum();
+    let (columns_left, columns_right) = columns.split_at_mut(split);
+    let (values_left, values_right) = values.split_at_mut(split);
+    rayon::join(
+        || copy_chunks(left, columns_left, values_left),
+        || copy_chunks(right, columns_right, values_right),
+    );
 }
 
 /// Entries per parallel task of the V-cycle's vector updates: the coarse levels' few hundred
@@ -378,7 +409,14 @@ impl Amg {
             let (level, next) = (&mut upper[used - 1], &mut lower[0]);
             // P = P_tent - D^-1 omega A P_tent (the smoother's weights).
             product_into(&level.a, &b.tentative, &mut b.ap, &mut b.chunks);
-            smoothed_prolongator(&b.ap, &level.smoother, &b.aggregate, count, &mut level.p);
+            smoothed_prolongator(
+                &b.ap,
+                &level.smoother,
+                &b.aggregate,
+                count,
+                &mut level.p,
+                &mut b.chunks,
+            );
             level.p.transpose_into(&mut level.r, &mut b.fill);
             product_into(&level.a, &level.p, &mut b.ap, &mut b.chunks);
             product_into(&level.r, &b.ap, &mut next.a, &mut b.chunks);
@@ -578,57 +616,81 @@ where
 
 /// The smoothed prolongator P = P_tent - omega D^-1 A P_tent into `p`, from `ap` = A P_tent,
 /// the smoother's omega / a_ii and each row's aggregate (P_tent has one 1 per row, there).
+/// Built in parallel over chunks of rows (`chunks`: reused buffers).
 fn smoothed_prolongator(
     ap: &Csr,
     smoother: &[f64],
     aggregate: &[usize],
     count: usize,
     p: &mut Csr,
+    chunks: &mut Vec<ProductChunk>,
 ) {
     let n = ap.rows;
-    p.reset(n, count);
-    for i in 0..n {
-        let (c, v) = ap.row(i);
-        let own = aggregate[i];
-        // A row outside every aggregate (isolated) has an empty prolongator row.
-        let mut seen_own = own == NO_AGGREGATE;
-        for (j, &x) in c.iter().map(|&j| j as usize).zip(v) {
-            let mut value = -smoother[i] * x;
-            if j == own {
-                value += 1.0;
-                seen_own = true;
+    let tasks = n.div_ceil(PRODUCT_ROWS);
+    chunks.resize_with(tasks.max(chunks.len()), ProductChunk::default);
+    chunks[..tasks]
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(k, chunk)| {
+            chunk.lengths.clear();
+            chunk.columns.clear();
+            chunk.values.clear();
+            for i in k * PRODUCT_ROWS..((k + 1) * PRODUCT_ROWS).min(n) {
+                let start = chunk.columns.len();
+                let (c, v) = ap.row(i);
+                let own = aggregate[i];
+                // A row outside every aggregate (isolated) has an empty prolongator row.
+                let mut seen_own = own == NO_AGGREGATE;
+                for (&j, &x) in c.iter().zip(v) {
+                    let mut value = -smoother[i] * x;
+                    if j as usize == own {
+                        value += 1.0;
+                        seen_own = true;
+                    }
+                    chunk.columns.push(j);
+                    chunk.values.push(value);
+                }
+                if !seen_own {
+                    debug_assert!(u32::try_from(own).is_ok());
+                    chunk.columns.push(own as u32);
+                    chunk.values.push(1.0);
+                }
+                chunk.lengths.push(chunk.columns.len() - start);
             }
-            p.push(j, value);
-        }
-        if !seen_own {
-            p.push(own, 1.0);
-        }
-        p.end_row();
-    }
+        });
+    p.reset(n, count);
+    p.append_chunks(&chunks[..tasks]);
 }
 
 /// omega / a_ii into `out`, with omega = (4/3) / rho, rho the Gershgorin bound on D^-1 A.
+/// In parallel over rows (the largest ratio does not depend on the order it is taken in).
 fn smoother_into(a: &Csr, out: &mut Vec<f64>) {
     out.clear();
     out.resize(a.rows, 0.0);
-    let mut rho: f64 = 0.0;
-    for (i, d) in out.iter_mut().enumerate() {
-        let (c, v) = a.row(i);
-        let mut sum = 0.0;
-        for (j, &x) in c.iter().map(|&j| j as usize).zip(v) {
-            if j == i {
-                *d = x;
+    let rho = out
+        .par_iter_mut()
+        .enumerate()
+        .with_min_len(PRODUCT_ROWS)
+        .map(|(i, d)| {
+            let (c, v) = a.row(i);
+            let mut sum = 0.0;
+            for (j, &x) in c.iter().map(|&j| j as usize).zip(v) {
+                if j == i {
+                    *d = x;
+                }
+                sum += x.abs();
             }
-            sum += x.abs();
-        }
-        if *d != 0.0 {
-            rho = rho.max(sum / d.abs());
-        }
-    }
+            if *d != 0.0 {
+                sum / d.abs()
+            } else {
+                0.0
+            }
+        })
+        .reduce(|| 0.0, f64::max);
     let omega = if rho > 0.0 { 4.0 / (3.0 * rho) } else { 0.0 };
-    for d in out.iter_mut() {
-        *d = if *d != 0.0 { omega / *d } else { 0.0 };
-    }
+    out.par_iter_mut()
+        .with_min_len(VECTOR_TASK)
+        .for_each(|d| *d = if *d != 0.0 { omega / *d } else { 0.0 });
 }
 
 /// Greedy aggregation on the strong connections; fills `buffers.aggregate` (one per row) and
@@ -649,14 +711,18 @@ fn aggregate(a: &Csr, theta: f64, buffers: &mut SetupBuffers) -> usize {
     } = buffers;
     largest.clear();
     largest.resize(n, 0.0);
-    for (i, m) in largest.iter_mut().enumerate() {
-        let (c, v) = a.row(i);
-        for (j, &x) in c.iter().map(|&j| j as usize).zip(v) {
-            if j != i {
-                *m = m.max(x.abs());
+    largest
+        .par_iter_mut()
+        .enumerate()
+        .with_min_len(PRODUCT_ROWS)
+        .for_each(|(i, m)| {
+            let (c, v) = a.row(i);
+            for (j, &x) in c.iter().map(|&j| j as usize).zip(v) {
+                if j != i {
+                    *m = m.max(x.abs());
+                }
             }
-        }
-    }
+        });
     let strong = |i: usize, j: usize, x: f64| j != i && x.abs() >= theta * largest[i];
     aggregate.clear();
     aggregate.resize(n, NONE);

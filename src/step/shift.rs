@@ -273,86 +273,273 @@ pub fn shifting_terms<S: Space>(
     terms: ShiftingTerms,
     out: &mut [[S::Vector; 3]],
 ) {
-    let spacing = particles.spacing();
-    let (r_ac, n_ac) = (
-        settings.anti_clumping_weight,
-        settings.anti_clumping_exponent,
-    );
-    let (gamma, beta) = (
-        settings.separation_coefficient,
-        settings.separation_threshold,
-    );
-    // One gradient term: V_j [1 + R (W_ij / W(d_i, h))^n] grad_i W_ij / x_ij for the kernel at
-    // length h; `reference` caches 1 / W(d_i, h) for the last h.
-    let term = |i: usize,
-                j: usize,
-                r: f64,
-                (h, kernel): (f64, &ScaledKernel),
-                reference: &mut (f64, f64)|
-     -> f64 {
-        let wij = kernel.w(r);
-        if wij == 0.0 {
-            return 0.0;
-        }
-        // The reference kernel value depends on the pair only through h.
-        if reference.0 != h {
-            *reference = (h, 1.0 / kernel.w(spacing[i]));
-        }
-        let ratio = wij * reference.1;
-        let power = if n_ac == 4 {
-            let r2 = ratio * ratio;
-            r2 * r2
-        } else {
-            integer_power(ratio, n_ac)
-        };
-        // grad_i W_ij = dW/dr (r_i - r_j) / r = -(dW/dr / r) x_ij.
-        -S::volume(spacing[j]) * (1.0 + r_ac * power) * kernel.dw_dr_over_r(r)
+    let constants = TermConstants {
+        r_ac: settings.anti_clumping_weight,
+        n_ac: settings.anti_clumping_exponent,
+        gamma: settings.separation_coefficient,
+        beta: settings.separation_threshold,
+        large: ScaledKernel::new::<S>(smoothing.h_large()),
     };
-    // The large rule's one length: its kernel is set up once.
-    let h_large = smoothing.h_large();
-    let large = ScaledKernel::new::<S>(h_large);
-    out.par_iter_mut().enumerate().for_each(|(i, o)| {
-        let mut acc = [S::Vector::default(); 3];
-        // Wall particles do not shift: their terms stay zero.
-        if !particles.is_fluid(i) {
-            *o = acc;
-            return;
-        }
-        let (mut reference, mut own_reference) = ((f64::NAN, 0.0), (f64::NAN, 0.0));
-        let vi = S::volume(spacing[i]);
-        pairs.visit(i, |nb| {
-            let j = nb.j;
-            let f = match rule {
-                SmoothingRule::Large => term(i, j, nb.r, (h_large, &large), &mut reference),
-                SmoothingRule::PairMean => {
-                    let h = smoothing.pair(rule, i, j);
-                    term(i, j, nb.r, (h, &ScaledKernel::new::<S>(h)), &mut reference)
-                }
+    out.par_iter_mut()
+        .enumerate()
+        .for_each_init(TermScratch::default, |scratch, (i, o)| {
+            // Wall particles do not shift: their terms stay zero.
+            *o = if particles.is_fluid(i) {
+                particle_terms(
+                    particles, smoothing, rule, pairs, &constants, terms, scratch, i,
+                )
+            } else {
+                [S::Vector::default(); 3]
             };
-            for k in 0..S::D {
-                acc[0][k] += f * nb.dx[k];
-            }
-            if terms.own_scale {
-                let h = smoothing.pair(SmoothingRule::PairMean, i, j);
-                let kernel = ScaledKernel::new::<S>(h);
-                let f = term(i, j, nb.r, (h, &kernel), &mut own_reference);
-                for k in 0..S::D {
-                    acc[1][k] += f * nb.dx[k];
-                }
-            }
-            if terms.separation {
-                let target = beta * 0.5 * (spacing[i] + spacing[j]);
-                if nb.r < target && nb.r != 0.0 {
-                    let vj = S::volume(spacing[j]);
-                    let push = gamma * (target - nb.r) * vj / (vi + vj) / nb.r;
-                    for k in 0..S::D {
-                        acc[2][k] -= push * nb.dx[k];
-                    }
-                }
-            }
         });
-        *o = acc;
-    });
+}
+
+/// The settings and the wide kernel [`shifting_terms`] reads for every particle.
+struct TermConstants {
+    r_ac: f64,
+    n_ac: i32,
+    gamma: f64,
+    beta: f64,
+    /// The kernel at h_large.
+    large: ScaledKernel,
+}
+
+/// One particle's neighbours and the per-pair factors of its shifting terms, in columns;
+/// reused from particle to particle.
+#[derive(Debug, Default)]
+struct TermScratch<S: Space> {
+    neighbours: Vec<crate::neighbours::Neighbour<S>>,
+    /// r_ij.
+    r: Vec<f64>,
+    /// V_j.
+    volume: Vec<f64>,
+    /// h_ij = (h_i + h_j) / 2.
+    pair_h: Vec<f64>,
+    /// The concentration gradient's factor on the pass's rule.
+    rule_factor: Vec<f64>,
+    /// The same on the pair mean (the own-scale term).
+    own_factor: Vec<f64>,
+}
+
+/// The three terms of fluid particle i (see [`shifting_terms`]).
+///
+/// The per-pair factors V_j [1 + R (W_ij / W(d_i, h))^n] (dW/dr / r) are computed a column at a
+/// time, without branches, which the compiler vectorises (four pairs at a time where the CPU
+/// has AVX2); the sums over the pairs then run in the neighbours' order. Every value is made
+/// by the same operations as one pair at a time, so the result has the same bits.
+#[allow(clippy::too_many_arguments)]
+fn particle_terms<S: Space>(
+    particles: &ParticleSet<S>,
+    smoothing: &Smoothing,
+    rule: SmoothingRule,
+    pairs: &impl PairVisitor<S>,
+    constants: &TermConstants,
+    terms: ShiftingTerms,
+    scratch: &mut TermScratch<S>,
+    i: usize,
+) -> [S::Vector; 3] {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above), all `particle_terms_avx2`
+        // requires.
+        #[allow(unsafe_code)]
+        return unsafe {
+            particle_terms_avx2(
+                particles, smoothing, rule, pairs, constants, terms, scratch, i,
+            )
+        };
+    }
+    particle_terms_portable(
+        particles, smoothing, rule, pairs, constants, terms, scratch, i,
+    )
+}
+
+/// [`particle_terms`] compiled for AVX2 (to be called only where the CPU has it).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+fn particle_terms_avx2<S: Space>(
+    particles: &ParticleSet<S>,
+    smoothing: &Smoothing,
+    rule: SmoothingRule,
+    pairs: &impl PairVisitor<S>,
+    constants: &TermConstants,
+    terms: ShiftingTerms,
+    scratch: &mut TermScratch<S>,
+    i: usize,
+) -> [S::Vector; 3] {
+    particle_terms_portable(
+        particles, smoothing, rule, pairs, constants, terms, scratch, i,
+    )
+}
+
+/// The body of [`particle_terms`], inlined into each compiled version.
+#[inline(always)]
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+fn particle_terms_portable<S: Space>(
+    particles: &ParticleSet<S>,
+    smoothing: &Smoothing,
+    rule: SmoothingRule,
+    pairs: &impl PairVisitor<S>,
+    c: &TermConstants,
+    terms: ShiftingTerms,
+    scratch: &mut TermScratch<S>,
+    i: usize,
+) -> [S::Vector; 3] {
+    let spacing = particles.spacing();
+    let h = smoothing.h();
+    let d_i = spacing[i];
+    let nbs = &mut scratch.neighbours;
+    nbs.clear();
+    pairs.visit(i, |nb| nbs.push(nb));
+    let n = nbs.len();
+    for column in [
+        &mut scratch.r,
+        &mut scratch.volume,
+        &mut scratch.pair_h,
+        &mut scratch.rule_factor,
+        &mut scratch.own_factor,
+    ] {
+        if column.len() < n {
+            column.resize(n, 0.0);
+        }
+    }
+    let (r, volume, pair_h) = (
+        &mut scratch.r[..n],
+        &mut scratch.volume[..n],
+        &mut scratch.pair_h[..n],
+    );
+    for (k, nb) in nbs.iter().enumerate() {
+        r[k] = nb.r;
+        volume[k] = S::volume(spacing[nb.j]);
+        pair_h[k] = 0.5 * (h[i] + h[nb.j]);
+    }
+    let (r, volume, pair_h) = (&*r, &*volume, &*pair_h);
+    let rule_factor = &mut scratch.rule_factor[..n];
+    let own_factor = &mut scratch.own_factor[..n];
+    // The anti-clumping exponent decided once, outside the loops (a loop with a choice
+    // inside is not vectorised).
+    if c.n_ac == 4 {
+        factor_columns::<S, true>(
+            c,
+            rule,
+            terms,
+            d_i,
+            (r, volume, pair_h),
+            rule_factor,
+            own_factor,
+        );
+    } else {
+        factor_columns::<S, false>(
+            c,
+            rule,
+            terms,
+            d_i,
+            (r, volume, pair_h),
+            rule_factor,
+            own_factor,
+        );
+    }
+    let vi = S::volume(d_i);
+    let mut acc = [S::Vector::default(); 3];
+    for (k, nb) in nbs.iter().enumerate() {
+        for a in 0..S::D {
+            acc[0][a] += rule_factor[k] * nb.dx[a];
+        }
+        if terms.own_scale {
+            for a in 0..S::D {
+                acc[1][a] += own_factor[k] * nb.dx[a];
+            }
+        }
+        if terms.separation {
+            let target = c.beta * 0.5 * (d_i + spacing[nb.j]);
+            if nb.r < target && nb.r != 0.0 {
+                let vj = volume[k];
+                let push = c.gamma * (target - nb.r) * vj / (vi + vj) / nb.r;
+                for a in 0..S::D {
+                    acc[2][a] -= push * nb.dx[a];
+                }
+            }
+        }
+    }
+    acc
+}
+
+/// 1 / W(d_i, h) for the kernel at h (infinite where d_i lies outside its support, as
+/// `1.0 / kernel.w(d_i)`).
+#[inline(always)]
+fn inverse_reference(kernel: &ScaledKernel, d_i: f64) -> f64 {
+    let (inside, w, _) = kernel.terms(d_i);
+    if inside {
+        1.0 / w
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// The gradient factor of one pair, V_j [1 + R (W_ij / W(d_i, h))^n] (dW/dr / r), for the kernel
+/// at h and `reference` = 1 / W(d_i, h); exactly 0 outside the kernel's support. `FOURTH`: the
+/// exponent n is 4 (the default; its power is two squarings).
+#[inline(always)]
+fn gradient_factor<const FOURTH: bool>(
+    c: &TermConstants,
+    kernel: &ScaledKernel,
+    reference: f64,
+    r: f64,
+    volume: f64,
+) -> f64 {
+    let (inside, wij, dw_over_r) = kernel.terms(r);
+    let ratio = wij * reference;
+    let power = if FOURTH {
+        let r2 = ratio * ratio;
+        r2 * r2
+    } else {
+        integer_power(ratio, c.n_ac)
+    };
+    // grad_i W_ij = dW/dr (r_i - r_j) / r = -(dW/dr / r) x_ij.
+    let f = -volume * (1.0 + c.r_ac * power) * dw_over_r;
+    if inside && wij != 0.0 {
+        f
+    } else {
+        0.0
+    }
+}
+
+/// The gradient factors of every pair of one particle: on the pass's rule into `rule_factor`,
+/// and with `terms.own_scale` on the pair mean into `own_factor`. `(r, volume, pair_h)`: the
+/// pairs' distances, V_j and (h_i + h_j) / 2.
+#[inline(always)]
+fn factor_columns<S: Space, const FOURTH: bool>(
+    c: &TermConstants,
+    rule: SmoothingRule,
+    terms: ShiftingTerms,
+    d_i: f64,
+    (r, volume, pair_h): (&[f64], &[f64], &[f64]),
+    rule_factor: &mut [f64],
+    own_factor: &mut [f64],
+) {
+    let n = rule_factor.len();
+    let (r, volume, pair_h) = (&r[..n], &volume[..n], &pair_h[..n]);
+    // The kernel set up per pair, at its own length.
+    let pair_mean = |out: &mut [f64]| {
+        for (((out, &h), &r), &v) in out.iter_mut().zip(pair_h).zip(r).zip(volume) {
+            let kernel = ScaledKernel::new::<S>(h);
+            let reference = inverse_reference(&kernel, d_i);
+            *out = gradient_factor::<FOURTH>(c, &kernel, reference, r, v);
+        }
+    };
+    match rule {
+        SmoothingRule::Large => {
+            let reference = inverse_reference(&c.large, d_i);
+            for ((out, &r), &v) in rule_factor.iter_mut().zip(r).zip(volume) {
+                *out = gradient_factor::<FOURTH>(c, &c.large, reference, r, v);
+            }
+        }
+        SmoothingRule::PairMean => pair_mean(rule_factor),
+    }
+    if terms.own_scale {
+        pair_mean(&mut own_factor[..n]);
+    }
 }
 
 /// x^n for n >= 0 by binary powering in the order of the runtime's `__powidf2` (the call
