@@ -1,11 +1,15 @@
 //! Times the building blocks of a step one by one on the Taylor-Green band layout (release).
-//! `cargo run --release --example component_timing -- [SCALE] [THREADS]`
+//! `cargo run --release --example component_timing -- [SCALE] [THREADS] [JITTER]`
+//!
+//! JITTER (default 0) moves every coordinate by up to that fraction of the fine spacing (a
+//! fixed pattern), for particles off the lattice as in a running flow. Each line is the median
+//! of five timings after one untimed run.
 use std::time::Instant;
 
 use mrisph::kernel_sums::kernel_density;
 use mrisph::neighbours::{CellGrid, GridPairs, ListPairs};
 use mrisph::operators::fused_derivatives;
-use mrisph::ppe::PpeMatrix;
+use mrisph::ppe::{PpeMatrix, PpeSolverKind, PpeWork};
 use mrisph::step::{shifting_terms, ShiftingSettings, ShiftingTerms};
 use mrisph::{
     layout, OperatorOrder, OperatorSettings, ParticleSet, PeriodicBox, Smoothing, SmoothingRule,
@@ -28,12 +32,16 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let scale: f64 = args.get(1).map_or(1.0, |s| s.parse().unwrap());
     let threads: usize = args.get(2).map_or(1, |s| s.parse().unwrap());
+    let jitter: f64 = args.get(3).map_or(0.0, |s| s.parse().unwrap());
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
     pool.install(|| {
-        let (pos, sp) = layout::band_layout(0.01 / scale, 0.005 / scale, 0.0);
+        let (mut pos, sp) = layout::band_layout(0.01 / scale, 0.005 / scale, 0.0);
+        for (k, x) in pos.iter_mut().enumerate() {
+            *x += jitter * (0.005 / scale) * (0.7312 * k as f64).sin();
+        }
         let mut p = ParticleSet::new();
         p.add(&pos, &sp).unwrap();
         p.set_periodic(Some(PeriodicBox::new([0.0, 0.0], [1.0, 1.0]).unwrap()));
@@ -62,6 +70,22 @@ fn main() {
             time("PPE assemble", || ppe.assemble(&stn, &vol));
             let mut y = vec![0.0; n];
             time("PPE matvec", || ppe.multiply(&u, &mut y));
+            // From zero to 1e-8: with a new hierarchy each solve, and with one kept.
+            let b: Vec<f64> = pos
+                .chunks(2)
+                .map(|q| (7.0 * q[0]).sin() * (3.0 * q[1]).cos())
+                .collect();
+            let mut work = PpeWork::default();
+            let mut x = vec![0.0; n];
+            let amg = PpeSolverKind::BiCgStabAmg;
+            time("PPE solve, AMG set up each time", || {
+                x.fill(0.0);
+                ppe.solve(amg, &b, &mut x, 1e-8, 500, 1, &mut work);
+            });
+            time("PPE solve, AMG kept", || {
+                x.fill(0.0);
+                ppe.solve(amg, &b, &mut x, 1e-8, 500, usize::MAX, &mut work);
+            });
             let mut grid = CellGrid::new();
             time("grid rebuild", || grid.rebuild(&p, &s, rule).unwrap());
             let mut rows = Vec::new();
@@ -109,6 +133,19 @@ fn main() {
                     rule,
                 };
                 shifting_terms(&p, &s, rule, &pairs, &sh, ShiftingTerms::default(), &mut g6);
+            });
+            // The hybrid mode's pass: with the own-scale term and the close-pair separation.
+            let mut hybrid_terms = ShiftingTerms::default();
+            hybrid_terms.own_scale = true;
+            hybrid_terms.separation = true;
+            time("shifting terms (own scale, separation) on grid", || {
+                let pairs = GridPairs {
+                    grid: &grid,
+                    particles: &p,
+                    smoothing: &s,
+                    rule,
+                };
+                shifting_terms(&p, &s, rule, &pairs, &sh, hybrid_terms, &mut g6);
             });
             time("grad C on list", || {
                 let pairs = ListPairs {
