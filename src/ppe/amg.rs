@@ -184,41 +184,63 @@ struct ProductChunk {
     values: Vec<f64>,
 }
 
-/// C = A B, in parallel over chunks of rows (each row's entries in the order its columns are
-/// first reached, so the result does not depend on the thread count).
-fn product_into(a: &Csr, b: &Csr, c: &mut Csr, chunks: &mut Vec<ProductChunk>) {
-    let count = a.rows.div_ceil(PRODUCT_ROWS);
+/// Builds `out` (`rows` x `cols`) in parallel over chunks of [`PRODUCT_ROWS`] rows, in row
+/// order: `row(i, chunk)` appends row i's entries to `chunk.columns` and `chunk.values`, after
+/// `prepare(chunk)` has readied the chunk's own scratch (`chunks`: buffers kept between uses).
+fn rows_in_chunks<P, F>(
+    (rows, cols): (usize, usize),
+    out: &mut Csr,
+    chunks: &mut Vec<ProductChunk>,
+    prepare: P,
+    row: F,
+) where
+    P: Fn(&mut ProductChunk) + Sync,
+    F: Fn(usize, &mut ProductChunk) + Sync,
+{
+    let count = rows.div_ceil(PRODUCT_ROWS);
     chunks.resize_with(count.max(chunks.len()), ProductChunk::default);
     chunks[..count]
         .par_iter_mut()
         .enumerate()
         .for_each(|(k, chunk)| {
-            chunk.marker.clear();
-            chunk.marker.resize(b.cols, usize::MAX);
+            prepare(chunk);
             chunk.lengths.clear();
             chunk.columns.clear();
             chunk.values.clear();
-            for i in k * PRODUCT_ROWS..((k + 1) * PRODUCT_ROWS).min(a.rows) {
+            for i in k * PRODUCT_ROWS..((k + 1) * PRODUCT_ROWS).min(rows) {
                 let start = chunk.columns.len();
-                let (ac, av) = a.row(i);
-                for (&m, &aim) in ac.iter().zip(av) {
-                    let (bc, bv) = b.row(m as usize);
-                    for (&j, &bmj) in bc.iter().zip(bv) {
-                        let at = chunk.marker[j as usize];
-                        if at != usize::MAX && at >= start {
-                            chunk.values[at] += aim * bmj;
-                        } else {
-                            chunk.marker[j as usize] = chunk.columns.len();
-                            chunk.columns.push(j);
-                            chunk.values.push(aim * bmj);
-                        }
-                    }
-                }
+                row(i, chunk);
                 chunk.lengths.push(chunk.columns.len() - start);
             }
         });
-    c.reset(a.rows, b.cols);
-    c.append_chunks(&chunks[..count]);
+    out.reset(rows, cols);
+    out.append_chunks(&chunks[..count]);
+}
+
+/// C = A B, in parallel over chunks of rows (each row's entries in the order its columns are
+/// first reached, so the result does not depend on the thread count).
+fn product_into(a: &Csr, b: &Csr, c: &mut Csr, chunks: &mut Vec<ProductChunk>) {
+    let prepare = |chunk: &mut ProductChunk| {
+        chunk.marker.clear();
+        chunk.marker.resize(b.cols, usize::MAX);
+    };
+    rows_in_chunks((a.rows, b.cols), c, chunks, prepare, |i, chunk| {
+        let start = chunk.columns.len();
+        let (ac, av) = a.row(i);
+        for (&m, &aim) in ac.iter().zip(av) {
+            let (bc, bv) = b.row(m as usize);
+            for (&j, &bmj) in bc.iter().zip(bv) {
+                let at = chunk.marker[j as usize];
+                if at != usize::MAX && at >= start {
+                    chunk.values[at] += aim * bmj;
+                } else {
+                    chunk.marker[j as usize] = chunk.columns.len();
+                    chunk.columns.push(j);
+                    chunk.values.push(aim * bmj);
+                }
+            }
+        }
+    });
 }
 
 /// One level of the hierarchy: its matrix, the smoother, and the transfer to the next level.
@@ -582,36 +604,29 @@ fn filter_into<'a, R>(n: usize, row: &R, theta: f64, out: &mut Csr, chunks: &mut
 where
     R: Fn(usize) -> (f64, &'a [u32], &'a [f64]) + Sync,
 {
-    let count = n.div_ceil(PRODUCT_ROWS);
-    chunks.resize_with(count.max(chunks.len()), ProductChunk::default);
-    chunks[..count]
-        .par_iter_mut()
-        .enumerate()
-        .for_each(|(k, chunk)| {
-            chunk.lengths.clear();
-            chunk.columns.clear();
-            chunk.values.clear();
-            for i in k * PRODUCT_ROWS..((k + 1) * PRODUCT_ROWS).min(n) {
-                let (diagonal, c, v) = row(i);
-                let largest = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-                let start = chunk.columns.len();
-                chunk.columns.push(i as u32);
-                chunk.values.push(diagonal);
-                let mut dropped = 0.0;
-                for (&j, &x) in c.iter().zip(v) {
-                    if x.abs() >= theta * largest {
-                        chunk.columns.push(j);
-                        chunk.values.push(x);
-                    } else {
-                        dropped += x;
-                    }
+    rows_in_chunks(
+        (n, n),
+        out,
+        chunks,
+        |_| {},
+        |i, chunk| {
+            let (diagonal, c, v) = row(i);
+            let largest = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            let start = chunk.columns.len();
+            chunk.columns.push(i as u32);
+            chunk.values.push(diagonal);
+            let mut dropped = 0.0;
+            for (&j, &x) in c.iter().zip(v) {
+                if x.abs() >= theta * largest {
+                    chunk.columns.push(j);
+                    chunk.values.push(x);
+                } else {
+                    dropped += x;
                 }
-                chunk.values[start] += dropped;
-                chunk.lengths.push(chunk.columns.len() - start);
             }
-        });
-    out.reset(n, n);
-    out.append_chunks(&chunks[..count]);
+            chunk.values[start] += dropped;
+        },
+    );
 }
 
 /// The smoothed prolongator P = P_tent - omega D^-1 A P_tent into `p`, from `ap` = A P_tent,
@@ -625,41 +640,32 @@ fn smoothed_prolongator(
     p: &mut Csr,
     chunks: &mut Vec<ProductChunk>,
 ) {
-    let n = ap.rows;
-    let tasks = n.div_ceil(PRODUCT_ROWS);
-    chunks.resize_with(tasks.max(chunks.len()), ProductChunk::default);
-    chunks[..tasks]
-        .par_iter_mut()
-        .enumerate()
-        .for_each(|(k, chunk)| {
-            chunk.lengths.clear();
-            chunk.columns.clear();
-            chunk.values.clear();
-            for i in k * PRODUCT_ROWS..((k + 1) * PRODUCT_ROWS).min(n) {
-                let start = chunk.columns.len();
-                let (c, v) = ap.row(i);
-                let own = aggregate[i];
-                // A row outside every aggregate (isolated) has an empty prolongator row.
-                let mut seen_own = own == NO_AGGREGATE;
-                for (&j, &x) in c.iter().zip(v) {
-                    let mut value = -smoother[i] * x;
-                    if j as usize == own {
-                        value += 1.0;
-                        seen_own = true;
-                    }
-                    chunk.columns.push(j);
-                    chunk.values.push(value);
+    rows_in_chunks(
+        (ap.rows, count),
+        p,
+        chunks,
+        |_| {},
+        |i, chunk| {
+            let (c, v) = ap.row(i);
+            let own = aggregate[i];
+            // A row outside every aggregate (isolated) has an empty prolongator row.
+            let mut seen_own = own == NO_AGGREGATE;
+            for (&j, &x) in c.iter().zip(v) {
+                let mut value = -smoother[i] * x;
+                if j as usize == own {
+                    value += 1.0;
+                    seen_own = true;
                 }
-                if !seen_own {
-                    debug_assert!(u32::try_from(own).is_ok());
-                    chunk.columns.push(own as u32);
-                    chunk.values.push(1.0);
-                }
-                chunk.lengths.push(chunk.columns.len() - start);
+                chunk.columns.push(j);
+                chunk.values.push(value);
             }
-        });
-    p.reset(n, count);
-    p.append_chunks(&chunks[..tasks]);
+            if !seen_own {
+                debug_assert!(u32::try_from(own).is_ok());
+                chunk.columns.push(own as u32);
+                chunk.values.push(1.0);
+            }
+        },
+    );
 }
 
 /// omega / a_ii into `out`, with omega = (4/3) / rho, rho the Gershgorin bound on D^-1 A.

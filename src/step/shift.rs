@@ -273,7 +273,12 @@ pub fn shifting_terms<S: Space>(
     terms: ShiftingTerms,
     out: &mut [[S::Vector; 3]],
 ) {
-    let constants = TermConstants {
+    let pass = TermPass {
+        particles,
+        smoothing,
+        rule,
+        pairs,
+        terms,
         r_ac: settings.anti_clumping_weight,
         n_ac: settings.anti_clumping_exponent,
         gamma: settings.separation_coefficient,
@@ -285,17 +290,21 @@ pub fn shifting_terms<S: Space>(
         .for_each_init(TermScratch::default, |scratch, (i, o)| {
             // Wall particles do not shift: their terms stay zero.
             *o = if particles.is_fluid(i) {
-                particle_terms(
-                    particles, smoothing, rule, pairs, &constants, terms, scratch, i,
-                )
+                particle_terms(&pass, scratch, i)
             } else {
                 [S::Vector::default(); 3]
             };
         });
 }
 
-/// The settings and the wide kernel [`shifting_terms`] reads for every particle.
-struct TermConstants {
+/// What [`shifting_terms`] reads for every particle: the particles, the pairs, the terms asked
+/// for, the settings and the wide kernel.
+struct TermPass<'a, S: Space, V> {
+    particles: &'a ParticleSet<S>,
+    smoothing: &'a Smoothing,
+    rule: SmoothingRule,
+    pairs: &'a V,
+    terms: ShiftingTerms,
     r_ac: f64,
     n_ac: i32,
     gamma: f64,
@@ -327,14 +336,8 @@ struct TermScratch<S: Space> {
 /// time, without branches, which the compiler vectorises (four pairs at a time where the CPU
 /// has AVX2); the sums over the pairs then run in the neighbours' order. Every value is made
 /// by the same operations as one pair at a time, so the result has the same bits.
-#[allow(clippy::too_many_arguments)]
-fn particle_terms<S: Space>(
-    particles: &ParticleSet<S>,
-    smoothing: &Smoothing,
-    rule: SmoothingRule,
-    pairs: &impl PairVisitor<S>,
-    constants: &TermConstants,
-    terms: ShiftingTerms,
+fn particle_terms<S: Space, V: PairVisitor<S>>(
+    pass: &TermPass<'_, S, V>,
     scratch: &mut TermScratch<S>,
     i: usize,
 ) -> [S::Vector; 3] {
@@ -343,55 +346,37 @@ fn particle_terms<S: Space>(
         // SAFETY: the CPU supports AVX2 (checked just above), all `particle_terms_avx2`
         // requires.
         #[allow(unsafe_code)]
-        return unsafe {
-            particle_terms_avx2(
-                particles, smoothing, rule, pairs, constants, terms, scratch, i,
-            )
-        };
+        return unsafe { particle_terms_avx2(pass, scratch, i) };
     }
-    particle_terms_portable(
-        particles, smoothing, rule, pairs, constants, terms, scratch, i,
-    )
+    particle_terms_portable(pass, scratch, i)
 }
 
 /// [`particle_terms`] compiled for AVX2 (to be called only where the CPU has it).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-fn particle_terms_avx2<S: Space>(
-    particles: &ParticleSet<S>,
-    smoothing: &Smoothing,
-    rule: SmoothingRule,
-    pairs: &impl PairVisitor<S>,
-    constants: &TermConstants,
-    terms: ShiftingTerms,
+fn particle_terms_avx2<S: Space, V: PairVisitor<S>>(
+    pass: &TermPass<'_, S, V>,
     scratch: &mut TermScratch<S>,
     i: usize,
 ) -> [S::Vector; 3] {
-    particle_terms_portable(
-        particles, smoothing, rule, pairs, constants, terms, scratch, i,
-    )
+    particle_terms_portable(pass, scratch, i)
 }
 
 /// The body of [`particle_terms`], inlined into each compiled version.
 #[inline(always)]
-#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
-fn particle_terms_portable<S: Space>(
-    particles: &ParticleSet<S>,
-    smoothing: &Smoothing,
-    rule: SmoothingRule,
-    pairs: &impl PairVisitor<S>,
-    c: &TermConstants,
-    terms: ShiftingTerms,
+#[allow(clippy::needless_range_loop)]
+fn particle_terms_portable<S: Space, V: PairVisitor<S>>(
+    c: &TermPass<'_, S, V>,
     scratch: &mut TermScratch<S>,
     i: usize,
 ) -> [S::Vector; 3] {
+    let (particles, smoothing, terms) = (c.particles, c.smoothing, c.terms);
     let spacing = particles.spacing();
     let h = smoothing.h();
     let d_i = spacing[i];
     let nbs = &mut scratch.neighbours;
     nbs.clear();
-    pairs.visit(i, |nb| nbs.push(nb));
+    c.pairs.visit(i, |nb| nbs.push(nb));
     let n = nbs.len();
     for column in [
         &mut scratch.r,
@@ -420,25 +405,9 @@ fn particle_terms_portable<S: Space>(
     // The anti-clumping exponent decided once, outside the loops (a loop with a choice
     // inside is not vectorised).
     if c.n_ac == 4 {
-        factor_columns::<S, true>(
-            c,
-            rule,
-            terms,
-            d_i,
-            (r, volume, pair_h),
-            rule_factor,
-            own_factor,
-        );
+        factor_columns::<S, V, true>(c, d_i, (r, volume, pair_h), rule_factor, own_factor);
     } else {
-        factor_columns::<S, false>(
-            c,
-            rule,
-            terms,
-            d_i,
-            (r, volume, pair_h),
-            rule_factor,
-            own_factor,
-        );
+        factor_columns::<S, V, false>(c, d_i, (r, volume, pair_h), rule_factor, own_factor);
     }
     let vi = S::volume(d_i);
     let mut acc = [S::Vector::default(); 3];
@@ -481,8 +450,8 @@ fn inverse_reference(kernel: &ScaledKernel, d_i: f64) -> f64 {
 /// at h and `reference` = 1 / W(d_i, h); exactly 0 outside the kernel's support. `FOURTH`: the
 /// exponent n is 4 (the default; its power is two squarings).
 #[inline(always)]
-fn gradient_factor<const FOURTH: bool>(
-    c: &TermConstants,
+fn gradient_factor<S: Space, V, const FOURTH: bool>(
+    c: &TermPass<'_, S, V>,
     kernel: &ScaledKernel,
     reference: f64,
     r: f64,
@@ -509,10 +478,8 @@ fn gradient_factor<const FOURTH: bool>(
 /// and with `terms.own_scale` on the pair mean into `own_factor`. `(r, volume, pair_h)`: the
 /// pairs' distances, V_j and (h_i + h_j) / 2.
 #[inline(always)]
-fn factor_columns<S: Space, const FOURTH: bool>(
-    c: &TermConstants,
-    rule: SmoothingRule,
-    terms: ShiftingTerms,
+fn factor_columns<S: Space, V, const FOURTH: bool>(
+    c: &TermPass<'_, S, V>,
     d_i: f64,
     (r, volume, pair_h): (&[f64], &[f64], &[f64]),
     rule_factor: &mut [f64],
@@ -525,19 +492,19 @@ fn factor_columns<S: Space, const FOURTH: bool>(
         for (((out, &h), &r), &v) in out.iter_mut().zip(pair_h).zip(r).zip(volume) {
             let kernel = ScaledKernel::new::<S>(h);
             let reference = inverse_reference(&kernel, d_i);
-            *out = gradient_factor::<FOURTH>(c, &kernel, reference, r, v);
+            *out = gradient_factor::<S, V, FOURTH>(c, &kernel, reference, r, v);
         }
     };
-    match rule {
+    match c.rule {
         SmoothingRule::Large => {
             let reference = inverse_reference(&c.large, d_i);
             for ((out, &r), &v) in rule_factor.iter_mut().zip(r).zip(volume) {
-                *out = gradient_factor::<FOURTH>(c, &c.large, reference, r, v);
+                *out = gradient_factor::<S, V, FOURTH>(c, &c.large, reference, r, v);
             }
         }
         SmoothingRule::PairMean => pair_mean(rule_factor),
     }
-    if terms.own_scale {
+    if c.terms.own_scale {
         pair_mean(&mut own_factor[..n]);
     }
 }
