@@ -82,7 +82,8 @@ impl ScaledKernel {
 
     /// Whether r lies inside the support (r < 2h), with W(r, h) and dW/dr (r, h) / r (finite at
     /// r = 0), computed without a branch (for loops the compiler vectorises): outside the
-    /// support the two values are finite and meaningless, to be discarded by the caller.
+    /// support the two values are meaningless (finite for a finite r), to be discarded by the
+    /// caller.
     #[inline(always)]
     pub fn terms(&self, r: f64) -> (bool, f64, f64) {
         let q = r * self.inv_h;

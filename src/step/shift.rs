@@ -434,8 +434,8 @@ fn particle_terms_portable<S: Space, V: PairVisitor<S>>(
     acc
 }
 
-/// 1 / W(d_i, h) for the kernel at h (infinite where d_i lies outside its support, as
-/// `1.0 / kernel.w(d_i)`).
+/// 1 / W(d_i, h) for the kernel at h (infinite where d_i lies outside its support, where W is
+/// 0).
 #[inline(always)]
 fn inverse_reference(kernel: &ScaledKernel, d_i: f64) -> f64 {
     let (inside, w, _) = kernel.terms(d_i);
