@@ -464,6 +464,29 @@ fn without_parameters_from(payload: &[u8], first: u32, value: f64) -> (Vec<u8>, 
     (old, count_at)
 }
 
+/// The solver a build that stored the parameters up to code `first` only would write and read
+/// back: `payload` (from [`saved_taylor_green`]) without them (`value`: the first one's stored
+/// value), written to `dir`/before.ckpt as format `version` (from 5 on, the dimension first).
+fn load_without_parameters(
+    dir: &std::path::Path,
+    payload: &[u8],
+    first: u32,
+    value: f64,
+    version: u32,
+) -> Solver {
+    let (old, _) = without_parameters_from(payload, first, value);
+    let file = if version >= 5 {
+        let mut file = vec![2u8];
+        file.extend_from_slice(&old);
+        file
+    } else {
+        old
+    };
+    let path = dir.join("before.ckpt");
+    write_checkpoint_file(&path, version, &file);
+    mrisph::io::checkpoint::load::<mrisph::D2>(&path).unwrap()
+}
+
 /// A version-3 checkpoint (before the energy budget) is still read: the same state, the budget
 /// counting from the load, the PPE positions of the study (PPE_POSITION_FRACTION 1). The file
 /// is made from a current one by removing parameters 34 and later (the PPE position fractions,
@@ -512,10 +535,7 @@ fn checkpoints_before_the_per_mode_filter_keep_the_variable_modes_filter() {
         s.step(0.01).unwrap();
     });
     assert_eq!(s.settings().hyperviscosity_variable, 0.03, "the default");
-    let (old, _) = without_parameters_from(&payload, 36, 0.03);
-    let path = dir.join("before.ckpt");
-    write_checkpoint_file(&path, 4, &old);
-    let loaded = mrisph::io::checkpoint::load::<mrisph::D2>(&path).unwrap();
+    let loaded = load_without_parameters(&dir, &payload, 36, 0.03, 4);
     assert_eq!(loaded.settings().hyperviscosity_variable, 0.02);
     assert_eq!(loaded.settings().hyperviscosity, 0.02);
     assert_eq!(loaded.settings().hyperviscosity_fixed, 0.0);
@@ -540,13 +560,7 @@ fn checkpoints_before_the_carried_divergence_keep_the_plain_source() {
         s.step(0.01).unwrap();
     });
     assert!(s.settings().ppe_carried_divergence, "the default");
-    let (old, _) = without_parameters_from(&payload, code as u32, 1.0);
-    // Format 5: the dimension first, then the payload as saved_taylor_green returns it.
-    let mut file = vec![2u8];
-    file.extend_from_slice(&old);
-    let path = dir.join("before.ckpt");
-    write_checkpoint_file(&path, 5, &file);
-    let loaded = mrisph::io::checkpoint::load::<mrisph::D2>(&path).unwrap();
+    let loaded = load_without_parameters(&dir, &payload, code as u32, 1.0, 5);
     assert!(!loaded.settings().ppe_carried_divergence);
     assert_eq!(loaded.settings().ppe_position_fraction, 0.6);
     assert_eq!(state_bits(&loaded), state_bits(&s));
@@ -654,12 +668,7 @@ fn checkpoints_before_the_warm_start_order_start_from_the_last_pressure() {
     assert_eq!(code, 41);
     let (dir, s, payload) = saved_taylor_green("warm", |s| s.step(0.01).unwrap());
     assert_eq!(s.settings().ppe_warm_start_order, 2, "the default");
-    let (old, _) = without_parameters_from(&payload, code as u32, 2.0);
-    let mut file = vec![2u8];
-    file.extend_from_slice(&old);
-    let path = dir.join("before.ckpt");
-    write_checkpoint_file(&path, 5, &file);
-    let loaded = mrisph::io::checkpoint::load::<mrisph::D2>(&path).unwrap();
+    let loaded = load_without_parameters(&dir, &payload, code as u32, 2.0, 5);
     assert_eq!(loaded.settings().ppe_warm_start_order, 0);
     assert_eq!(state_bits(&loaded), state_bits(&s));
     let current = mrisph::io::checkpoint::load::<mrisph::D2>(&dir.join("current.ckpt")).unwrap();
