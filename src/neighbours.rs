@@ -244,16 +244,10 @@ impl<S: Space, V: PairVisitor<S>> PairVisitor<S> for OnlyPairs<'_, V> {
     }
 }
 
-/// A particle as stored in its cell: raw coordinates, smoothing length and index.
-#[derive(Debug, Clone, Copy, Default)]
-struct CellEntry<S: Space> {
-    at: S::Vector,
-    h: f64,
-    j: usize,
-}
-
 /// A uniform grid of cells holding copies of the particles in cell order (counting sort,
-/// rebuilt for each set of positions), for neighbour lists and for list-free passes.
+/// rebuilt for each set of positions), for neighbour lists and for list-free passes. The copies
+/// are columns (raw coordinates, smoothing length, index), so that the candidates of a run of
+/// cells are tested a block at a time by vector instructions.
 #[derive(Debug, Clone, Default)]
 pub struct CellGrid<S: Space = D2> {
     rule: Option<SmoothingRule>,
@@ -263,11 +257,25 @@ pub struct CellGrid<S: Space = D2> {
     periodic: Option<PeriodicBox<S>>,
     periodic_axes: S::Flags,
     cell_start: Vec<usize>,
-    entries: Vec<CellEntry<S>>,
+    /// The particles' raw coordinates in cell order, one column per axis.
+    at: S::Columns,
+    /// Their smoothing lengths in cell order.
+    h: Vec<f64>,
+    /// Their indices in cell order.
+    index: Vec<usize>,
     /// Each particle's position relative to the origin (wrapped into the box when periodic).
     local: Vec<S::Vector>,
-    particle_cell: Vec<S::Counts>,
+    /// Each particle's cell, then its slot in cell order (during a rebuild).
+    particle_cell: Vec<usize>,
     fill: Vec<usize>,
+}
+
+/// One block of a cell run's candidates tested side by side: separations, squared distances
+/// and cut-offs ([`CellGrid::test_block`]).
+struct BlockTest {
+    dx: [[f64; VISIT_BATCH]; 3],
+    r2: [f64; VISIT_BATCH],
+    cut: [f64; VISIT_BATCH],
 }
 
 /// `x.floor() as isize` without the rounding call (a library function on baseline x86-64,
@@ -285,8 +293,8 @@ fn floor_index(x: f64) -> isize {
 /// Upper bound on cells per particle before the cells are made larger (sparse sets).
 const MAX_CELLS_PER_PARTICLE: usize = 4;
 
-/// The candidates [`CellGrid::visit`] holds before visiting them (a cell run's entries are
-/// tested this many at a time).
+/// The candidates of a cell run [`CellGrid::visit`] tests side by side (one bit each of the
+/// block's mask; the grid's columns are padded by as many entries).
 const VISIT_BATCH: usize = 16;
 
 /// Cells per smallest cut-off: finer cells let the scan follow the circle of each particle.
@@ -406,28 +414,37 @@ impl<S: Space> CellGrid<S> {
                 ((l[d] / self.cell_size[d]).floor().max(0.0) as usize).min(self.cells[d] - 1)
             });
             self.local.push(l);
-            self.particle_cell.push(c);
             let cell = self.linear(&c);
+            self.particle_cell.push(cell);
             self.cell_start[cell + 1] += 1;
         }
         for c in 0..ncell {
             self.cell_start[c + 1] += self.cell_start[c];
         }
-        self.entries.clear();
-        self.entries.resize(n, CellEntry::default());
+        // Each particle's slot in cell order (in place of its cell index).
         self.fill.clear();
         self.fill.extend_from_slice(&self.cell_start[..ncell]);
-        let h = smoothing.h();
-        // Indexed: `linear` borrows the grid while `entries` is written.
-        #[allow(clippy::needless_range_loop)]
-        for i in 0..n {
-            let cell = self.linear(&self.particle_cell[i]);
-            self.entries[self.fill[cell]] = CellEntry {
-                at: particles.position(i),
-                h: h[i],
-                j: i,
-            };
-            self.fill[cell] += 1;
+        for cell in self.particle_cell.iter_mut() {
+            let slot = self.fill[*cell];
+            self.fill[*cell] += 1;
+            *cell = slot;
+        }
+        let slots = &self.particle_cell;
+        // The columns are padded by a block: a run's last block is read whole.
+        for (column, coords) in self.at.as_mut().iter_mut().zip(particles.coords()) {
+            column.clear();
+            column.resize(n + VISIT_BATCH, 0.0);
+            for (&slot, &x) in slots.iter().zip(coords) {
+                column[slot] = x;
+            }
+        }
+        self.h.clear();
+        self.h.resize(n + VISIT_BATCH, 0.0);
+        self.index.clear();
+        self.index.resize(n, 0);
+        for (i, (&slot, &h)) in slots.iter().zip(smoothing.h()).enumerate() {
+            self.h[slot] = h;
+            self.index[slot] = i;
         }
         Ok(())
     }
@@ -477,18 +494,16 @@ impl<S: Space> CellGrid<S> {
         let large_cut = 2.0 * smoothing.h_large();
         // Squared cut-offs carry a small margin so that the exact test r < cut decides.
         let margin = 1.0 + 1e-12;
-        let periodic = self.periodic.as_ref();
-        let mut batch = [(0usize, S::Vector::default(), 0.0, 0.0); VISIT_BATCH];
-        let mut kept = 0;
-        // The kept candidates within the exact cut-off r < cut, visited in order.
-        let flush = |batch: &[(usize, S::Vector, f64, f64)], visit: &mut F| {
-            for &(j, dx, r2, cut) in batch {
-                let r = r2.sqrt();
-                if r < cut {
-                    visit(Neighbour { j, dx, r });
-                }
-            }
+        let mut test = BlockTest {
+            dx: [[0.0; VISIT_BATCH]; 3],
+            r2: [0.0; VISIT_BATCH],
+            cut: [0.0; VISIT_BATCH],
         };
+        let cut_of = match rule {
+            SmoothingRule::Large => CutOff::Uniform(large_cut),
+            SmoothingRule::PairMean => CutOff::PairMean(hi),
+        };
+        let avx2 = avx2_available();
         let nx = self.cells[0] as isize;
         let ny = self.cells[1] as isize;
         // The gap between i and a slab of cells [bottom, bottom + size) along one axis.
@@ -562,34 +577,159 @@ impl<S: Space> CellGrid<S> {
                         continue;
                     }
                     let (from, to) = (base + a as usize, base + b as usize);
-                    let run = &self.entries[self.cell_start[from]..self.cell_start[to + 1]];
-                    // The candidates are tested without a branch, the ones inside the squared
-                    // cut-off kept in `batch` (about half of the entries scanned fall outside,
-                    // in no order a branch predictor follows); the kept ones are visited in
-                    // scan order whenever the batch could overflow, and at the end.
-                    for block in run.chunks(VISIT_BATCH) {
-                        if kept + block.len() > VISIT_BATCH {
-                            flush(&batch[..kept], &mut visit);
-                            kept = 0;
+                    let (first, last) = (self.cell_start[from], self.cell_start[to + 1]);
+                    // The candidates are tested a block at a time without a branch, side by
+                    // side in vector registers, into a mask of those inside the squared
+                    // cut-off; only the mask's set bits are visited, in scan order (about half
+                    // of the entries scanned fall outside, in no order a branch predictor
+                    // follows: one branch per candidate would be mispredicted often).
+                    let mut start = first;
+                    while start < last {
+                        let len = VISIT_BATCH.min(last - start);
+                        let mut inside = self
+                            .test_block(start, &at_i, cut_of, margin, avx2, &mut test)
+                            & (u32::MAX >> (32 - len));
+                        while inside != 0 {
+                            let k = inside.trailing_zeros() as usize;
+                            inside &= inside - 1;
+                            let j = self.index[start + k];
+                            let r = test.r2[k].sqrt();
+                            if r < test.cut[k] && j != i {
+                                visit(Neighbour {
+                                    j,
+                                    dx: S::vector(|d| test.dx[d][k]),
+                                    r,
+                                });
+                            }
                         }
-                        for e in block {
-                            let dx = match periodic {
-                                Some(b) => S::vector(|d| b.minimum_image(e.at[d] - at_i[d], d)),
-                                None => S::vector(|d| e.at[d] - at_i[d]),
-                            };
-                            let cut = match rule {
-                                SmoothingRule::Large => large_cut,
-                                SmoothingRule::PairMean => hi + e.h,
-                            };
-                            let r2 = S::norm2(&dx);
-                            batch[kept] = (e.j, dx, r2, cut);
-                            kept += usize::from((r2 < cut * cut * margin) & (e.j != i));
-                        }
+                        start += len;
                     }
                 }
             }
         }
-        flush(&batch[..kept], &mut visit);
+    }
+
+    /// Tests the [`VISIT_BATCH`] candidates in cell-order slots from `start` against particle
+    /// i at `at_i` into `test` (separations by minimum image, squared distances, the pairs'
+    /// cut-offs) and returns the mask of those with r^2 < cut^2 margin (bit k: slot start + k;
+    /// slots past the run's end are the columns' padding or another run's, to be masked by
+    /// the caller). On x86-64 CPUs with AVX2 the same code is compiled a second time for it
+    /// (`avx2`, chosen by the caller): the same operations in the same order (no fused
+    /// multiply-add), so the same bits.
+    #[inline(always)]
+    fn test_block(
+        &self,
+        start: usize,
+        at_i: &S::Vector,
+        cut_of: CutOff,
+        margin: f64,
+        avx2: bool,
+        test: &mut BlockTest,
+    ) -> u32 {
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            // SAFETY: `avx2` is true only where the CPU supports AVX2 (avx2_available).
+            #[allow(unsafe_code)]
+            return unsafe { self.test_block_avx2(start, at_i, cut_of, margin, test) };
+        }
+        let _ = avx2;
+        self.test_block_portable(start, at_i, cut_of, margin, test)
+    }
+
+    /// [`CellGrid::test_block`] compiled for AVX2 (to be called only where the CPU has it).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn test_block_avx2(
+        &self,
+        start: usize,
+        at_i: &S::Vector,
+        cut_of: CutOff,
+        margin: f64,
+        test: &mut BlockTest,
+    ) -> u32 {
+        self.test_block_portable(start, at_i, cut_of, margin, test)
+    }
+
+    /// The body of [`CellGrid::test_block`], inlined into each compiled version.
+    #[inline(always)]
+    fn test_block_portable(
+        &self,
+        start: usize,
+        at_i: &S::Vector,
+        cut_of: CutOff,
+        margin: f64,
+        test: &mut BlockTest,
+    ) -> u32 {
+        let block = start..start + VISIT_BATCH;
+        let columns = self.at.as_ref();
+        // Locals, so that the separations stay in registers between the passes below.
+        let mut dx = [[0.0; VISIT_BATCH]; 3];
+        for d in 0..S::D {
+            let xs: &[f64; VISIT_BATCH] = columns[d][block.clone()].try_into().expect("padded");
+            for k in 0..VISIT_BATCH {
+                dx[d][k] = xs[k] - at_i[d];
+            }
+            if let Some(b) = self.periodic.as_ref().filter(|_| self.periodic_axes[d]) {
+                // The minimum image changes only separations of half a box length or more
+                // (pairs across the box's faces, or particles carried whole turns): only the
+                // blocks holding one take its rounding.
+                let half = 0.5 * (b.max[d] - b.min[d]);
+                let mut far = false;
+                // Negated, so that a NaN separation takes the minimum image's path, as it
+                // does one candidate at a time.
+                #[allow(clippy::neg_cmp_op_on_partial_ord)]
+                for v in dx[d] {
+                    far |= !(v.abs() < half);
+                }
+                if far {
+                    for v in dx[d].iter_mut() {
+                        *v = b.minimum_image(*v, d);
+                    }
+                }
+            }
+        }
+        let mut r2 = [0.0; VISIT_BATCH];
+        for k in 0..VISIT_BATCH {
+            let mut sum = dx[0][k] * dx[0][k];
+            for row in dx.iter().take(S::D).skip(1) {
+                sum += row[k] * row[k];
+            }
+            r2[k] = sum;
+        }
+        let cut = match cut_of {
+            CutOff::Uniform(c) => [c; VISIT_BATCH],
+            CutOff::PairMean(hi) => {
+                let hs: &[f64; VISIT_BATCH] = self.h[block].try_into().expect("padded");
+                std::array::from_fn(|k| hi + hs[k])
+            }
+        };
+        let mut inside = 0u32;
+        for k in 0..VISIT_BATCH {
+            inside |= u32::from(r2[k] < cut[k] * cut[k] * margin) << k;
+        }
+        *test = BlockTest { dx, r2, cut };
+        inside
+    }
+}
+
+/// The cut-off of a visit's pairs: one for every pair (the large rule) or 2 h_ij = h_i + h_j
+/// (the pair mean) with h_i given.
+#[derive(Debug, Clone, Copy)]
+enum CutOff {
+    Uniform(f64),
+    PairMean(f64),
+}
+
+/// Whether the CPU has AVX2 (always false off x86-64).
+#[inline]
+fn avx2_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
     }
 }
 
