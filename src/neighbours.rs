@@ -271,7 +271,7 @@ pub struct CellGrid<S: Space = D2> {
 }
 
 /// One block of a cell run's candidates tested side by side: separations, squared distances
-/// and cut-offs ([`CellGrid::test_block`]).
+/// and, under the pair mean, the pairs' cut-offs ([`CellGrid::test_block`]).
 struct BlockTest {
     dx: [[f64; VISIT_BATCH]; 3],
     r2: [f64; VISIT_BATCH],
@@ -594,7 +594,11 @@ impl<S: Space> CellGrid<S> {
                             inside &= inside - 1;
                             let j = self.index[start + k];
                             let r = test.r2[k].sqrt();
-                            if r < test.cut[k] && j != i {
+                            let cut = match cut_of {
+                                CutOff::Uniform(c) => c,
+                                CutOff::PairMean(_) => test.cut[k],
+                            };
+                            if r < cut && j != i {
                                 visit(Neighbour {
                                     j,
                                     dx: S::vector(|d| test.dx[d][k]),
@@ -610,8 +614,8 @@ impl<S: Space> CellGrid<S> {
     }
 
     /// Tests the [`VISIT_BATCH`] candidates in cell-order slots from `start` against particle
-    /// i at `at_i` into `test` (separations by minimum image, squared distances, the pairs'
-    /// cut-offs) and returns the mask of those with r^2 < cut^2 margin (bit k: slot start + k;
+    /// i at `at_i` into `test` (separations by minimum image, squared distances, under the
+    /// pair mean the pairs' cut-offs) and returns the mask of those with r^2 < cut^2 margin (bit k: slot start + k;
     /// slots past the run's end are the columns' padding or another run's, to be masked by
     /// the caller). On x86-64 CPUs with AVX2 the same code is compiled a second time for it
     /// (`avx2`, chosen by the caller): the same operations in the same order (no fused
@@ -696,18 +700,25 @@ impl<S: Space> CellGrid<S> {
             }
             r2[k] = sum;
         }
-        let cut = match cut_of {
-            CutOff::Uniform(c) => [c; VISIT_BATCH],
+        let mut inside = 0u32;
+        match cut_of {
+            CutOff::Uniform(c) => {
+                let bound = c * c * margin;
+                for (k, &r2) in r2.iter().enumerate() {
+                    inside |= u32::from(r2 < bound) << k;
+                }
+            }
             CutOff::PairMean(hi) => {
                 let hs: &[f64; VISIT_BATCH] = self.h[block].try_into().expect("padded");
-                std::array::from_fn(|k| hi + hs[k])
+                for k in 0..VISIT_BATCH {
+                    let c = hi + hs[k];
+                    test.cut[k] = c;
+                    inside |= u32::from(r2[k] < c * c * margin) << k;
+                }
             }
-        };
-        let mut inside = 0u32;
-        for k in 0..VISIT_BATCH {
-            inside |= u32::from(r2[k] < cut[k] * cut[k] * margin) << k;
         }
-        *test = BlockTest { dx, r2, cut };
+        test.dx[..S::D].copy_from_slice(&dx[..S::D]);
+        test.r2 = r2;
         inside
     }
 }
