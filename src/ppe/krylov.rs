@@ -5,12 +5,71 @@
 use rayon::prelude::*;
 
 /// Entries per partial sum of a reduction (fixed, so that the summation order is too).
-const CHUNK: usize = 4096;
+pub(crate) const CHUNK: usize = 4096;
+
+/// A dot product taken in the pass that computes y ([`Operator::apply_dots`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum DotWith<'a> {
+    /// y . y.
+    Itself,
+    /// y . v for the vector v.
+    Vector(&'a [f64]),
+}
 
 /// A linear operator y = A x.
 pub(crate) trait Operator: Sync {
     /// y = A x.
     fn apply(&self, x: &[f64], y: &mut [f64]);
+
+    /// y = A x and the dot products of y with each of `with`, each the same sum as [`dot`]
+    /// (partial sums over [`CHUNK`] entries added in order), in the operator's last pass over
+    /// y where it has one.
+    fn apply_dots<const K: usize>(
+        &self,
+        x: &[f64],
+        y: &mut [f64],
+        with: [DotWith<'_>; K],
+        partials: &mut Vec<[f64; K]>,
+    ) -> [f64; K] {
+        self.apply(x, y);
+        dots_of(y, with, partials)
+    }
+}
+
+/// The sum over one chunk of `y` (chunk number `chunk`) of its products with `with`, in the
+/// order of [`dot`].
+#[inline]
+pub(crate) fn chunk_dots<const K: usize>(
+    chunk: usize,
+    y: &[f64],
+    with: &[DotWith<'_>; K],
+) -> [f64; K] {
+    std::array::from_fn(|k| match with[k] {
+        DotWith::Itself => y.iter().map(|v| v * v).sum::<f64>(),
+        DotWith::Vector(v) => {
+            let v = &v[chunk * CHUNK..chunk * CHUNK + y.len()];
+            v.iter().zip(y).map(|(a, b)| a * b).sum::<f64>()
+        }
+    })
+}
+
+/// The partial sums added in order, per product.
+#[inline]
+pub(crate) fn add_partials<const K: usize>(partials: &[[f64; K]]) -> [f64; K] {
+    std::array::from_fn(|k| partials.iter().map(|p| p[k]).sum())
+}
+
+/// The dot products of `y` with each of `with` ([`chunk_dots`] over the chunks, in parallel).
+pub(crate) fn dots_of<const K: usize>(
+    y: &[f64],
+    with: [DotWith<'_>; K],
+    partials: &mut Vec<[f64; K]>,
+) -> [f64; K] {
+    y.par_chunks(CHUNK)
+        .enumerate()
+        .map(|(c, y)| chunk_dots(c, y, &with))
+        .collect_into_vec(partials);
+    add_partials(partials)
 }
 
 /// A preconditioner z = M r, M approximating A^-1 (a fixed linear map).
@@ -41,6 +100,8 @@ pub(crate) struct BicgstabWork {
     s_hat: Vec<f64>,
     t: Vec<f64>,
     partials: Vec<f64>,
+    partials1: Vec<[f64; 1]>,
+    partials2: Vec<[f64; 2]>,
 }
 
 /// sum_i a_i b_i in a fixed order.
@@ -99,9 +160,11 @@ pub(crate) fn bicgstab<A: Operator, M: Preconditioner>(
         w.p.fill(0.0);
         w.v.fill(0.0);
         let (mut rho, mut alpha, mut omega) = (1.0, 1.0, 1.0);
+        // r_hat . r of the next iteration, computed in the pass that updates r.
+        let mut next_rho = dot(&w.r_hat, &w.r, &mut w.partials);
         while iterations < max_iterations {
             iterations += 1;
-            let rho_new = dot(&w.r_hat, &w.r, &mut w.partials);
+            let rho_new = next_rho;
             if rho_new == 0.0 || !rho_new.is_finite() {
                 return (Outcome::Breakdown, iterations);
             }
@@ -112,17 +175,27 @@ pub(crate) fn bicgstab<A: Operator, M: Preconditioner>(
                 .zip(&w.v)
                 .for_each(|((p, r), v)| *p = r + beta * (*p - omega * v));
             m.apply(&w.p, &mut w.p_hat);
-            a.apply(&w.p_hat, &mut w.v);
-            let rv = dot(&w.r_hat, &w.v, &mut w.partials);
+            let [rv] = a.apply_dots(
+                &w.p_hat,
+                &mut w.v,
+                [DotWith::Vector(&w.r_hat)],
+                &mut w.partials1,
+            );
             if rv == 0.0 || !rv.is_finite() {
                 return (Outcome::Breakdown, iterations);
             }
             alpha = rho / rv;
-            // s = r - alpha v, kept in r.
-            w.r.par_iter_mut()
-                .zip(&w.v)
-                .for_each(|(r, v)| *r -= alpha * v);
-            let s_norm = dot(&w.r, &w.r, &mut w.partials).sqrt();
+            // s = r - alpha v, kept in r, and s . s in the same pass.
+            w.r.par_chunks_mut(CHUNK)
+                .zip(w.v.par_chunks(CHUNK))
+                .map(|(r, v)| {
+                    for (r, v) in r.iter_mut().zip(v) {
+                        *r -= alpha * v;
+                    }
+                    r.iter().map(|x| x * x).sum::<f64>()
+                })
+                .collect_into_vec(&mut w.partials);
+            let s_norm = w.partials.iter().sum::<f64>().sqrt();
             if s_norm <= target {
                 x.par_iter_mut()
                     .zip(&w.p_hat)
@@ -131,21 +204,36 @@ pub(crate) fn bicgstab<A: Operator, M: Preconditioner>(
                 break;
             }
             m.apply(&w.r, &mut w.s_hat);
-            a.apply(&w.s_hat, &mut w.t);
-            let tt = dot(&w.t, &w.t, &mut w.partials);
-            let ts = dot(&w.t, &w.r, &mut w.partials);
+            let [tt, ts] = a.apply_dots(
+                &w.s_hat,
+                &mut w.t,
+                [DotWith::Itself, DotWith::Vector(&w.r)],
+                &mut w.partials2,
+            );
             if tt == 0.0 || !tt.is_finite() {
                 return (Outcome::Breakdown, iterations);
             }
             omega = ts / tt;
-            x.par_iter_mut()
-                .zip(&w.p_hat)
-                .zip(&w.s_hat)
-                .for_each(|((x, p), s)| *x += alpha * p + omega * s);
-            w.r.par_iter_mut()
-                .zip(&w.t)
-                .for_each(|(r, t)| *r -= omega * t);
-            r_norm = dot(&w.r, &w.r, &mut w.partials).sqrt();
+            // x and r updated, r . r and r_hat . r (the next rho) in one pass.
+            let (r_hat, p_hat, s_hat, t) = (&w.r_hat, &w.p_hat, &w.s_hat, &w.t);
+            x.par_chunks_mut(CHUNK)
+                .zip(w.r.par_chunks_mut(CHUNK))
+                .enumerate()
+                .map(|(c, (x, r))| {
+                    let span = c * CHUNK..c * CHUNK + x.len();
+                    let (p, s, t) = (&p_hat[span.clone()], &s_hat[span.clone()], &t[span]);
+                    for ((x, p), s) in x.iter_mut().zip(p).zip(s) {
+                        *x += alpha * p + omega * s;
+                    }
+                    for (r, t) in r.iter_mut().zip(t) {
+                        *r -= omega * t;
+                    }
+                    chunk_dots(c, r, &[DotWith::Itself, DotWith::Vector(r_hat)])
+                })
+                .collect_into_vec(&mut w.partials2);
+            let [rr, rho_next] = add_partials(&w.partials2);
+            next_rho = rho_next;
+            r_norm = rr.sqrt();
             if !r_norm.is_finite() {
                 return (Outcome::Breakdown, iterations);
             }

@@ -28,7 +28,10 @@ use faer::{Conj, MatMut};
 use rayon::prelude::*;
 
 use amg::{Amg, AmgSettings};
-use krylov::{bicgstab, BicgstabWork, Operator, Outcome, Preconditioner};
+use krylov::{
+    add_partials, bicgstab, chunk_dots, dots_of, BicgstabWork, DotWith, Operator, Outcome,
+    Preconditioner, CHUNK,
+};
 
 use crate::operators::{Stencils, BLOCK};
 use crate::parallel::sparse_dot;
@@ -560,14 +563,20 @@ impl PpeMatrix {
 
     /// y = (A + s u w^T) x.
     fn multiply_augmented(&self, x: &[f64], y: &mut [f64]) {
-        self.multiply(x, y);
         if self.shift == 0.0 {
+            self.multiply(x, y);
             return;
         }
-        let c = self.shift * self.weighted_sum(x);
+        let c = self.shift * self.multiply_and_weigh(x, y);
         y.par_iter_mut()
             .zip(&self.ones)
             .for_each(|(v, u)| *v += c * u);
+    }
+
+    /// y = A x, and returns w . x: the serial sum runs on one thread while the others start
+    /// the product's rows.
+    fn multiply_and_weigh(&self, x: &[f64], y: &mut [f64]) -> f64 {
+        rayon::join(|| self.weighted_sum(x), || self.multiply(x, y)).0
     }
 
     /// Removes the level of `x` where the augmented operator is solved (its solution has
@@ -822,6 +831,33 @@ struct Jacobi<'a>(&'a PpeMatrix);
 impl Operator for Augmented<'_> {
     fn apply(&self, x: &[f64], y: &mut [f64]) {
         self.0.multiply_augmented(x, y);
+    }
+
+    /// The rank-one term's pass over y takes the dot products too.
+    fn apply_dots<const K: usize>(
+        &self,
+        x: &[f64],
+        y: &mut [f64],
+        with: [DotWith<'_>; K],
+        partials: &mut Vec<[f64; K]>,
+    ) -> [f64; K] {
+        let m = self.0;
+        if m.shift == 0.0 {
+            m.multiply(x, y);
+            return dots_of(y, with, partials);
+        }
+        let c = m.shift * m.multiply_and_weigh(x, y);
+        y.par_chunks_mut(CHUNK)
+            .zip(m.ones.par_chunks(CHUNK))
+            .enumerate()
+            .map(|(chunk, (y, u))| {
+                for (v, u) in y.iter_mut().zip(u) {
+                    *v += c * u;
+                }
+                chunk_dots(chunk, y, &with)
+            })
+            .collect_into_vec(partials);
+        add_partials(partials)
     }
 }
 
