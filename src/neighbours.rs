@@ -265,7 +265,7 @@ pub struct CellGrid<S: Space = D2> {
     index: Vec<usize>,
     /// Each particle's position relative to the origin (wrapped into the box when periodic).
     local: Vec<S::Vector>,
-    /// Each particle's cell, then its slot in cell order (during a rebuild).
+    /// Each particle's cell (during a rebuild).
     particle_cell: Vec<usize>,
     fill: Vec<usize>,
 }
@@ -290,6 +290,19 @@ fn floor_index(x: f64) -> isize {
     }
 }
 
+/// The linear index of cell `c` of a grid of `cells` (x fastest, then y, then z).
+#[inline]
+fn linear_index<S: Space>(cells: &S::Counts, c: &S::Counts) -> usize {
+    let mut index = 0;
+    for d in (0..S::D).rev() {
+        index = index * cells[d] + c[d];
+    }
+    index
+}
+
+/// Particles per task of a grid rebuild's parallel passes.
+const REBUILD_TASK: usize = 4096;
+
 /// Upper bound on cells per particle before the cells are made larger (sparse sets).
 const MAX_CELLS_PER_PARTICLE: usize = 4;
 
@@ -311,16 +324,6 @@ impl<S: Space> CellGrid<S> {
     /// An empty grid in S's dimension.
     pub fn empty() -> Self {
         Self::default()
-    }
-
-    /// The linear index of a cell (x fastest, then y, then z).
-    #[inline]
-    fn linear(&self, c: &S::Counts) -> usize {
-        let mut index = 0;
-        for d in (0..S::D).rev() {
-            index = index * self.cells[d] + c[d];
-        }
-        index
     }
 
     /// Sorts the particles into cells for pairs under `rule` (reusing the buffers).
@@ -402,50 +405,62 @@ impl<S: Space> CellGrid<S> {
         let ncell = S::product(&self.cells);
         self.cell_start.clear();
         self.cell_start.resize(ncell + 1, 0);
-        self.particle_cell.clear();
+        // Each particle's local coordinates and cell, in parallel (the costly part: the
+        // wrapping and the cell indices); the counting sort itself is serial.
         self.local.clear();
-        for i in 0..n {
-            let at = match &self.periodic {
-                Some(_) => particles.wrapped(i),
-                None => particles.position(i),
-            };
-            let l = S::vector(|d| at[d] - origin[d]);
-            let c = S::counts(|d| {
-                ((l[d] / self.cell_size[d]).floor().max(0.0) as usize).min(self.cells[d] - 1)
+        self.local.resize(n, S::Vector::default());
+        self.particle_cell.clear();
+        self.particle_cell.resize(n, 0);
+        let (cells, cell_size, periodic) = (self.cells, self.cell_size, self.periodic.is_some());
+        self.local
+            .par_iter_mut()
+            .zip(self.particle_cell.par_iter_mut())
+            .enumerate()
+            .with_min_len(REBUILD_TASK)
+            .for_each(|(i, (local, cell))| {
+                let at = if periodic {
+                    particles.wrapped(i)
+                } else {
+                    particles.position(i)
+                };
+                let l = S::vector(|d| at[d] - origin[d]);
+                let c = S::counts(|d| {
+                    ((l[d] / cell_size[d]).floor().max(0.0) as usize).min(cells[d] - 1)
+                });
+                *local = l;
+                *cell = linear_index::<S>(&cells, &c);
             });
-            self.local.push(l);
-            let cell = self.linear(&c);
-            self.particle_cell.push(cell);
+        for &cell in &self.particle_cell {
             self.cell_start[cell + 1] += 1;
         }
         for c in 0..ncell {
             self.cell_start[c + 1] += self.cell_start[c];
         }
-        // Each particle's slot in cell order (in place of its cell index).
+        // The particle in each slot of cell order.
         self.fill.clear();
         self.fill.extend_from_slice(&self.cell_start[..ncell]);
-        for cell in self.particle_cell.iter_mut() {
-            let slot = self.fill[*cell];
-            self.fill[*cell] += 1;
-            *cell = slot;
-        }
-        let slots = &self.particle_cell;
-        // The columns are padded by a block: a run's last block is read whole.
-        for (column, coords) in self.at.as_mut().iter_mut().zip(particles.coords()) {
-            column.clear();
-            column.resize(n + VISIT_BATCH, 0.0);
-            for (&slot, &x) in slots.iter().zip(coords) {
-                column[slot] = x;
-            }
-        }
-        self.h.clear();
-        self.h.resize(n + VISIT_BATCH, 0.0);
         self.index.clear();
         self.index.resize(n, 0);
-        for (i, (&slot, &h)) in slots.iter().zip(smoothing.h()).enumerate() {
-            self.h[slot] = h;
-            self.index[slot] = i;
+        for (i, &cell) in self.particle_cell.iter().enumerate() {
+            self.index[self.fill[cell]] = i;
+            self.fill[cell] += 1;
         }
+        // The copies gathered slot by slot, in parallel; the columns are padded by a block: a
+        // run's last block is read whole.
+        let index = &self.index;
+        let gather = |column: &mut Vec<f64>, values: &[f64]| {
+            column.clear();
+            column.resize(n + VISIT_BATCH, 0.0);
+            column[..n]
+                .par_iter_mut()
+                .zip(index.par_iter())
+                .with_min_len(REBUILD_TASK)
+                .for_each(|(out, &i)| *out = values[i]);
+        };
+        for (column, coords) in self.at.as_mut().iter_mut().zip(particles.coords()) {
+            gather(column, coords);
+        }
+        gather(&mut self.h, smoothing.h());
         Ok(())
     }
 
