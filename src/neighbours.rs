@@ -270,11 +270,11 @@ pub struct CellGrid<S: Space = D2> {
     fill: Vec<usize>,
 }
 
-/// One block of a cell run's candidates tested side by side: separations, squared distances
-/// and, under the pair mean, the pairs' cut-offs ([`CellGrid::test_block`]).
+/// One block of a cell run's candidates tested side by side: separations, distances and,
+/// under the pair mean, the pairs' cut-offs ([`CellGrid::test_block`]).
 struct BlockTest {
     dx: [[f64; VISIT_BATCH]; 3],
-    r2: [f64; VISIT_BATCH],
+    r: [f64; VISIT_BATCH],
     cut: [f64; VISIT_BATCH],
 }
 
@@ -511,7 +511,7 @@ impl<S: Space> CellGrid<S> {
         let margin = 1.0 + 1e-12;
         let mut test = BlockTest {
             dx: [[0.0; VISIT_BATCH]; 3],
-            r2: [0.0; VISIT_BATCH],
+            r: [0.0; VISIT_BATCH],
             cut: [0.0; VISIT_BATCH],
         };
         let cut_of = match rule {
@@ -608,7 +608,7 @@ impl<S: Space> CellGrid<S> {
                             let k = inside.trailing_zeros() as usize;
                             inside &= inside - 1;
                             let j = self.index[start + k];
-                            let r = test.r2[k].sqrt();
+                            let r = test.r[k];
                             let cut = match cut_of {
                                 CutOff::Uniform(c) => c,
                                 CutOff::PairMean(_) => test.cut[k],
@@ -629,8 +629,8 @@ impl<S: Space> CellGrid<S> {
     }
 
     /// Tests the [`VISIT_BATCH`] candidates in cell-order slots from `start` against particle
-    /// i at `at_i` into `test` (separations by minimum image, squared distances, under the
-    /// pair mean the pairs' cut-offs) and returns the mask of those with r^2 < cut^2 margin
+    /// i at `at_i` into `test` (separations by minimum image, distances, under the pair mean
+    /// the pairs' cut-offs) and returns the mask of those with r^2 < cut^2 margin
     /// (bit k: slot start + k; slots past the run's end are the columns' padding or another
     /// run's, to be masked by the caller). On x86-64 CPUs with AVX2 the same code is compiled a second time for it
     /// (`avx2`, chosen by the caller): the same operations in the same order (no fused
@@ -733,7 +733,11 @@ impl<S: Space> CellGrid<S> {
             }
         }
         test.dx[..S::D].copy_from_slice(&dx[..S::D]);
-        test.r2 = r2;
+        // The distances of the whole block (vector square roots: four per instruction under
+        // AVX2, most of the block kept).
+        for (r, &r2) in test.r.iter_mut().zip(&r2) {
+            *r = r2.sqrt();
+        }
         inside
     }
 }
