@@ -632,9 +632,9 @@ impl<S: Space> CellGrid<S> {
     /// i at `at_i` into `test` (separations by minimum image, distances, under the pair mean
     /// the pairs' cut-offs) and returns the mask of those with r^2 < cut^2 margin
     /// (bit k: slot start + k; slots past the run's end are the columns' padding or another
-    /// run's, to be masked by the caller). On x86-64 CPUs with AVX2 the same code is compiled a second time for it
-    /// (`avx2`, chosen by the caller): the same operations in the same order (no fused
-    /// multiply-add), so the same bits.
+    /// run's, to be masked by the caller). On x86-64 CPUs with AVX2 the same code is compiled
+    /// a second time for it (`avx2`, chosen by the caller): the same operations in the same
+    /// order (no fused multiply-add), so the same bits.
     #[inline(always)]
     fn test_block(
         &self,
