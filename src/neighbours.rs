@@ -300,6 +300,20 @@ fn linear_index<S: Space>(cells: &S::Counts, c: &S::Counts) -> usize {
     index
 }
 
+/// `k.rem_euclid(n)` for the k a scan takes along a periodic axis (-n <= k < 2 n: a span
+/// reaches less than a box length beyond it) without the integer division.
+#[inline]
+fn wrap_index(k: isize, n: isize) -> usize {
+    debug_assert!(-n <= k && k < 2 * n, "{k} outside [-{n}, {})", 2 * n);
+    (if k < 0 {
+        k + n
+    } else if k >= n {
+        k - n
+    } else {
+        k
+    }) as usize
+}
+
 /// Particles per task of a grid rebuild's parallel passes.
 const REBUILD_TASK: usize = 4096;
 
@@ -563,7 +577,7 @@ impl<S: Space> CellGrid<S> {
                 let nz = self.cells[2] as isize;
                 (
                     (reach * reach - g * g).sqrt(),
-                    layer.rem_euclid(nz) as usize * self.cells[1],
+                    wrap_index(layer, nz) * self.cells[1],
                 )
             } else {
                 (reach, 0)
@@ -577,7 +591,7 @@ impl<S: Space> CellGrid<S> {
                 }
                 let half = (layer_reach * layer_reach - g * g).sqrt();
                 let (x0, x1) = self.span(local[0], half, 0);
-                let base = (layer_base + row.rem_euclid(ny) as usize) * self.cells[0];
+                let base = (layer_base + wrap_index(row, ny)) * self.cells[0];
                 // The scanned cells as up to two contiguous runs of the row (a periodic row
                 // wraps), in the order of the unwrapped cell index.
                 let runs = if x0 < 0 {
