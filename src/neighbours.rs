@@ -253,6 +253,8 @@ pub struct CellGrid<S: Space = D2> {
     rule: Option<SmoothingRule>,
     origin: S::Vector,
     cell_size: S::Vector,
+    /// 1 / cell_size, per axis.
+    inverse_cell_size: S::Vector,
     cells: S::Counts,
     periodic: Option<PeriodicBox<S>>,
     periodic_axes: S::Flags,
@@ -313,6 +315,10 @@ fn wrap_index(k: isize, n: isize) -> usize {
         k
     }) as usize
 }
+
+/// The factor on the squared cut-off of the visit's first test (r^2 < cut^2 CUT_MARGIN), so
+/// that the exact test r < cut decides.
+const CUT_MARGIN: f64 = 1.0 + 1e-12;
 
 /// Particles per task of a grid rebuild's parallel passes.
 const REBUILD_TASK: usize = 4096;
@@ -412,6 +418,7 @@ impl<S: Space> CellGrid<S> {
                         size
                     }
                 });
+                self.inverse_cell_size = S::vector(|d| 1.0 / self.cell_size[d]);
                 break;
             }
             size *= 2.0;
@@ -488,7 +495,7 @@ impl<S: Space> CellGrid<S> {
     #[inline]
     fn span(&self, at: f64, reach: f64, d: usize) -> (isize, isize) {
         let n = self.cells[d] as isize;
-        let inv = 1.0 / self.cell_size[d];
+        let inv = self.inverse_cell_size[d];
         let lo = floor_index((at - reach) * inv);
         let hi = floor_index((at + reach) * inv);
         if self.periodic_axes[d] {
@@ -521,8 +528,6 @@ impl<S: Space> CellGrid<S> {
         let at_i = particles.position(i);
         let hi = smoothing.h()[i];
         let large_cut = 2.0 * smoothing.h_large();
-        // Squared cut-offs carry a small margin so that the exact test r < cut decides.
-        let margin = 1.0 + 1e-12;
         let mut test = BlockTest {
             dx: [[0.0; VISIT_BATCH]; 3],
             r: [0.0; VISIT_BATCH],
@@ -615,9 +620,10 @@ impl<S: Space> CellGrid<S> {
                     let mut start = first;
                     while start < last {
                         let len = VISIT_BATCH.min(last - start);
+                        let valid = u32::MAX >> (32 - len);
                         let mut inside = self
-                            .test_block(start, &at_i, cut_of, margin, avx2, &mut test)
-                            & (u32::MAX >> (32 - len));
+                            .test_block(start, valid, &at_i, cut_of, avx2, &mut test)
+                            & valid;
                         while inside != 0 {
                             let k = inside.trailing_zeros() as usize;
                             inside &= inside - 1;
@@ -644,18 +650,18 @@ impl<S: Space> CellGrid<S> {
 
     /// Tests the [`VISIT_BATCH`] candidates in cell-order slots from `start` against particle
     /// i at `at_i` into `test` (separations by minimum image, distances, under the pair mean
-    /// the pairs' cut-offs) and returns the mask of those with r^2 < cut^2 margin
-    /// (bit k: slot start + k; slots past the run's end are the columns' padding or another
-    /// run's, to be masked by the caller). On x86-64 CPUs with AVX2 the same code is compiled
+    /// the pairs' cut-offs) and returns the mask of those with r^2 < cut^2 [`CUT_MARGIN`]
+    /// (bit k: slot start + k). The slots past the run's end (bits outside `valid`) are the
+    /// columns' padding or another run's: the minimum image skips them, the caller masks them. On x86-64 CPUs with AVX2 the same code is compiled
     /// a second time for it (`avx2`, chosen by the caller): the same operations in the same
     /// order (no fused multiply-add), so the same bits.
     #[inline(always)]
     fn test_block(
         &self,
         start: usize,
+        valid: u32,
         at_i: &S::Vector,
         cut_of: CutOff,
-        margin: f64,
         avx2: bool,
         test: &mut BlockTest,
     ) -> u32 {
@@ -663,10 +669,10 @@ impl<S: Space> CellGrid<S> {
         if avx2 {
             // SAFETY: `avx2` is true only where the CPU supports AVX2 (avx2_available).
             #[allow(unsafe_code)]
-            return unsafe { self.test_block_avx2(start, at_i, cut_of, margin, test) };
+            return unsafe { self.test_block_avx2(start, valid, at_i, cut_of, test) };
         }
         let _ = avx2;
-        self.test_block_portable(start, at_i, cut_of, margin, test)
+        self.test_block_portable(start, valid, at_i, cut_of, test)
     }
 
     /// [`CellGrid::test_block`] compiled for AVX2 (to be called only where the CPU has it).
@@ -675,12 +681,12 @@ impl<S: Space> CellGrid<S> {
     fn test_block_avx2(
         &self,
         start: usize,
+        valid: u32,
         at_i: &S::Vector,
         cut_of: CutOff,
-        margin: f64,
         test: &mut BlockTest,
     ) -> u32 {
-        self.test_block_portable(start, at_i, cut_of, margin, test)
+        self.test_block_portable(start, valid, at_i, cut_of, test)
     }
 
     /// The body of [`CellGrid::test_block`], inlined into each compiled version.
@@ -688,9 +694,9 @@ impl<S: Space> CellGrid<S> {
     fn test_block_portable(
         &self,
         start: usize,
+        valid: u32,
         at_i: &S::Vector,
         cut_of: CutOff,
-        margin: f64,
         test: &mut BlockTest,
     ) -> u32 {
         let block = start..start + VISIT_BATCH;
@@ -707,17 +713,20 @@ impl<S: Space> CellGrid<S> {
                 // (pairs across the box's faces, or particles carried whole turns): only the
                 // blocks holding one take its rounding.
                 let half = 0.5 * (b.max[d] - b.min[d]);
-                let mut far = false;
+                let mut far = 0u32;
                 // Negated, so that a NaN separation takes the minimum image's path, as it
                 // does one candidate at a time.
                 #[allow(clippy::neg_cmp_op_on_partial_ord)]
-                for v in dx[d] {
-                    far |= !(v.abs() < half);
+                for (k, v) in dx[d].iter().enumerate() {
+                    far |= u32::from(!(v.abs() < half)) << k;
                 }
-                if far {
-                    for v in dx[d].iter_mut() {
-                        *v = b.minimum_image(*v, d);
-                    }
+                // Only the run's own candidates, and of those only the far ones (the others
+                // the minimum image leaves as they are).
+                far &= valid;
+                while far != 0 {
+                    let k = far.trailing_zeros() as usize;
+                    far &= far - 1;
+                    dx[d][k] = b.minimum_image(dx[d][k], d);
                 }
             }
         }
@@ -732,7 +741,7 @@ impl<S: Space> CellGrid<S> {
         let mut inside = 0u32;
         match cut_of {
             CutOff::Uniform(c) => {
-                let bound = c * c * margin;
+                let bound = c * c * CUT_MARGIN;
                 for (k, &r2) in r2.iter().enumerate() {
                     inside |= u32::from(r2 < bound) << k;
                 }
@@ -742,7 +751,7 @@ impl<S: Space> CellGrid<S> {
                 for k in 0..VISIT_BATCH {
                     let c = hi + hs[k];
                     test.cut[k] = c;
-                    inside |= u32::from(r2[k] < c * c * margin) << k;
+                    inside |= u32::from(r2[k] < c * c * CUT_MARGIN) << k;
                 }
             }
         }
