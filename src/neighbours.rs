@@ -652,9 +652,10 @@ impl<S: Space> CellGrid<S> {
     /// i at `at_i` into `test` (separations by minimum image, distances, under the pair mean
     /// the pairs' cut-offs) and returns the mask of those with r^2 < cut^2 [`CUT_MARGIN`]
     /// (bit k: slot start + k). The slots past the run's end (bits outside `valid`) are the
-    /// columns' padding or another run's: the minimum image skips them, the caller masks them. On x86-64 CPUs with AVX2 the same code is compiled
-    /// a second time for it (`avx2`, chosen by the caller): the same operations in the same
-    /// order (no fused multiply-add), so the same bits.
+    /// columns' padding or another run's: the minimum image skips them, the caller masks
+    /// them. On x86-64 CPUs with AVX2 the same code is compiled a second time for it (`avx2`,
+    /// chosen by the caller): the same operations in the same order (no fused multiply-add),
+    /// so the same bits.
     #[inline(always)]
     fn test_block(
         &self,
