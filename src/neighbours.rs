@@ -621,9 +621,8 @@ impl<S: Space> CellGrid<S> {
                     while start < last {
                         let len = VISIT_BATCH.min(last - start);
                         let valid = u32::MAX >> (32 - len);
-                        let mut inside = self
-                            .test_block(start, valid, &at_i, cut_of, avx2, &mut test)
-                            & valid;
+                        let mut inside =
+                            self.test_block(start, valid, &at_i, cut_of, avx2, &mut test) & valid;
                         while inside != 0 {
                             let k = inside.trailing_zeros() as usize;
                             inside &= inside - 1;
