@@ -830,7 +830,118 @@ mod tests {
             expected.sort_unstable();
             found.sort_unstable();
             assert_eq!(found, expected, "neighbours of {i}");
+            // Each separation is the minimum image of the raw coordinates, bit for bit, and
+            // the distance its norm.
+            for nb in nl.of(i) {
+                let dx = p.separation(i, nb.j);
+                for d in 0..S::D {
+                    assert_eq!(
+                        nb.dx[d].to_bits(),
+                        dx[d].to_bits(),
+                        "x_{i}{} axis {d}",
+                        nb.j
+                    );
+                }
+                assert_eq!(nb.r.to_bits(), S::norm2(&dx).sqrt().to_bits());
+            }
         }
+    }
+
+    /// A mixed-spacing set, periodic along every axis, with every third particle carried one or
+    /// two whole turns along some axes (the solver keeps unwrapped positions): the blocks of
+    /// candidates holding such a particle take the minimum image, the others do not.
+    fn carried_set<S: Space>(per_axis: usize) -> ParticleSet<S> {
+        let d = 1.0 / per_axis as f64;
+        let (mut pos, mut sp) = (Vec::new(), Vec::new());
+        let count = per_axis.pow(S::D as u32);
+        for k in 0..count {
+            let mut c = [0usize; 3];
+            let mut rest = k;
+            for a in c.iter_mut().take(S::D) {
+                *a = rest % per_axis;
+                rest /= per_axis;
+            }
+            let fine = c[0] >= per_axis / 2;
+            for (a, &ca) in c.iter().enumerate().take(S::D) {
+                let jitter = 0.2 * d * (0.37 * k as f64 + a as f64).sin();
+                let turns = if k % 3 == 0 { [1.0, -2.0, 1.0][a] } else { 0.0 };
+                pos.push((ca as f64 + 0.5) * d + jitter + turns);
+            }
+            sp.push(if fine { 0.5 * d } else { d });
+        }
+        let mut p = ParticleSet::<S>::empty();
+        p.add(&pos, &sp).unwrap();
+        p.set_periodic(Some(
+            PeriodicBox::new(S::vector(|_| 0.0), S::vector(|_| 1.0)).unwrap(),
+        ));
+        p
+    }
+
+    #[test]
+    fn particles_carried_whole_turns_keep_their_pairs_and_separations() {
+        for rule in [SmoothingRule::Large, SmoothingRule::PairMean] {
+            assert_pairs_are_exact(&carried_set::<D2>(24), rule);
+            assert_pairs_are_exact(&carried_set::<D3>(10), rule);
+        }
+    }
+
+    /// The AVX2 build of the block test gives the portable build's mask, separations,
+    /// distances and cut-offs, bit for bit, on blocks with and without carried particles (on
+    /// a CPU without AVX2 only the portable build runs and the test checks nothing more).
+    #[test]
+    fn the_avx2_block_test_is_the_portable_one() {
+        fn check<S: Space>(p: &ParticleSet<S>) {
+            let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+            for rule in [SmoothingRule::Large, SmoothingRule::PairMean] {
+                let mut grid = CellGrid::<S>::empty();
+                grid.rebuild(p, &s, rule).unwrap();
+                let new_test = || BlockTest {
+                    dx: [[0.0; VISIT_BATCH]; 3],
+                    r: [0.0; VISIT_BATCH],
+                    cut: [0.0; VISIT_BATCH],
+                };
+                let (mut a, mut b) = (new_test(), new_test());
+                let mut masks = 0;
+                for i in (0..p.len()).step_by(7) {
+                    let at_i = p.position(i);
+                    let cut_of = match rule {
+                        SmoothingRule::Large => CutOff::Uniform(2.0 * s.h_large()),
+                        SmoothingRule::PairMean => CutOff::PairMean(s.h()[i]),
+                    };
+                    for start in (0..p.len()).step_by(5) {
+                        let valid = u32::MAX >> (32 - VISIT_BATCH.min(p.len() - start));
+                        let portable =
+                            grid.test_block_portable(start, valid, &at_i, cut_of, &mut a);
+                        masks += usize::from(portable != 0);
+                        if !avx2_available() {
+                            continue;
+                        }
+                        #[cfg(target_arch = "x86_64")]
+                        {
+                            // SAFETY: the CPU supports AVX2 (checked just above).
+                            #[allow(unsafe_code)]
+                            let wide = unsafe {
+                                grid.test_block_avx2(start, valid, &at_i, cut_of, &mut b)
+                            };
+                            assert_eq!(portable, wide, "mask of {i} at {start}");
+                            for k in 0..VISIT_BATCH {
+                                assert_eq!(a.r[k].to_bits(), b.r[k].to_bits());
+                                for d in 0..S::D {
+                                    assert_eq!(a.dx[d][k].to_bits(), b.dx[d][k].to_bits());
+                                }
+                                if let CutOff::PairMean(_) = cut_of {
+                                    assert_eq!(a.cut[k].to_bits(), b.cut[k].to_bits());
+                                }
+                            }
+                        }
+                    }
+                }
+                // Some blocks hold neighbours (the comparison is not of empty masks only).
+                assert!(masks > 0);
+            }
+        }
+        check(&carried_set::<D2>(24));
+        check(&carried_set::<D3>(10));
     }
 
     /// A periodic axis barely wider than the reach (the scan covers every slab of it) keeps
