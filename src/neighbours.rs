@@ -652,9 +652,9 @@ impl<S: Space> CellGrid<S> {
     /// the pairs' cut-offs) and returns the mask of those with r^2 < cut^2 [`CUT_MARGIN`]
     /// (bit k: slot start + k). The slots past the run's end (bits outside `valid`) are the
     /// columns' padding or another run's: the minimum image skips them, the caller masks
-    /// them. On x86-64 CPUs with AVX2 the same code is compiled a second time for it (`avx2`,
-    /// chosen by the caller): the same operations in the same order (no fused multiply-add),
-    /// so the same bits.
+    /// them. On x86-64 CPUs with AVX2 it runs as AVX2 instructions (`avx2`, chosen by the
+    /// caller): the same operations in the same order (no fused multiply-add), so the same
+    /// bits.
     #[inline(always)]
     fn test_block(
         &self,
@@ -675,9 +675,13 @@ impl<S: Space> CellGrid<S> {
         self.test_block_portable(start, valid, at_i, cut_of, test)
     }
 
-    /// [`CellGrid::test_block`] compiled for AVX2 (to be called only where the CPU has it).
+    /// [`CellGrid::test_block`] in AVX2 instructions (to be called only where the CPU has it):
+    /// the portable body's operations in its order, four lanes per instruction, the masks
+    /// taken with one move-mask per four lanes (the portable body's per-lane shifts compile to
+    /// shuffles and spills), nothing kept on the stack between calls.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
+    #[allow(unsafe_code)]
     fn test_block_avx2(
         &self,
         start: usize,
@@ -686,7 +690,64 @@ impl<S: Space> CellGrid<S> {
         cut_of: CutOff,
         test: &mut BlockTest,
     ) -> u32 {
-        self.test_block_portable(start, valid, at_i, cut_of, test)
+        use std::arch::x86_64::*;
+        const LANES: usize = 4;
+        let block = start..start + VISIT_BATCH;
+        let columns = self.at.as_ref();
+        let sign = _mm256_set1_pd(-0.0);
+        for d in 0..S::D {
+            let xs: &[f64; VISIT_BATCH] = columns[d][block.clone()].try_into().expect("padded");
+            let a = _mm256_set1_pd(at_i[d]);
+            let periodic = self.periodic.as_ref().filter(|_| self.periodic_axes[d]);
+            let half = periodic.map_or(0.0, |b| 0.5 * (b.max[d] - b.min[d]));
+            let half = _mm256_set1_pd(half);
+            let mut far = 0u32;
+            for q in 0..VISIT_BATCH / LANES {
+                // SAFETY: lanes q*4..q*4+4 of the 16-entry arrays (in bounds).
+                let x = unsafe { _mm256_loadu_pd(xs.as_ptr().add(q * LANES)) };
+                let v = _mm256_sub_pd(x, a);
+                unsafe { _mm256_storeu_pd(test.dx[d].as_mut_ptr().add(q * LANES), v) };
+                if periodic.is_some() {
+                    // !(|v| < half): true for NaN, as in the portable body.
+                    let abs = _mm256_andnot_pd(sign, v);
+                    let mask = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NLT_UQ>(abs, half));
+                    far |= (mask as u32) << (q * LANES);
+                }
+            }
+            if let Some(b) = periodic {
+                far &= valid;
+                while far != 0 {
+                    let k = far.trailing_zeros() as usize;
+                    far &= far - 1;
+                    test.dx[d][k] = b.minimum_image(test.dx[d][k], d);
+                }
+            }
+        }
+        let mut inside = 0u32;
+        for q in 0..VISIT_BATCH / LANES {
+            let o = q * LANES;
+            // SAFETY: lanes o..o+4 of the 16-entry arrays (in bounds).
+            let load = |row: &[f64; VISIT_BATCH]| unsafe { _mm256_loadu_pd(row.as_ptr().add(o)) };
+            let x = load(&test.dx[0]);
+            let mut r2 = _mm256_mul_pd(x, x);
+            for row in test.dx.iter().take(S::D).skip(1) {
+                let y = load(row);
+                r2 = _mm256_add_pd(r2, _mm256_mul_pd(y, y));
+            }
+            let bound = match cut_of {
+                CutOff::Uniform(c) => _mm256_set1_pd(c * c * CUT_MARGIN),
+                CutOff::PairMean(hi) => {
+                    let hs: &[f64; VISIT_BATCH] = self.h[block.clone()].try_into().expect("padded");
+                    let c = _mm256_add_pd(_mm256_set1_pd(hi), load(hs));
+                    unsafe { _mm256_storeu_pd(test.cut.as_mut_ptr().add(o), c) };
+                    _mm256_mul_pd(_mm256_mul_pd(c, c), _mm256_set1_pd(CUT_MARGIN))
+                }
+            };
+            let mask = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, bound));
+            inside |= (mask as u32) << o;
+            unsafe { _mm256_storeu_pd(test.r.as_mut_ptr().add(o), _mm256_sqrt_pd(r2)) };
+        }
+        inside
     }
 
     /// The body of [`CellGrid::test_block`], inlined into each compiled version.
