@@ -38,6 +38,12 @@ pub(crate) struct FitScratch<S: Space> {
     pub row: Vec<S::Coeffs>,
     /// omega_ij of every neighbour.
     w: Vec<f64>,
+    /// The distances r_ij of every neighbour (the weights' input column).
+    r: Vec<f64>,
+    /// The volumes V_j of every neighbour (the weights' input column).
+    volume: Vec<f64>,
+    /// The pair lengths h_ij of every neighbour under the pair-mean rule.
+    pair_h: Vec<f64>,
     /// The chunk's separations x_ij, D columns of [`CHUNK`].
     x: Vec<f64>,
     /// The chunk's scaled monomials p_ij, NCOEF columns of [`CHUNK`].
@@ -87,11 +93,38 @@ fn reduce(acc: &[f64; LANES]) -> f64 {
 }
 
 impl<S: Space> FitScratch<S> {
-    /// The weights of `self.neighbours` (particle i) into `self.w`.
+    /// The weights of `self.neighbours` (particle i) into `self.w`: the distances, volumes and
+    /// (pair-mean rule) pair lengths gathered into columns first, the weights then computed
+    /// over the columns by [`weight_columns`].
     fn load_weights(&mut self, input: &StencilInput<'_, S>, i: usize) {
         let n = self.neighbours.len();
-        grow(&mut self.w, n);
-        weights(input, i, &self.neighbours, &mut self.w[..n]);
+        for column in [&mut self.w, &mut self.r, &mut self.volume, &mut self.pair_h] {
+            grow(column, n);
+        }
+        let spacing = input.particles.spacing();
+        let (r, volume) = (&mut self.r[..n], &mut self.volume[..n]);
+        for ((r, volume), nb) in r.iter_mut().zip(volume.iter_mut()).zip(&self.neighbours) {
+            *r = nb.r;
+            *volume = S::volume(spacing[nb.j]);
+        }
+        let length = match input.rule {
+            SmoothingRule::Large => PairLength::Large(input.smoothing.h_large()),
+            SmoothingRule::PairMean => {
+                let pair_h = &mut self.pair_h[..n];
+                for (h, nb) in pair_h.iter_mut().zip(&self.neighbours) {
+                    *h = input.smoothing.pair(SmoothingRule::PairMean, i, nb.j);
+                }
+                PairLength::Columns(&self.pair_h[..n])
+            }
+        };
+        let paper = input.settings.weight == TaylorWeight::Paper;
+        weight_columns::<S>(
+            paper,
+            length,
+            &self.r[..n],
+            &self.volume[..n],
+            &mut self.w[..n],
+        );
     }
 
     /// The moment matrix M_i and, for the `F` fields, the moments b_f of `self.neighbours`
@@ -267,54 +300,124 @@ fn grow(v: &mut Vec<f64>, len: usize) {
     }
 }
 
-/// The weights omega_ij of particle i's neighbours (dW/dr written with one division per pair,
-/// none for the one length of the large rule).
-fn weights<S: Space>(
-    input: &StencilInput<'_, S>,
-    i: usize,
-    neighbours: &[Neighbour<S>],
-    out: &mut [f64],
-) {
-    let spacing = input.particles.spacing();
-    let paper = input.settings.weight == TaylorWeight::Paper;
-    let one = |nb: &Neighbour<S>, inv_h: f64, factor: f64| {
-        let volume = S::volume(spacing[nb.j]);
-        let q = nb.r * inv_h;
-        if q >= SUPPORT_RADIUS {
-            return 0.0;
-        }
-        let t = 1.0 - 0.5 * q;
-        let dw = factor * t * t * t;
-        // |dW/dr| = alpha' / h^(D+1) q t^3; |dW/dr| / r = alpha' / h^(D+2) t^3.
-        if paper {
-            volume * dw * q
-        } else {
-            volume * dw * inv_h
-        }
+/// The smoothing length of the weights' kernel: one for every pair (the large rule) or one per
+/// pair (a column).
+#[derive(Clone, Copy)]
+enum PairLength<'a> {
+    Large(f64),
+    Columns(&'a [f64]),
+}
+
+/// omega_ij of one pair from its distance r, the neighbour's volume and the kernel's 1/h and
+/// gradient factor (`S::gradient_factor_inv(inv_h)`), with the paper's weight V_j |dW/dr| or
+/// V_j |dW/dr| / r: |dW/dr| = alpha' / h^(D+1) q t^3, |dW/dr| / r = alpha' / h^(D+2) t^3 with
+/// q = r / h, t = 1 - q / 2. Outside the support the value is selected to 0, without a branch.
+#[inline(always)]
+fn pair_weight<const PAPER: bool>(r: f64, volume: f64, inv_h: f64, factor: f64) -> f64 {
+    let q = r * inv_h;
+    let t = 1.0 - 0.5 * q;
+    let dw = factor * t * t * t;
+    let w = if PAPER {
+        volume * dw * q
+    } else {
+        volume * dw * inv_h
     };
-    match input.rule {
-        SmoothingRule::Large => {
-            let inv_h = 1.0 / input.smoothing.h_large();
-            let factor = S::gradient_factor_inv(inv_h);
-            for (nb, w) in neighbours.iter().zip(out.iter_mut()) {
-                *w = one(nb, inv_h, factor);
-            }
-        }
-        SmoothingRule::PairMean => {
-            for (nb, w) in neighbours.iter().zip(out.iter_mut()) {
-                let inv_h = 1.0 / input.smoothing.pair(SmoothingRule::PairMean, i, nb.j);
-                *w = one(nb, inv_h, S::gradient_factor_inv(inv_h));
-            }
-        }
+    if q >= SUPPORT_RADIUS {
+        0.0
+    } else {
+        w
     }
 }
 
-/// The weight omega_ij of one pair (the fallbacks' scalar form of [`weights`]).
+/// The weights omega_ij of a particle's neighbours into `out` from their distances `r`,
+/// volumes and kernel lengths, a column at a time and without branches (one division per
+/// pair under the pair-mean rule, none under the large rule), which the compiler vectorises:
+/// on x86-64 CPUs with AVX2 the same code is compiled a second time for it and chosen at run
+/// time (four pairs per instruction, no fused multiply-add), so every weight has the bits of
+/// the one-pair formula [`pair_weight`] on every x86-64 CPU.
+fn weight_columns<S: Space>(
+    paper: bool,
+    length: PairLength<'_>,
+    r: &[f64],
+    volume: &[f64],
+    out: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above), all `weight_columns_avx2`
+        // requires.
+        #[allow(unsafe_code)]
+        return unsafe { weight_columns_avx2::<S>(paper, length, r, volume, out) };
+    }
+    weight_columns_portable::<S>(paper, length, r, volume, out)
+}
+
+/// [`weight_columns`] compiled for AVX2 (to be called only where the CPU has it).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn weight_columns_avx2<S: Space>(
+    paper: bool,
+    length: PairLength<'_>,
+    r: &[f64],
+    volume: &[f64],
+    out: &mut [f64],
+) {
+    weight_columns_portable::<S>(paper, length, r, volume, out)
+}
+
+/// The body of [`weight_columns`], inlined into each compiled version; the weight's choice is
+/// made once, outside the loops (a loop with a choice inside is not vectorised).
+#[inline(always)]
+fn weight_columns_portable<S: Space>(
+    paper: bool,
+    length: PairLength<'_>,
+    r: &[f64],
+    volume: &[f64],
+    out: &mut [f64],
+) {
+    #[inline(always)]
+    fn columns<S: Space, const PAPER: bool>(
+        length: PairLength<'_>,
+        r: &[f64],
+        volume: &[f64],
+        out: &mut [f64],
+    ) {
+        let n = out.len();
+        let (r, volume) = (&r[..n], &volume[..n]);
+        match length {
+            PairLength::Large(h) => {
+                let inv_h = 1.0 / h;
+                let factor = S::gradient_factor_inv(inv_h);
+                for ((w, &r), &v) in out.iter_mut().zip(r).zip(volume) {
+                    *w = pair_weight::<PAPER>(r, v, inv_h, factor);
+                }
+            }
+            PairLength::Columns(pair_h) => {
+                for (((w, &r), &v), &h) in out.iter_mut().zip(r).zip(volume).zip(&pair_h[..n]) {
+                    let inv_h = 1.0 / h;
+                    *w = pair_weight::<PAPER>(r, v, inv_h, S::gradient_factor_inv(inv_h));
+                }
+            }
+        }
+    }
+    if paper {
+        columns::<S, true>(length, r, volume, out);
+    } else {
+        columns::<S, false>(length, r, volume, out);
+    }
+}
+
+/// The weight omega_ij of one pair (the fallbacks' one-pair form of [`weight_columns`]).
 #[inline]
 fn weight<S: Space>(input: &StencilInput<'_, S>, i: usize, nb: &Neighbour<S>) -> f64 {
-    let mut w = [0.0];
-    weights(input, i, std::slice::from_ref(nb), &mut w);
-    w[0]
+    let inv_h = 1.0 / input.smoothing.pair(input.rule, i, nb.j);
+    let volume = S::volume(input.particles.spacing()[nb.j]);
+    let factor = S::gradient_factor_inv(inv_h);
+    if input.settings.weight == TaylorWeight::Paper {
+        pair_weight::<true>(nb.r, volume, inv_h, factor)
+    } else {
+        pair_weight::<false>(nb.r, volume, inv_h, factor)
+    }
 }
 
 /// Builds particle i's coefficient row for `scratch.neighbours` into `scratch.row` at `order`
@@ -524,6 +627,113 @@ mod tests {
                 // SAFETY: the CPU supports AVX2 (checked just above).
                 let wide = bits(unsafe { scratch.sums_avx2(inv_s, [&u, &v], at_i) });
                 assert_eq!(portable, wide);
+            }
+        }
+        check::<D2>();
+        check::<D3>();
+    }
+
+    /// The column weights (dispatched, portable and AVX2 builds) have the bits of the one-pair
+    /// formula written with a branch (the form the weights had before they were computed on
+    /// columns), for both weights, both rules, 2-D and 3-D, with pairs inside and outside the
+    /// support and a count that leaves a partial vector; and they are V_j |dW/dr| (times 1/r
+    /// for the other weight) of the kernel module to round-off (measured 5.4e-16 of the largest
+    /// weight at most; bound 1e-15). Fails if a build fused or reordered an operation, or if a
+    /// pair outside the support got a weight.
+    #[test]
+    fn the_column_weights_are_the_one_pair_weights() {
+        fn check<S: Space>() {
+            let n = 37;
+            let r: Vec<f64> = (0..n)
+                .map(|k| 0.031 * k as f64 * (1.0 + 0.1 * (k as f64).sin()))
+                .collect();
+            let volume: Vec<f64> = (0..n)
+                .map(|k| S::volume(0.01 + 0.004 * (0.7 * k as f64).cos()))
+                .collect();
+            let pair_h: Vec<f64> = (0..n)
+                .map(|k| 0.25 + 0.2 * (0.3 * k as f64).sin())
+                .collect();
+            let h_large = 0.4;
+            let branchy = |r: f64, volume: f64, h: f64, paper: bool| -> f64 {
+                let inv_h = 1.0 / h;
+                let factor = S::gradient_factor_inv(inv_h);
+                let q = r * inv_h;
+                if q >= SUPPORT_RADIUS {
+                    return 0.0;
+                }
+                let t = 1.0 - 0.5 * q;
+                let dw = factor * t * t * t;
+                if paper {
+                    volume * dw * q
+                } else {
+                    volume * dw * inv_h
+                }
+            };
+            for paper in [true, false] {
+                for large in [true, false] {
+                    let length = if large {
+                        PairLength::Large(h_large)
+                    } else {
+                        PairLength::Columns(&pair_h)
+                    };
+                    let h = |k: usize| if large { h_large } else { pair_h[k] };
+                    let reference: Vec<u64> = (0..n)
+                        .map(|k| branchy(r[k], volume[k], h(k), paper).to_bits())
+                        .collect();
+                    let inside = (0..n).filter(|&k| r[k] < SUPPORT_RADIUS * h(k)).count();
+                    assert!(
+                        inside > 4 && inside < n,
+                        "pairs on both sides of the support"
+                    );
+                    let mut out = vec![f64::NAN; n];
+                    weight_columns::<S>(paper, length, &r, &volume, &mut out);
+                    let bits: Vec<u64> = out.iter().map(|w| w.to_bits()).collect();
+                    assert_eq!(bits, reference);
+                    let mut out = vec![f64::NAN; n];
+                    weight_columns_portable::<S>(paper, length, &r, &volume, &mut out);
+                    let bits: Vec<u64> = out.iter().map(|w| w.to_bits()).collect();
+                    assert_eq!(bits, reference);
+                    #[cfg(target_arch = "x86_64")]
+                    if std::is_x86_feature_detected!("avx2") {
+                        let mut out = vec![f64::NAN; n];
+                        #[allow(unsafe_code)]
+                        // SAFETY: the CPU supports AVX2 (checked just above).
+                        unsafe {
+                            weight_columns_avx2::<S>(paper, length, &r, &volume, &mut out)
+                        };
+                        let bits: Vec<u64> = out.iter().map(|w| w.to_bits()).collect();
+                        assert_eq!(bits, reference);
+                    }
+                    // Round-off relative to the largest weight: near the support's edge
+                    // t = 1 - q/2 cancels, and two roundings of q differ there in t's last
+                    // digits relative to t itself.
+                    let expected: Vec<f64> = (0..n)
+                        .map(|k| {
+                            let dw = crate::kernel::dw_dr::<S>(r[k], h(k)).abs();
+                            if paper {
+                                volume[k] * dw
+                            } else if r[k] > 0.0 {
+                                volume[k] * dw / r[k]
+                            } else {
+                                volume[k] * crate::kernel::dw_dr_over_r::<S>(0.0, h(k)).abs()
+                            }
+                        })
+                        .collect();
+                    let scale = expected.iter().fold(0.0_f64, |m, &e| m.max(e));
+                    let mut worst: f64 = 0.0;
+                    for k in 0..n {
+                        let w = f64::from_bits(reference[k]);
+                        if expected[k] == 0.0 {
+                            assert_eq!(w, 0.0);
+                        }
+                        worst = worst.max((w - expected[k]).abs() / scale);
+                    }
+                    eprintln!(
+                        "WEIGHTS D={} paper={paper} large={large} worst {worst:.2e}",
+                        S::D
+                    );
+                    assert!(worst < 1e-15, "{worst:e}");
+                }
             }
         }
         check::<D2>();
