@@ -538,9 +538,18 @@ impl<S: Space> Stencils<S> {
     /// Gradient of phi into `out` = [dx0, dy0, (dz0,) dx1, ...] (D values per particle).
     pub fn gradient(&self, phi: &[f64], out: &mut [f64]) {
         self.check(phi, out, S::D);
-        let rows: S::Counts = S::counts(|d| d);
         self.for_each_row(out, S::D, |i, cols, c, _, g| {
-            apply(phi, i, cols, c, rows.as_ref(), g);
+            // The D sums in a fixed-size local (registers), each summed in the neighbours'
+            // order as by `apply`: the same bits.
+            let phi_i = phi[i];
+            let mut acc = [0.0; 3];
+            for (&j, c) in cols.iter().zip(c) {
+                let d = phi[j as usize] - phi_i;
+                for a in 0..S::D {
+                    acc[a] += c[a] * d;
+                }
+            }
+            g.copy_from_slice(&acc[..S::D]);
         });
     }
 
