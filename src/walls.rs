@@ -684,24 +684,40 @@ pub fn keep_clear<S: Space>(
 }
 
 /// The wall rows of the PPE: each wall particle's pressure as a linear function of the fluid
-/// pressures, p_w = sum_f alpha_wf p_f + beta_w, in blocks of consecutive particles.
+/// pressures, p_w = sum_f alpha_wf p_f + beta_w, in blocks of consecutive particles (built in
+/// parallel, one block per task; read with [`WallRows::row`]).
 #[derive(Debug, Clone, Default)]
 pub struct WallRows {
-    /// Row offsets (one more than particles; fluid particles have empty rows).
-    pub offsets: Vec<usize>,
-    /// The fluid particle of each weight.
-    pub columns: Vec<u32>,
-    /// alpha_wf.
-    pub weights: Vec<f64>,
+    /// The rows of particles k WALL_BLOCK .. (k + 1) WALL_BLOCK in block k.
+    blocks: Vec<WallBlock>,
+    /// Blocks in use (the buffers of more are kept from larger sets).
+    used: usize,
     /// beta_w (zero for fluid particles).
     pub beta: Vec<f64>,
 }
+
+/// The rows of one block of [`WallRows`].
+#[derive(Debug, Clone, Default)]
+struct WallBlock {
+    /// Row offsets within the block (one more than its particles; fluid particles have empty
+    /// rows).
+    offsets: Vec<usize>,
+    /// The fluid particle of each weight.
+    columns: Vec<u32>,
+    /// alpha_wf.
+    weights: Vec<f64>,
+}
+
+/// Particles per block of [`WallRows`].
+const WALL_BLOCK: usize = 512;
 
 impl WallRows {
     /// The Adami extrapolation of every wall particle over the fluid pairs `pairs` visits (the
     /// derivative rule at the current positions), with kernel W(r, h_wf) under `rule`:
     /// alpha_wf = W_wf / sum_f W_wf and beta_w = sum_f alpha_wf rho0 (g - a_w) . (r_w - r_f).
-    /// A wall particle with no fluid in reach gets an empty row and beta 0.
+    /// A wall particle with no fluid in reach gets an empty row and beta 0. Each row is
+    /// computed by one task from its particle's pairs alone: the rows do not depend on the
+    /// thread count.
     #[allow(clippy::too_many_arguments)]
     pub fn build<S: Space>(
         &mut self,
@@ -714,44 +730,57 @@ impl WallRows {
         wall_acceleration: &[S::Vector],
     ) {
         let n = particles.len();
-        self.offsets.clear();
-        self.offsets.push(0);
-        self.columns.clear();
-        self.weights.clear();
         self.beta.clear();
         self.beta.resize(n, 0.0);
-        for i in 0..n {
-            if particles.kind(i) == ParticleKind::Wall {
-                let start = self.weights.len();
-                let a = wall_acceleration.get(i).copied().unwrap_or_default();
-                let g = S::vector(|d| gravity[d] - a[d]);
-                let (mut sum, mut lift) = (0.0, 0.0);
-                pairs.visit(i, |nb| {
-                    if particles.is_fluid(nb.j) {
-                        let wij = w::<S>(nb.r, smoothing.pair(rule, i, nb.j));
-                        if wij > 0.0 {
-                            self.columns.push(nb.j as u32);
-                            self.weights.push(wij);
-                            // r_w - r_f = -x_wf.
-                            lift -= wij * S::dot(&g, &nb.dx);
-                            sum += wij;
+        self.used = n.div_ceil(WALL_BLOCK);
+        if self.blocks.len() < self.used {
+            self.blocks.resize_with(self.used, WallBlock::default);
+        }
+        self.beta
+            .par_chunks_mut(WALL_BLOCK)
+            .zip(self.blocks[..self.used].par_iter_mut())
+            .enumerate()
+            .for_each(|(b, (beta, block))| {
+                block.offsets.clear();
+                block.offsets.push(0);
+                block.columns.clear();
+                block.weights.clear();
+                for (k, beta) in beta.iter_mut().enumerate() {
+                    let i = b * WALL_BLOCK + k;
+                    if particles.kind(i) == ParticleKind::Wall {
+                        let start = block.weights.len();
+                        let a = wall_acceleration.get(i).copied().unwrap_or_default();
+                        let g = S::vector(|d| gravity[d] - a[d]);
+                        let (mut sum, mut lift) = (0.0, 0.0);
+                        pairs.visit(i, |nb| {
+                            if particles.is_fluid(nb.j) {
+                                let wij = w::<S>(nb.r, smoothing.pair(rule, i, nb.j));
+                                if wij > 0.0 {
+                                    block.columns.push(nb.j as u32);
+                                    block.weights.push(wij);
+                                    // r_w - r_f = -x_wf.
+                                    lift -= wij * S::dot(&g, &nb.dx);
+                                    sum += wij;
+                                }
+                            }
+                        });
+                        if sum > 0.0 {
+                            block.weights[start..].iter_mut().for_each(|v| *v /= sum);
+                            *beta = rho0 * lift / sum;
                         }
                     }
-                });
-                if sum > 0.0 {
-                    self.weights[start..].iter_mut().for_each(|v| *v /= sum);
-                    self.beta[i] = rho0 * lift / sum;
+                    block.offsets.push(block.weights.len());
                 }
-            }
-            self.offsets.push(self.weights.len());
-        }
+            });
     }
 
-    /// Particle i's row: fluid columns and weights.
+    /// Particle i's row: fluid columns and weights (empty for a fluid particle).
     #[inline]
     pub fn row(&self, i: usize) -> (&[u32], &[f64]) {
-        let (lo, hi) = (self.offsets[i], self.offsets[i + 1]);
-        (&self.columns[lo..hi], &self.weights[lo..hi])
+        let block = &self.blocks[..self.used][i / WALL_BLOCK];
+        let k = i % WALL_BLOCK;
+        let (lo, hi) = (block.offsets[k], block.offsets[k + 1]);
+        (&block.columns[lo..hi], &block.weights[lo..hi])
     }
 }
 
@@ -1113,6 +1142,73 @@ mod tests {
             checked += 1;
         }
         assert!(checked > 80, "{checked} wall rows checked");
+    }
+
+    /// The rows of a tank of several blocks of particles (3,200 fluid and 546 wall particles:
+    /// the walls in the last two blocks, the first of them holding fluid too) read back through
+    /// `row` as the formula gives them particle by particle (bit for bit: alpha_wf =
+    /// W_wf / sum W_wf over the fluid pairs, beta_w = rho0 sum alpha_wf (g . x_wf)), the same
+    /// with one and with two threads, and exact for a hydrostatic pressure (measured 1.9e-16
+    /// of rho g at most; bound 1e-15).
+    #[test]
+    fn wall_rows_across_blocks_are_the_formula_on_any_thread_count() {
+        let d = 0.0125;
+        let mut p = ParticleSet::new();
+        let (pos, sp) = block([0.0, 0.0], [1.0, 0.5], d).unwrap();
+        p.add(&pos, &sp).unwrap();
+        let (pos, sp) = tank_walls([0.0, 0.0], [1.0, 0.6], d, 3).unwrap();
+        p.add_kind(ParticleKind::Wall, &pos, &sp).unwrap();
+        let walls = (0..p.len()).filter(|&i| !p.is_fluid(i)).count();
+        assert_eq!((p.len() - walls, walls), (3200, 546));
+        let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+        let grid = pair_mean_grid(&p, &s);
+        let pairs = pair_mean(&grid, &p, &s);
+        let (rho, g, h) = (1000.0, 9.81, 0.5);
+        let build = |threads: usize| {
+            let pool = crate::parallel::thread_pool(threads).unwrap();
+            let mut rows = WallRows::default();
+            pool.install(|| {
+                rows.build(&p, &s, SmoothingRule::PairMean, &pairs, rho, [0.0, -g], &[])
+            });
+            rows
+        };
+        let (one, two) = (build(1), build(2));
+        let exact = |y: f64| rho * g * (h - y);
+        let mut worst: f64 = 0.0;
+        for i in 0..p.len() {
+            let (cols, weights) = one.row(i);
+            assert_eq!((cols, weights), two.row(i), "row {i}");
+            assert_eq!(one.beta[i].to_bits(), two.beta[i].to_bits(), "beta {i}");
+            let (mut want, mut sum, mut lift) = (Vec::new(), 0.0, 0.0);
+            if !p.is_fluid(i) {
+                pairs.visit(i, |nb| {
+                    let wij = w::<D2>(nb.r, s.pair(SmoothingRule::PairMean, i, nb.j));
+                    if p.is_fluid(nb.j) && wij > 0.0 {
+                        want.push((nb.j as u32, wij));
+                        lift -= wij * D2::dot(&[0.0, -g], &nb.dx);
+                        sum += wij;
+                    }
+                });
+            }
+            let want: Vec<(u32, f64)> = want.iter().map(|&(j, v)| (j, v / sum)).collect();
+            let got: Vec<(u32, f64)> = cols.iter().copied().zip(weights.iter().copied()).collect();
+            assert_eq!(got, want, "row {i}");
+            let beta = if sum > 0.0 { rho * lift / sum } else { 0.0 };
+            assert_eq!(one.beta[i].to_bits(), beta.to_bits(), "beta {i}");
+            if !cols.is_empty() {
+                let pw: f64 = cols
+                    .iter()
+                    .zip(weights)
+                    .map(|(&f, a)| a * exact(p.y()[f as usize]))
+                    .sum::<f64>()
+                    + one.beta[i];
+                worst = worst.max((pw - exact(p.y()[i])).abs() / (rho * g));
+            }
+        }
+        assert!(
+            worst < 1e-15,
+            "hydrostatic extrapolation off by {worst:e} of rho g"
+        );
     }
 
     /// Over a step, fluid heading for the floor stops at the gap: one beyond it keeps the

@@ -250,6 +250,8 @@ struct RowBlock {
     offsets: Vec<usize>,
     columns: Vec<u32>,
     values: Vec<f64>,
+    /// The buffers the boundary rows are written into (then swapped with the rows above).
+    spare: (Vec<usize>, Vec<u32>, Vec<f64>),
 }
 
 /// The PPE matrix: off-diagonal rows in blocks of consecutive particles, the diagonal, and the
@@ -385,43 +387,51 @@ impl PpeMatrix {
         // multigrid's aggregates would mix rows of opposite signs into indefinite coarse
         // levels.
         let s = -self.row_scale;
-        let n = self.diagonal.len();
-        for (b, block) in self.blocks.iter_mut().enumerate() {
-            let first = b * BLOCK;
-            let last = (first + BLOCK).min(n);
-            if !(first..last).any(|i| bd.is_wall(i) || bd.is_dirichlet(i)) {
-                continue;
-            }
-            let (mut offsets, mut columns, mut values) = (vec![0], Vec::new(), Vec::new());
-            // i indexes the diagonal, the right-hand side and the boundary flags alike.
-            #[allow(clippy::needless_range_loop)]
-            for i in first..last {
-                let k = i - first;
-                if bd.is_dirichlet(i) {
-                    self.diagonal[i] = s;
-                    rhs[i] = 0.0;
-                } else if bd.is_wall(i) {
-                    self.diagonal[i] = s;
-                    let rows = bd.wall_rows.expect("wall rows with wall particles");
-                    let (cols, weights) = rows.row(i);
-                    for (&j, &a) in cols.iter().zip(weights) {
-                        if !bd.is_dirichlet(j as usize) {
-                            columns.push(j);
-                            values.push(-s * a);
-                        }
-                    }
-                    rhs[i] = s * rows.beta[i];
-                } else {
-                    let (lo, hi) = (block.offsets[k], block.offsets[k + 1]);
-                    columns.extend_from_slice(&block.columns[lo..hi]);
-                    values.extend_from_slice(&block.values[lo..hi]);
+        // In parallel over blocks: each block's rows, diagonal and right-hand side are its own.
+        self.blocks
+            .par_iter_mut()
+            .zip(self.diagonal.par_chunks_mut(BLOCK))
+            .zip(rhs.par_chunks_mut(BLOCK))
+            .enumerate()
+            .for_each(|(b, ((block, diagonal), rhs))| {
+                let first = b * BLOCK;
+                let last = first + diagonal.len();
+                if !(first..last).any(|i| bd.is_wall(i) || bd.is_dirichlet(i)) {
+                    return;
                 }
-                offsets.push(columns.len());
-            }
-            block.offsets = offsets;
-            block.columns = columns;
-            block.values = values;
-        }
+                let (offsets, columns, values) = &mut block.spare;
+                offsets.clear();
+                offsets.push(0);
+                columns.clear();
+                values.clear();
+                for k in 0..last - first {
+                    // i indexes the boundary flags and the wall rows; k the block's entries.
+                    let i = first + k;
+                    if bd.is_dirichlet(i) {
+                        diagonal[k] = s;
+                        rhs[k] = 0.0;
+                    } else if bd.is_wall(i) {
+                        diagonal[k] = s;
+                        let rows = bd.wall_rows.expect("wall rows with wall particles");
+                        let (cols, weights) = rows.row(i);
+                        for (&j, &a) in cols.iter().zip(weights) {
+                            if !bd.is_dirichlet(j as usize) {
+                                columns.push(j);
+                                values.push(-s * a);
+                            }
+                        }
+                        rhs[k] = s * rows.beta[i];
+                    } else {
+                        let (lo, hi) = (block.offsets[k], block.offsets[k + 1]);
+                        columns.extend_from_slice(&block.columns[lo..hi]);
+                        values.extend_from_slice(&block.values[lo..hi]);
+                    }
+                    offsets.push(columns.len());
+                }
+                std::mem::swap(&mut block.offsets, offsets);
+                std::mem::swap(&mut block.columns, columns);
+                std::mem::swap(&mut block.values, values);
+            });
     }
 
     /// Number of rows.
