@@ -1147,9 +1147,10 @@ mod tests {
     /// The rows of a tank of several blocks of particles (3,200 fluid and 546 wall particles:
     /// the walls in the last two blocks, the first of them holding fluid too) read back through
     /// `row` as the formula gives them particle by particle (bit for bit: alpha_wf =
-    /// W_wf / sum W_wf over the fluid pairs, beta_w = rho0 sum alpha_wf (g . x_wf)), the same
-    /// with one and with two threads, and exact for a hydrostatic pressure (measured 1.9e-16
-    /// of rho g at most; bound 1e-15).
+    /// W_wf / sum W_wf over the fluid pairs, beta_w = rho0 sum alpha_wf g . (r_w - r_f)), the
+    /// same with one and with two threads, and exact for a hydrostatic pressure (measured
+    /// 1.9e-16 of rho g at most; bound 1e-15). Rebuilt on a set of one block, the same rows
+    /// give that set's rows and none past its end.
     #[test]
     fn wall_rows_across_blocks_are_the_formula_on_any_thread_count() {
         let d = 0.0125;
@@ -1208,6 +1209,34 @@ mod tests {
         assert!(
             worst < 1e-15,
             "hydrostatic extrapolation off by {worst:e} of rho g"
+        );
+        // The smaller set's rows from the buffers of the larger one.
+        let small = tank(3);
+        assert!(small.len() <= WALL_BLOCK);
+        let s_small = Smoothing::new(small.spacing(), 1.3).unwrap();
+        let grid = pair_mean_grid(&small, &s_small);
+        let pairs = pair_mean(&grid, &small, &s_small);
+        let mut fresh = WallRows::default();
+        let mut reused = one;
+        for rows in [&mut fresh, &mut reused] {
+            rows.build(
+                &small,
+                &s_small,
+                SmoothingRule::PairMean,
+                &pairs,
+                rho,
+                [0.0, -g],
+                &[],
+            );
+        }
+        for i in 0..small.len() {
+            assert_eq!(fresh.row(i), reused.row(i), "row {i}");
+        }
+        assert_eq!(fresh.beta, reused.beta);
+        let n = small.len();
+        assert!(
+            std::panic::catch_unwind(|| reused.row(n)).is_err(),
+            "a row past the set"
         );
     }
 

@@ -288,6 +288,9 @@ impl PpeMatrix {
 
     /// Assembles A with its boundary rows, and sets the right-hand side of those rows in `rhs`
     /// (0 on the free surface, s beta_w at walls; `rhs` may be empty without boundaries).
+    ///
+    /// Panics when `boundaries` flags a row and `rhs` has fewer entries than the stencils have
+    /// particles.
     pub fn assemble_with<S: Space>(
         &mut self,
         stencils: &Stencils<S>,
@@ -351,6 +354,11 @@ impl PpeMatrix {
             .sum::<f64>()
             / fluid_rows as f64;
         if !bd.dirichlet.is_empty() || !bd.wall.is_empty() {
+            assert!(
+                rhs.len() >= n,
+                "the right-hand side has {} entries for {n} rows with boundaries",
+                rhs.len()
+            );
             self.boundary_rows(bd, rhs);
         }
         let fluid_volume: f64 = (0..n).filter(|&i| !boundary(i)).map(|i| volumes[i]).sum();
@@ -955,5 +963,45 @@ mod tests {
             // Measured 0.41 (pair mean) and 0.24 (h_large); bound 0.5.
             assert!(reduction < 0.5, "{rule:?}: reduction only {reduction}");
         }
+    }
+
+    /// Boundary rows with a right-hand side shorter than the matrix are refused with the
+    /// sizes (not a matrix with rows left unset); with n entries they are set (0 on a
+    /// free-surface row, -s on its diagonal).
+    #[test]
+    fn boundary_rows_need_a_right_hand_side_of_every_row() {
+        let d = 0.1;
+        let pos: Vec<f64> = (0..100)
+            .flat_map(|k| [((k % 10) as f64 + 0.5) * d, ((k / 10) as f64 + 0.5) * d])
+            .collect();
+        let mut p = ParticleSet::new();
+        p.add(&pos, &[d; 100]).unwrap();
+        let smoothing = Smoothing::new(p.spacing(), 1.3).unwrap();
+        let mut st = Stencils::new();
+        let (rule, order) = (SmoothingRule::PairMean, OperatorOrder::Second);
+        st.build(&p, &smoothing, rule, order, &OperatorSettings::default())
+            .unwrap();
+        let volumes = vec![d * d; 100];
+        let mut dirichlet = vec![false; 100];
+        dirichlet[99] = true;
+        let bd = Boundaries {
+            dirichlet: &dirichlet,
+            ..Boundaries::default()
+        };
+        let message = std::panic::catch_unwind(|| {
+            let mut short = vec![1.0; 99];
+            PpeMatrix::new().assemble_with(&st, &volumes, &bd, &mut short);
+        })
+        .expect_err("a short right-hand side must be refused");
+        let message = message
+            .downcast_ref::<String>()
+            .expect("a formatted message");
+        assert!(message.contains("99 entries for 100 rows"), "{message}");
+        let mut rhs = vec![1.0; 100];
+        let mut a = PpeMatrix::new();
+        a.assemble_with(&st, &volumes, &bd, &mut rhs);
+        assert_eq!((rhs[98], rhs[99]), (1.0, 0.0));
+        // The boundary rows take the Laplacian rows' sign: -s on the diagonal.
+        assert_eq!(a.diagonal()[99], -a.row_scale);
     }
 }
