@@ -1,10 +1,12 @@
 /* Two builds of libmrisph side by side in one process (docs/performance.md, "Paired steps").
  *
- *   paired_steps LIB_BEFORE LIB_AFTER MODE THREADS STEPS [SCALE [WARMUP]]
+ *   paired_steps LIB_BEFORE LIB_AFTER MODE THREADS STEPS [SCALE [WARMUP [DIM]]]
  *
  * Loads both shared libraries (dlopen, each with its own symbols), sets up the same
  * Taylor-Green band case in each (docs/method.md, "Benchmark 2": 5,000 coarse and 20,000 fine
- * particles at SCALE 1, periodic, dt = 0.15 d_small / U) and steps the two solvers in turn, the
+ * particles at SCALE 1, periodic, dt = 0.15 d_small / U; with DIM 3 the extruded vortex of
+ * `mrisph-bench periodic-3d`, coarse spacing 1/28 over 8 coarse layers, 28,224 particles at
+ * SCALE 1) and steps the two solvers in turn, the
  * order alternating from step to step, so that a machine whose speed drifts slows both alike.
  * MODE is fixed, variable or hybrid; THREADS one count for both, or BEFORE,AFTER (e.g. 1,2
  * with one library twice gives the two-thread speed-up); WARMUP steps (default 0) are taken by
@@ -34,9 +36,10 @@ static double now(void) {
 /* The functions used, resolved in one library. */
 typedef struct {
     const char *path;
-    int (*particles_create)(MrisphParticles **);
+    int (*particles_create_dim)(int, MrisphParticles **);
     int (*particles_add)(MrisphParticles *, size_t, const double *, const double *);
     int (*particles_set_periodic)(MrisphParticles *, double, double, double, double);
+    int (*particles_set_periodic_3d)(MrisphParticles *, double, double, double, double, double, double);
     int (*particles_set_threads)(MrisphParticles *, size_t);
     void (*particles_destroy)(MrisphParticles *);
     int (*solver_create)(const MrisphParticles *, MrisphSolver **);
@@ -68,9 +71,10 @@ static void load(Build *b, const char *path) {
     }
     b->path = path;
 #define RESOLVE(field) resolve(h, path, "mrisph_" #field, &b->field)
-    RESOLVE(particles_create);
+    RESOLVE(particles_create_dim);
     RESOLVE(particles_add);
     RESOLVE(particles_set_periodic);
+    RESOLVE(particles_set_periodic_3d);
     RESOLVE(particles_set_threads);
     RESOLVE(particles_destroy);
     RESOLVE(solver_create);
@@ -113,27 +117,60 @@ static size_t band_layout(double d_large, double d_small, double *pos, double *s
     return n;
 }
 
-static void set_up(Build *b, int mode, size_t threads, size_t n, const double *pos, const double *d) {
+/* The band layout extruded along z over `layers` coarse spacings: each particle of spacing d
+ * repeated at z = (k + 1/2) d up to the depth, the layers of one z after another (the
+ * extruded vortex of src/cases/taylor_green_3d.rs). Returns the count; fills `out` (3 per
+ * particle) and `spacing_out` when not NULL. */
+static size_t extrude(size_t n, const double *pos, const double *spacing, double depth, double *out,
+                      double *spacing_out) {
+    size_t total = 0, most = 0;
+    for (size_t i = 0; i < n; ++i) {
+        size_t m = (size_t)floor(depth / spacing[i] + 0.5);
+        if (m > most) most = m;
+    }
+    for (size_t k = 0; k < most; ++k) {
+        for (size_t i = 0; i < n; ++i) {
+            if (k >= (size_t)floor(depth / spacing[i] + 0.5)) continue;
+            if (out) {
+                out[3 * total] = pos[2 * i];
+                out[3 * total + 1] = pos[2 * i + 1];
+                out[3 * total + 2] = ((double)k + 0.5) * spacing[i];
+                spacing_out[total] = spacing[i];
+            }
+            ++total;
+        }
+    }
+    return total;
+}
+
+/* A solver of dimension `dim` on the `n` particles `pos` (dim values each), periodic on the
+ * unit square (and [0, depth) along z), with the vortex of c_examples/taylor_green.c at t = 0
+ * in every plane. */
+static void set_up(Build *b, int mode, size_t threads, int dim, double depth, size_t n, const double *pos,
+                   const double *d) {
     MrisphParticles *p = NULL;
-    check(b, b->particles_create(&p), "particles_create");
+    check(b, b->particles_create_dim(dim, &p), "particles_create_dim");
     check(b, b->particles_add(p, n, pos, d), "particles_add");
-    check(b, b->particles_set_periodic(p, 0.0, 0.0, 1.0, 1.0), "particles_set_periodic");
+    if (dim == 3)
+        check(b, b->particles_set_periodic_3d(p, 0.0, 0.0, 0.0, 1.0, 1.0, depth), "particles_set_periodic_3d");
+    else
+        check(b, b->particles_set_periodic(p, 0.0, 0.0, 1.0, 1.0), "particles_set_periodic");
     check(b, b->particles_set_threads(p, threads), "particles_set_threads");
     check(b, b->solver_create(p, &b->solver), "solver_create");
     b->particles_destroy(p);
     check(b, b->solver_set_mr_mode(b->solver, mode), "solver_set_mr_mode");
     check(b, b->solver_set_parameter(b->solver, MRISPH_PARAM_DENSITY, RHO0), "density");
     check(b, b->solver_set_parameter(b->solver, MRISPH_PARAM_VISCOSITY, NU), "viscosity");
-    double *vel = malloc(2 * n * sizeof *vel), *pr = malloc(n * sizeof *pr);
+    double *vel = malloc((size_t)dim * n * sizeof *vel), *pr = malloc(n * sizeof *pr);
     if (!vel || !pr) exit(4);
     for (size_t i = 0; i < n; ++i) {
-        double x = pos[2 * i], y = pos[2 * i + 1];
-        /* The vortex of c_examples/taylor_green.c at t = 0. */
-        vel[2 * i] = -U0 * cos(2 * PI * x) * sin(2 * PI * y);
-        vel[2 * i + 1] = U0 * sin(2 * PI * x) * cos(2 * PI * y);
+        double x = pos[dim * i], y = pos[dim * i + 1];
+        vel[dim * i] = -U0 * cos(2 * PI * x) * sin(2 * PI * y);
+        vel[dim * i + 1] = U0 * sin(2 * PI * x) * cos(2 * PI * y);
+        if (dim == 3) vel[dim * i + 2] = 0.0;
         pr[i] = -0.25 * RHO0 * U0 * U0 * (cos(4 * PI * x) + cos(4 * PI * y));
     }
-    check(b, b->solver_set_field(b->solver, MRISPH_FIELD_VELOCITY, vel, 2 * n), "velocity");
+    check(b, b->solver_set_field(b->solver, MRISPH_FIELD_VELOCITY, vel, (size_t)dim * n), "velocity");
     check(b, b->solver_set_field(b->solver, MRISPH_FIELD_PRESSURE, pr, n), "pressure");
     free(vel);
     free(pr);
@@ -146,7 +183,7 @@ static int by_value(const void *a, const void *b) {
 
 int main(int argc, char **argv) {
     if (argc < 6) {
-        fprintf(stderr, "usage: %s LIB_BEFORE LIB_AFTER fixed|variable|hybrid THREADS[,THREADS] STEPS [SCALE [WARMUP]]\n", argv[0]);
+        fprintf(stderr, "usage: %s LIB_BEFORE LIB_AFTER fixed|variable|hybrid THREADS[,THREADS] STEPS [SCALE [WARMUP [DIM]]]\n", argv[0]);
         return 2;
     }
     int mode = !strcmp(argv[3], "fixed") ? MRISPH_MR_FIXED
@@ -158,22 +195,37 @@ int main(int argc, char **argv) {
     long steps = atol(argv[5]);
     double scale = argc > 6 ? atof(argv[6]) : 1.0;
     long warmup = argc > 7 ? atol(argv[7]) : 0;
-    if (mode < 0 || threads[0] < 1 || threads[1] < 1 || steps < 1 || !(scale > 0) || warmup < 0) {
-        fprintf(stderr, "paired_steps: bad mode, thread count, step count, scale or warm-up\n");
+    int dim = argc > 8 ? atoi(argv[8]) : 2;
+    if (mode < 0 || threads[0] < 1 || threads[1] < 1 || steps < 1 || !(scale > 0) || warmup < 0 ||
+        (dim != 2 && dim != 3)) {
+        fprintf(stderr, "paired_steps: bad mode, thread count, step count, scale, warm-up or dimension\n");
         return 2;
     }
     Build builds[2];
     double start_phase[2][5];
     load(&builds[0], argv[1]);
     load(&builds[1], argv[2]);
-    const double d_large = 0.01 / scale, d_small = 0.005 / scale;
-    size_t n = band_layout(d_large, d_small, NULL, NULL);
-    double *pos = malloc(2 * n * sizeof *pos), *d = malloc(n * sizeof *d);
+    /* 2-D: the benchmark's band case (25,000 particles at scale 1); 3-D: the extruded vortex
+     * of `mrisph-bench periodic-3d` (coarse spacing 1/28, 8 coarse layers: 28,224 particles at
+     * scale 1). */
+    const double d_large = (dim == 3 ? 1.0 / 28.0 : 0.01) / scale, d_small = 0.5 * d_large;
+    const double depth = 8.0 * d_large;
+    size_t n2 = band_layout(d_large, d_small, NULL, NULL);
+    double *pos2 = malloc(2 * n2 * sizeof *pos2), *d2 = malloc(n2 * sizeof *d2);
+    if (!pos2 || !d2) return 4;
+    band_layout(d_large, d_small, pos2, d2);
+    size_t n = dim == 3 ? extrude(n2, pos2, d2, depth, NULL, NULL) : n2;
+    double *pos = pos2, *d = d2;
+    if (dim == 3) {
+        pos = malloc(3 * n * sizeof *pos);
+        d = malloc(n * sizeof *d);
+        if (!pos || !d) return 4;
+        extrude(n2, pos2, d2, depth, pos, d);
+    }
     double *ratio = malloc((size_t)steps * sizeof *ratio);
-    if (!pos || !d || !ratio) return 4;
-    band_layout(d_large, d_small, pos, d);
+    if (!ratio) return 4;
     for (int k = 0; k < 2; ++k) {
-        set_up(&builds[k], mode, (size_t)threads[k], n, pos, d);
+        set_up(&builds[k], mode, (size_t)threads[k], dim, depth, n, pos, d);
         builds[k].wall = 0.0;
     }
     const double dt = 0.15 * d_small / U0;
@@ -204,8 +256,8 @@ int main(int argc, char **argv) {
     qsort(ratio, (size_t)steps, sizeof *ratio, by_value);
     static const char *names[5] = {"prediction", "PPE build", "PPE solve", "p gradient", "shifting"};
     double phase[2][5];
-    printf("%zu particles, %s mode, %ld / %ld threads, %ld steps of each build after %ld, alternating\n", n,
-           argv[3], threads[0], threads[1], steps, warmup);
+    printf("%zu particles (%d-D), %s mode, %ld / %ld threads, %ld steps of each build after %ld, alternating\n",
+           n, dim, argv[3], threads[0], threads[1], steps, warmup);
     for (int k = 0; k < 2; ++k) {
         MrisphStats st;
         memset(&st, 0, sizeof st);
@@ -225,8 +277,8 @@ int main(int argc, char **argv) {
     for (int q = 0; q < 5; ++q) printf(" %s %.3f", names[q], phase[1][q] / phase[0][q]);
     printf("\n");
     int fields[3] = {MRISPH_FIELD_POSITION, MRISPH_FIELD_VELOCITY, MRISPH_FIELD_PRESSURE};
-    size_t lens[3] = {2 * n, 2 * n, n};
-    double *a = malloc(2 * n * sizeof *a), *b = malloc(2 * n * sizeof *b);
+    size_t lens[3] = {(size_t)dim * n, (size_t)dim * n, n};
+    double *a = malloc((size_t)dim * n * sizeof *a), *b = malloc((size_t)dim * n * sizeof *b);
     if (!a || !b) return 4;
     int same = 1;
     for (int f = 0; f < 3; ++f) {

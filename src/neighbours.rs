@@ -678,7 +678,10 @@ impl<S: Space> CellGrid<S> {
     /// [`CellGrid::test_block`] in AVX2 instructions (to be called only where the CPU has it):
     /// the portable body's operations in its order, four lanes per instruction, the masks
     /// taken with one move-mask per four lanes (the portable body's per-lane shifts compile to
-    /// shuffles and spills), nothing kept on the stack between calls.
+    /// shuffles and spills), nothing kept on the stack between calls. The minimum image is
+    /// taken four lanes at a time too, kept in the far lanes only: the portable body's
+    /// one-lane path stored single lanes that the next pass loaded as vectors, a stall per
+    /// group in periodic sets whose box is a few cut-offs wide.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[allow(unsafe_code)]
@@ -695,32 +698,35 @@ impl<S: Space> CellGrid<S> {
         let block = start..start + VISIT_BATCH;
         let columns = self.at.as_ref();
         let sign = _mm256_set1_pd(-0.0);
+        // Lane k's bit of a group's mask, to turn the bits back into a lane mask.
+        let lane_bits = _mm256_set_epi64x(8, 4, 2, 1);
         for d in 0..S::D {
             let xs: &[f64; VISIT_BATCH] = columns[d][block.clone()].try_into().expect("padded");
             let a = _mm256_set1_pd(at_i[d]);
             let periodic = self.periodic.as_ref().filter(|_| self.periodic_axes[d]);
-            let half = periodic.map_or(0.0, |b| 0.5 * (b.max[d] - b.min[d]));
-            let half = _mm256_set1_pd(half);
-            let mut far = 0u32;
+            let length = periodic.map_or(0.0, |b| b.max[d] - b.min[d]);
+            let (half, l) = (_mm256_set1_pd(0.5 * length), _mm256_set1_pd(length));
             for q in 0..VISIT_BATCH / LANES {
                 // SAFETY: lanes q*4..q*4+4 of the 16-entry arrays (in bounds).
                 let x = unsafe { _mm256_loadu_pd(xs.as_ptr().add(q * LANES)) };
-                let v = _mm256_sub_pd(x, a);
-                unsafe { _mm256_storeu_pd(test.dx[d].as_mut_ptr().add(q * LANES), v) };
+                let mut v = _mm256_sub_pd(x, a);
                 if periodic.is_some() {
-                    // !(|v| < half): true for NaN, as in the portable body.
+                    // The minimum image of the run's own candidates with !(|v| < half) (true
+                    // for NaN, as in the portable body): v - l round(v / l), four at a time,
+                    // kept only in those lanes (the others are as they were).
                     let abs = _mm256_andnot_pd(sign, v);
-                    let mask = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NLT_UQ>(abs, half));
-                    far |= (mask as u32) << (q * LANES);
+                    let far = _mm256_cmp_pd::<_CMP_NLT_UQ>(abs, half);
+                    let bits = (_mm256_movemask_pd(far) as u32) & (valid >> (q * LANES)) & 0xf;
+                    if bits != 0 {
+                        let far = _mm256_set1_epi64x(i64::from(bits));
+                        let far = _mm256_cmpeq_epi64(_mm256_and_si256(far, lane_bits), lane_bits);
+                        let far = _mm256_castsi256_pd(far);
+                        let n = round_avx2(_mm256_div_pd(v, l));
+                        let image = _mm256_sub_pd(v, _mm256_mul_pd(l, n));
+                        v = _mm256_blendv_pd(v, image, far);
+                    }
                 }
-            }
-            if let Some(b) = periodic {
-                far &= valid;
-                while far != 0 {
-                    let k = far.trailing_zeros() as usize;
-                    far &= far - 1;
-                    test.dx[d][k] = b.minimum_image(test.dx[d][k], d);
-                }
+                unsafe { _mm256_storeu_pd(test.dx[d].as_mut_ptr().add(q * LANES), v) };
             }
         }
         let mut inside = 0u32;
@@ -824,6 +830,20 @@ impl<S: Space> CellGrid<S> {
         }
         inside
     }
+}
+
+/// `f64::round` of four lanes (half away from zero) in AVX2: trunc(q + copysign(0.5 - 2^-54,
+/// q)), exact for every q: the sum reaches the next integer only from a half or more (at a
+/// half it rounds up to it), and from 2^52 on, where every double is an integer, it adds
+/// nothing that survives. The same bits as `round` (unit test `round_avx2_is_round`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn round_avx2(q: std::arch::x86_64::__m256d) -> std::arch::x86_64::__m256d {
+    use std::arch::x86_64::*;
+    let sign = _mm256_and_pd(_mm256_set1_pd(-0.0), q);
+    let nudge = _mm256_or_pd(sign, _mm256_set1_pd(0.5 - f64::EPSILON / 4.0));
+    _mm256_round_pd::<{ _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC }>(_mm256_add_pd(q, nudge))
 }
 
 /// The cut-off of a visit's pairs: one for every pair (the large rule) or 2 h_ij = h_i + h_j
@@ -943,6 +963,61 @@ mod tests {
         for rule in [SmoothingRule::Large, SmoothingRule::PairMean] {
             assert_pairs_are_exact(&carried_set::<D2>(24), rule);
             assert_pairs_are_exact(&carried_set::<D3>(10), rule);
+        }
+    }
+
+    /// The minimum image's rounding in AVX2 is `f64::round` bit for bit, at and next to the
+    /// halves, from tiny to beyond 2^52, of both signs, at zero and at NaN.
+    #[test]
+    fn round_avx2_is_round() {
+        if !avx2_available() {
+            return;
+        }
+        let half_below = 0.5 - f64::EPSILON / 4.0;
+        let mut values = vec![
+            0.0,
+            -0.0,
+            1e-300,
+            half_below,
+            0.5,
+            1.5,
+            2.5,
+            1e300,
+            f64::NAN,
+        ];
+        for k in [
+            1.0,
+            2.0,
+            3.0,
+            1023.0,
+            2f64.powi(51),
+            2f64.powi(52),
+            2f64.powi(53),
+        ] {
+            for v in [k - 0.5, k + 0.5, k - half_below, k + half_below, k] {
+                values.push(v);
+                values.push(f64::from_bits(v.to_bits() + 1));
+                values.push(f64::from_bits(v.to_bits() - 1));
+            }
+        }
+        let values: Vec<f64> = values.iter().flat_map(|&v| [v, -v]).collect();
+        #[cfg(target_arch = "x86_64")]
+        for chunk in values.chunks(4) {
+            use std::arch::x86_64::*;
+            let mut lanes = [0.0; 4];
+            lanes[..chunk.len()].copy_from_slice(chunk);
+            let mut out = [0.0; 4];
+            // SAFETY: the CPU supports AVX2 (checked above); the arrays hold four lanes.
+            #[allow(unsafe_code)]
+            unsafe {
+                _mm256_storeu_pd(
+                    out.as_mut_ptr(),
+                    round_avx2(_mm256_loadu_pd(lanes.as_ptr())),
+                );
+            }
+            for (v, r) in lanes.iter().zip(out) {
+                assert_eq!(r.to_bits(), v.round().to_bits(), "round({v:e})");
+            }
         }
     }
 
