@@ -10,8 +10,9 @@
 # --release` there). MODE: fixed, variable or hybrid (default hybrid); THREADS: one count, or
 # BEFORE,AFTER (default 2; one library twice with 1,2 gives the two-thread speed-up); STEPS
 # (default 60); SCALE (default 1: 25,000 particles); WARMUP untimed steps first (default 0); DIM
-# 2 (default) or 3 (the extruded 3-D vortex of `mrisph-bench periodic-3d`, 28,224 particles at
-# SCALE 1).
+# 2 (default), 3 (the extruded 3-D vortex of `mrisph-bench periodic-3d`, 28,224 particles at
+# SCALE 1) or duct (the square duct of `mrisph-bench walls-3d --what cost`, uniform, 28 spacings
+# across at SCALE 1: 32,368 particles, walls, from rest).
 # Needs a C compiler (cc) and the header
 # include/mrisph.h; the driver is built into target/paired_steps.
 set -euo pipefail

@@ -6,7 +6,8 @@
  * Taylor-Green band case in each (docs/method.md, "Benchmark 2": 5,000 coarse and 20,000 fine
  * particles at SCALE 1, periodic, dt = 0.15 d_small / U; with DIM 3 the extruded vortex of
  * `mrisph-bench periodic-3d`, coarse spacing 1/28 over 8 coarse layers, 28,224 particles at
- * SCALE 1) and steps the two solvers in turn, the
+ * SCALE 1; with DIM duct the square duct of `mrisph-bench walls-3d --what cost`, 28 SCALE
+ * spacings across, walls, from rest) and steps the two solvers in turn, the
  * order alternating from step to step, so that a machine whose speed drifts slows both alike.
  * MODE is fixed, variable or hybrid; THREADS one count for both, or BEFORE,AFTER (e.g. 1,2
  * with one library twice gives the two-thread speed-up); WARMUP steps (default 0) are taken by
@@ -40,6 +41,11 @@ typedef struct {
     int (*particles_add)(MrisphParticles *, size_t, const double *, const double *);
     int (*particles_set_periodic)(MrisphParticles *, double, double, double, double);
     int (*particles_set_periodic_3d)(MrisphParticles *, double, double, double, double, double, double);
+    int (*particles_set_periodic_axes_3d)(MrisphParticles *, int, int, int, double, double, double, double,
+                                          double, double);
+    int (*particles_add_block_3d)(MrisphParticles *, int, double, double, double, double, double, double,
+                                  double);
+    int (*particles_len)(const MrisphParticles *, size_t *);
     int (*particles_set_threads)(MrisphParticles *, size_t);
     void (*particles_destroy)(MrisphParticles *);
     int (*solver_create)(const MrisphParticles *, MrisphSolver **);
@@ -75,6 +81,9 @@ static void load(Build *b, const char *path) {
     RESOLVE(particles_add);
     RESOLVE(particles_set_periodic);
     RESOLVE(particles_set_periodic_3d);
+    RESOLVE(particles_set_periodic_axes_3d);
+    RESOLVE(particles_add_block_3d);
+    RESOLVE(particles_len);
     RESOLVE(particles_set_threads);
     RESOLVE(particles_destroy);
     RESOLVE(solver_create);
@@ -176,6 +185,37 @@ static void set_up(Build *b, int mode, size_t threads, int dim, double depth, si
     free(pr);
 }
 
+/* The square duct of `mrisph-bench walls-3d --what cost` (src/cases/duct.rs, uniform layout):
+ * side 1 m, `n` spacings across it, period 1 m along x, walls of three layers at y = 0, 1 and
+ * z = 0, 1, nu = 0.1 m^2/s, driven from rest by the body force for a centre-line speed of
+ * 1 m/s. Returns the particle count. */
+static const double DUCT_NU = 0.1, DUCT_FORCE = 0.1 / 0.0736713533;
+
+static size_t set_up_duct(Build *b, int mode, size_t threads, size_t n) {
+    const double d = 1.0 / (double)n, t = 3.0 * d;
+    MrisphParticles *p = NULL;
+    check(b, b->particles_create_dim(3, &p), "particles_create_dim");
+    check(b, b->particles_add_block_3d(p, MRISPH_KIND_FLUID, 0, 0, 0, 1, 1, 1, d), "fluid block");
+    const double walls[4][6] = {{0, -t, -t, 1, 0, 1 + t},
+                                {0, 1, -t, 1, 1 + t, 1 + t},
+                                {0, 0, -t, 1, 1, 0},
+                                {0, 0, 1, 1, 1, 1 + t}};
+    for (int w = 0; w < 4; ++w)
+        check(b, b->particles_add_block_3d(p, MRISPH_KIND_WALL, walls[w][0], walls[w][1], walls[w][2],
+                                           walls[w][3], walls[w][4], walls[w][5], d), "wall block");
+    check(b, b->particles_set_periodic_axes_3d(p, 1, 0, 0, 0, 0, 0, 1, 1, 1), "periodic axes");
+    check(b, b->particles_set_threads(p, threads), "particles_set_threads");
+    size_t count = 0;
+    check(b, b->particles_len(p, &count), "particles_len");
+    check(b, b->solver_create(p, &b->solver), "solver_create");
+    b->particles_destroy(p);
+    check(b, b->solver_set_mr_mode(b->solver, mode), "solver_set_mr_mode");
+    check(b, b->solver_set_parameter(b->solver, MRISPH_PARAM_DENSITY, RHO0), "density");
+    check(b, b->solver_set_parameter(b->solver, MRISPH_PARAM_VISCOSITY, DUCT_NU), "viscosity");
+    check(b, b->solver_set_parameter(b->solver, MRISPH_PARAM_GRAVITY_X, DUCT_FORCE), "body force");
+    return count;
+}
+
 static int by_value(const void *a, const void *b) {
     double x = *(const double *)a, y = *(const double *)b;
     return (x > y) - (x < y);
@@ -195,7 +235,8 @@ int main(int argc, char **argv) {
     long steps = atol(argv[5]);
     double scale = argc > 6 ? atof(argv[6]) : 1.0;
     long warmup = argc > 7 ? atol(argv[7]) : 0;
-    int dim = argc > 8 ? atoi(argv[8]) : 2;
+    int duct = argc > 8 && !strcmp(argv[8], "duct");
+    int dim = duct ? 3 : argc > 8 ? atoi(argv[8]) : 2;
     if (mode < 0 || threads[0] < 1 || threads[1] < 1 || steps < 1 || !(scale > 0) || warmup < 0 ||
         (dim != 2 && dim != 3)) {
         fprintf(stderr, "paired_steps: bad mode, thread count, step count, scale, warm-up or dimension\n");
@@ -225,10 +266,15 @@ int main(int argc, char **argv) {
     double *ratio = malloc((size_t)steps * sizeof *ratio);
     if (!ratio) return 4;
     for (int k = 0; k < 2; ++k) {
-        set_up(&builds[k], mode, (size_t)threads[k], dim, depth, n, pos, d);
+        if (duct)
+            n = set_up_duct(&builds[k], mode, (size_t)threads[k], (size_t)floor(28.0 * scale + 0.5));
+        else
+            set_up(&builds[k], mode, (size_t)threads[k], dim, depth, n, pos, d);
         builds[k].wall = 0.0;
     }
-    const double dt = 0.15 * d_small / U0;
+    /* The duct's step: 0.125 d^2 / nu, as in `walls-3d --what cost`. */
+    const double d_duct = 1.0 / floor(28.0 * scale + 0.5);
+    const double dt = duct ? 0.125 * d_duct * d_duct / DUCT_NU : 0.15 * d_small / U0;
     for (long s = 0; s < warmup; ++s)
         for (int k = 0; k < 2; ++k) check(&builds[k], builds[k].solver_step(builds[k].solver, dt), "solver_step");
     for (int k = 0; k < 2; ++k) {
@@ -256,8 +302,8 @@ int main(int argc, char **argv) {
     qsort(ratio, (size_t)steps, sizeof *ratio, by_value);
     static const char *names[5] = {"prediction", "PPE build", "PPE solve", "p gradient", "shifting"};
     double phase[2][5];
-    printf("%zu particles (%d-D), %s mode, %ld / %ld threads, %ld steps of each build after %ld, alternating\n",
-           n, dim, argv[3], threads[0], threads[1], steps, warmup);
+    printf("%zu particles (%s), %s mode, %ld / %ld threads, %ld steps of each build after %ld, alternating\n",
+           n, duct ? "3-D square duct" : dim == 3 ? "3-D extruded vortex" : "2-D band case", argv[3], threads[0], threads[1], steps, warmup);
     for (int k = 0; k < 2; ++k) {
         MrisphStats st;
         memset(&st, 0, sizeof st);
