@@ -510,10 +510,10 @@ impl<S: Space> Stencils<S> {
         &self.grid
     }
 
-    /// Calls `f(i, columns, coefficients, out_i)` for every particle in parallel, block by
-    /// block, with `out` split into `width` values per particle.
+    /// Calls `f(i, columns, coefficients, hessians, out_i)` for every particle in parallel,
+    /// block by block, with `out` split into `width` values per particle.
     #[inline]
-    fn for_each_row<F>(&self, out: &mut [f64], width: usize, f: F)
+    pub(crate) fn for_each_row<F>(&self, out: &mut [f64], width: usize, f: F)
     where
         F: Fn(usize, &[u32], &[S::GradLap], &[S::HessianRow], &mut [f64]) + Sync,
     {
@@ -563,6 +563,35 @@ impl<S: Space> Stencils<S> {
                 sum += c[S::D] * (phi[j as usize] - phi_i);
             }
             l[0] = sum;
+        });
+    }
+
+    /// The Laplacians of the `K` fields into `out`, K values per particle (particle i's at
+    /// K i .. K i + K), in one pass over the stencils: each as [`Stencils::laplacian`] sums it
+    /// (the same bits).
+    pub fn laplacians<const K: usize>(&self, fields: [&[f64]; K], out: &mut [f64]) {
+        for phi in fields {
+            assert_eq!(
+                phi.len(),
+                self.len(),
+                "field length must match the stencils"
+            );
+        }
+        assert_eq!(
+            out.len(),
+            K * self.len(),
+            "output length must match the stencils"
+        );
+        self.for_each_row(out, K, |i, cols, c, _, l| {
+            let at_i: [f64; K] = std::array::from_fn(|a| fields[a][i]);
+            let mut sums = [0.0; K];
+            for (&j, c) in cols.iter().zip(c) {
+                let j = j as usize;
+                for a in 0..K {
+                    sums[a] += c[S::D] * (fields[a][j] - at_i[a]);
+                }
+            }
+            l.copy_from_slice(&sums);
         });
     }
 

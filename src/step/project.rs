@@ -35,11 +35,10 @@ pub(crate) struct ProjectWork<S: Space> {
     volumes: Vec<f64>,
     ppe: PpeMatrix,
     ppe_work: PpeWork,
+    /// The pressure gradient, then the velocity filter's Laplacians (D per particle).
     grad_p: Vec<f64>,
-    lap: Vec<f64>,
-    lap_lap: Vec<f64>,
-    /// The velocity's range over each stencil (the velocity filter's clip).
-    filter_range: Vec<f64>,
+    /// The velocity filter's filtered velocity (D per particle).
+    filtered: Vec<f64>,
     position_divergence: Vec<f64>,
     /// The free-surface detection's first-pass flags.
     surface_candidates: Vec<bool>,
@@ -434,16 +433,15 @@ pub(crate) fn correct<S: Space>(
     }
     let energy_before_filter = kinetic_energy(input, flight.u_new.as_ref());
     if input.filter_epsilon > 0.0 {
-        for velocity in flight.u_new.as_mut() {
-            velocity_filter(
-                &work.derivative,
-                work.ppe.diagonal(),
-                input.filter_epsilon,
-                velocity,
-                [&mut work.lap, &mut work.lap_lap, &mut work.filter_range],
-                input.fluid,
-            );
-        }
+        // The pressure gradient's buffer is free again: it takes the Laplacians.
+        velocity_filter(
+            &work.derivative,
+            work.ppe.diagonal(),
+            input.filter_epsilon,
+            flight.u_new.as_mut(),
+            [&mut work.grad_p, &mut work.filtered],
+            input.fluid,
+        );
     }
     let x = flight.star.coords_mut();
     let (u_new, u_star) = (flight.u_new.as_ref(), flight.u_star.as_ref());
@@ -528,49 +526,97 @@ fn fit_divergence<S: Space, const F: usize, V: PairVisitor<S>>(
 }
 
 /// The scale-selective velocity filter u <- u - eps L(L u) / A_ii^2 (docs/method.md,
-/// deviations), with L the stencils' Laplacian and A_ii its diagonal (the PPE matrix's). A
-/// mode with L u = lambda u loses the fraction eps (lambda / A_ii)^2: about eps for
-/// particle-scale modes, eps (k h)^4 times less for smooth ones. Each filtered value is clipped
-/// to the velocity's range over the particle's stencil (a damping filter makes no new
-/// extremum; where the clip acts the loss is not that fraction). The scratch buffers hold L u,
-/// L(L u) and the ranges. Only the particles `active` flags are filtered (every particle when
-/// it is empty).
+/// deviations) of each velocity column, with L the stencils' Laplacian and A_ii its diagonal
+/// (the PPE matrix's). A mode with L u = lambda u loses the fraction eps (lambda / A_ii)^2:
+/// about eps for particle-scale modes, eps (k h)^4 times less for smooth ones. Each filtered
+/// value is clipped to the velocity's range over the particle's stencil (a damping filter makes
+/// no new extremum; where the clip acts the loss is not that fraction). Only the particles
+/// `active` flags are filtered (every particle when it is empty).
+///
+/// Two passes over the stencils for all columns at once (they bound the cost: the 3-D stencils
+/// are tens of megabytes): L u of every column into `laplacians`, then L(L u), the range and
+/// the filtered value into `filtered` (D values per particle each); each value is summed as one
+/// column at a time would sum it, so the columns' results do not depend on their number.
 pub(crate) fn velocity_filter<S: Space>(
     stencils: &Stencils<S>,
     diagonal: &[f64],
     eps: f64,
-    velocity: &mut [f64],
-    [lap, lap_lap, range]: [&mut Vec<f64>; 3],
+    velocity: &mut [Vec<f64>],
+    [laplacians, filtered]: [&mut Vec<f64>; 2],
     active: &[bool],
 ) {
-    let n = velocity.len();
-    lap.resize(n, 0.0);
-    lap_lap.resize(n, 0.0);
-    range.resize(2 * n, 0.0);
-    stencils.laplacian(velocity, lap);
-    stencils.laplacian(lap, lap_lap);
-    stencils.range(velocity, range);
-    velocity
-        .par_iter_mut()
-        .zip(lap_lap.par_iter().zip(diagonal))
-        .zip(range.par_chunks(2))
-        .enumerate()
-        .for_each(|(i, ((v, (l2, d)), r))| {
-            if *d != 0.0 && (active.is_empty() || active[i]) {
+    match velocity.len() {
+        1 => filter_columns::<S, 1>(
+            stencils, diagonal, eps, velocity, laplacians, filtered, active,
+        ),
+        2 => filter_columns::<S, 2>(
+            stencils, diagonal, eps, velocity, laplacians, filtered, active,
+        ),
+        3 => filter_columns::<S, 3>(
+            stencils, diagonal, eps, velocity, laplacians, filtered, active,
+        ),
+        k => panic!("the velocity filter takes 1 to 3 columns, not {k}"),
+    }
+}
+
+/// [`velocity_filter`] of `K` columns.
+fn filter_columns<S: Space, const K: usize>(
+    stencils: &Stencils<S>,
+    diagonal: &[f64],
+    eps: f64,
+    velocity: &mut [Vec<f64>],
+    laplacians: &mut Vec<f64>,
+    filtered: &mut Vec<f64>,
+    active: &[bool],
+) {
+    let n = stencils.len();
+    laplacians.resize(K * n, 0.0);
+    filtered.resize(K * n, 0.0);
+    {
+        let columns: [&[f64]; K] = std::array::from_fn(|a| &velocity[a][..]);
+        stencils.laplacians(columns, laplacians);
+        let lap = &laplacians[..];
+        stencils.for_each_row(filtered, K, |i, cols, c, _, out| {
+            let at_i: [f64; K] = std::array::from_fn(|a| columns[a][i]);
+            if diagonal[i] == 0.0 || !(active.is_empty() || active[i]) {
+                out.copy_from_slice(&at_i);
+                return;
+            }
+            let lap_i: [f64; K] = std::array::from_fn(|a| lap[K * i + a]);
+            let (mut lap_lap, mut lo, mut hi) = ([0.0; K], at_i, at_i);
+            for (&j, c) in cols.iter().zip(c) {
+                let j = j as usize;
+                for a in 0..K {
+                    lap_lap[a] += c[S::D] * (lap[K * j + a] - lap_i[a]);
+                    lo[a] = lo[a].min(columns[a][j]);
+                    hi[a] = hi[a].max(columns[a][j]);
+                }
+            }
+            let d = diagonal[i];
+            for a in 0..K {
                 // A damping filter creates no new extremum: where the stencil is degenerate
                 // (a sparse splash, the corner at a wall's top) L(L u) can be far larger than
                 // A_ii^2 u, and the unclipped update would throw the particle out faster than
                 // any of its neighbours move (docs/method.md, deviation 3).
-                let filtered = *v - eps * l2 / (d * d);
+                let value = at_i[a] - eps * lap_lap[a] / (d * d);
                 // A NaN bound would make clamp panic: such a value is left for the finiteness
                 // guard to refuse.
-                *v = if r[0] <= r[1] {
-                    filtered.clamp(r[0], r[1])
+                out[a] = if lo[a] <= hi[a] {
+                    value.clamp(lo[a], hi[a])
                 } else {
-                    filtered
+                    value
                 };
             }
         });
+    }
+    let filtered = &filtered[..];
+    for (a, column) in velocity.iter_mut().enumerate() {
+        column
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(i, v)| *v = filtered[K * i + a]);
+    }
 }
 
 #[cfg(test)]
@@ -611,6 +657,57 @@ mod tests {
         v.iter().map(|x| x * x).sum::<f64>().sqrt()
     }
 
+    /// The filter of two and of three columns at once is, bit for bit, each column filtered by
+    /// the formula with the stencils' one-field Laplacian and range (L u, L(L u), the clipped
+    /// update), on the particles `active` flags only.
+    #[test]
+    fn filter_of_several_columns_is_the_formula_on_each() {
+        let p = band(0.4);
+        let (st, diag) = stencils_and_diagonal(&p);
+        let n = p.len();
+        let eps = 0.05;
+        let active: Vec<bool> = (0..n).map(|i| i % 7 != 3).collect();
+        let field = |a: f64| -> Vec<f64> {
+            (0..n)
+                .map(|i| (a * i as f64).sin() + 0.3 * (2.0 * PI * p.x()[i]).cos())
+                .collect()
+        };
+        let reference = |u: &[f64]| -> Vec<f64> {
+            let (mut lap, mut lap_lap, mut range) = (vec![0.0; n], vec![0.0; n], vec![0.0; 2 * n]);
+            st.laplacian(u, &mut lap);
+            st.laplacian(&lap, &mut lap_lap);
+            st.range(u, &mut range);
+            (0..n)
+                .map(|i| {
+                    if diag[i] == 0.0 || !active[i] {
+                        return u[i];
+                    }
+                    let v = u[i] - eps * lap_lap[i] / (diag[i] * diag[i]);
+                    v.clamp(range[2 * i], range[2 * i + 1])
+                })
+                .collect()
+        };
+        for k in [2, 3] {
+            let mut columns: Vec<Vec<f64>> =
+                (0..k).map(|a| field(0.37 + 0.11 * a as f64)).collect();
+            let original = columns.clone();
+            let want: Vec<Vec<f64>> = columns.iter().map(|u| reference(u)).collect();
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            velocity_filter(&st, &diag, eps, &mut columns, [&mut a, &mut b], &active);
+            for (c, (got, want)) in columns.iter().zip(&want).enumerate() {
+                let differ = (0..n)
+                    .filter(|&i| got[i].to_bits() != want[i].to_bits())
+                    .count();
+                assert_eq!(
+                    differ, 0,
+                    "{k} columns: column {c} differs at {differ} particles"
+                );
+                // The filter acted (the comparison is not of unchanged columns).
+                assert!(got.iter().zip(&original[c]).any(|(g, u)| g != u));
+            }
+        }
+    }
+
     /// eps = 0 leaves the velocity bitwise unchanged.
     #[test]
     fn filter_with_zero_epsilon_is_the_identity() {
@@ -618,8 +715,15 @@ mod tests {
         let (st, diag) = stencils_and_diagonal(&p);
         let u0: Vec<f64> = (0..p.len()).map(|i| (i as f64 * 0.37).sin()).collect();
         let mut u = u0.clone();
-        let (mut a, mut b, mut r) = (Vec::new(), Vec::new(), Vec::new());
-        velocity_filter(&st, &diag, 0.0, &mut u, [&mut a, &mut b, &mut r], &[]);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        velocity_filter(
+            &st,
+            &diag,
+            0.0,
+            std::slice::from_mut(&mut u),
+            [&mut a, &mut b],
+            &[],
+        );
         assert_eq!(
             u.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
             u0.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
@@ -648,8 +752,15 @@ mod tests {
         };
         let checker: Vec<f64> = (0..n).map(sign).collect();
         let mut u = checker.clone();
-        let (mut a, mut b, mut r) = (Vec::new(), Vec::new(), Vec::new());
-        velocity_filter(&st, &diag, eps, &mut u, [&mut a, &mut b, &mut r], &[]);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        velocity_filter(
+            &st,
+            &diag,
+            eps,
+            std::slice::from_mut(&mut u),
+            [&mut a, &mut b],
+            &[],
+        );
         // Independent eigenvalue of a coarse particle in the middle of its region (y = 0.1)
         // and of a fine one (y = 0.5): lambda = sum_j c_ij (s_j - s_i) / s_i.
         for target_y in [0.1, 0.5] {
@@ -686,7 +797,14 @@ mod tests {
             .map(|i| (2.0 * PI * p.x()[i]).cos() * (2.0 * PI * p.y()[i]).sin())
             .collect();
         let mut u = tg.clone();
-        velocity_filter(&st, &diag, eps, &mut u, [&mut a, &mut b, &mut r], &[]);
+        velocity_filter(
+            &st,
+            &diag,
+            eps,
+            std::slice::from_mut(&mut u),
+            [&mut a, &mut b],
+            &[],
+        );
         let change: Vec<f64> = u.iter().zip(&tg).map(|(a, b)| a - b).collect();
         let min_diag = diag.iter().map(|d| d.abs()).fold(f64::INFINITY, f64::min);
         let bound = eps * (8.0 * PI * PI / min_diag).powi(2);
@@ -726,8 +844,15 @@ mod tests {
         let undershoots = (0..n).filter(|&i| unclipped[i] < range[2 * i]).count();
         assert!(undershoots > 0, "the spike's update makes no new minimum");
         let mut u = u0.clone();
-        let (mut a, mut b, mut r) = (Vec::new(), Vec::new(), Vec::new());
-        velocity_filter(&st, &diag, eps, &mut u, [&mut a, &mut b, &mut r], &[]);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        velocity_filter(
+            &st,
+            &diag,
+            eps,
+            std::slice::from_mut(&mut u),
+            [&mut a, &mut b],
+            &[],
+        );
         for i in 0..n {
             let expected = unclipped[i].clamp(range[2 * i], range[2 * i + 1]);
             assert!((u[i] - expected).abs() < 1e-14, "{i}: {} {expected}", u[i]);
