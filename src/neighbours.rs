@@ -651,8 +651,8 @@ impl<S: Space> CellGrid<S> {
     /// i at `at_i` into `test` (separations by minimum image, distances, under the pair mean
     /// the pairs' cut-offs) and returns the mask of those with r^2 < cut^2 [`CUT_MARGIN`]
     /// (bit k: slot start + k). The slots past the run's end (bits outside `valid`) are the
-    /// columns' padding or another run's: the minimum image skips them, the caller masks
-    /// them. On x86-64 CPUs with AVX2 it runs as AVX2 instructions (`avx2`, chosen by the
+    /// columns' padding or another run's: the minimum image leaves them the plain
+    /// difference, the caller masks them. On x86-64 CPUs with AVX2 it runs as AVX2 instructions (`avx2`, chosen by the
     /// caller): the same operations in the same order (no fused multiply-add), so the same
     /// bits.
     #[inline(always)]
@@ -679,9 +679,9 @@ impl<S: Space> CellGrid<S> {
     /// the portable body's operations in its order, four lanes per instruction, the masks
     /// taken with one move-mask per four lanes (the portable body's per-lane shifts compile to
     /// shuffles and spills), nothing kept on the stack between calls. The minimum image is
-    /// taken four lanes at a time too, kept in the far lanes only: the portable body's
-    /// one-lane path stored single lanes that the next pass loaded as vectors, a stall per
-    /// group in periodic sets whose box is a few cut-offs wide.
+    /// taken four lanes at a time too, kept in the far lanes only: taken lane by lane through
+    /// memory it would store single lanes that the next pass loads as vectors (a
+    /// store-forwarding stall per group in periodic sets whose box is a few cut-offs wide).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[allow(unsafe_code)]
@@ -726,6 +726,7 @@ impl<S: Space> CellGrid<S> {
                         v = _mm256_blendv_pd(v, image, far);
                     }
                 }
+                // SAFETY: lanes q*4..q*4+4 of the 16-entry array (in bounds).
                 unsafe { _mm256_storeu_pd(test.dx[d].as_mut_ptr().add(q * LANES), v) };
             }
         }
@@ -969,6 +970,7 @@ mod tests {
     /// The minimum image's rounding in AVX2 is `f64::round` bit for bit, at and next to the
     /// halves, from tiny to beyond 2^52, of both signs, at zero and at NaN.
     #[test]
+    #[cfg(target_arch = "x86_64")]
     fn round_avx2_is_round() {
         if !avx2_available() {
             return;
@@ -1001,7 +1003,6 @@ mod tests {
             }
         }
         let values: Vec<f64> = values.iter().flat_map(|&v| [v, -v]).collect();
-        #[cfg(target_arch = "x86_64")]
         for chunk in values.chunks(4) {
             use std::arch::x86_64::*;
             let mut lanes = [0.0; 4];

@@ -569,7 +569,10 @@ impl<S: Space> Stencils<S> {
     /// The Laplacians of the `K` fields into `out`, K values per particle (particle i's at
     /// K i .. K i + K), in one pass over the stencils: each as [`Stencils::laplacian`] sums it
     /// (the same bits).
+    ///
+    /// Panics when K is 0 or a length does not match the stencils.
     pub fn laplacians<const K: usize>(&self, fields: [&[f64]; K], out: &mut [f64]) {
+        assert!(K > 0, "at least one field");
         for phi in fields {
             assert_eq!(
                 phi.len(),

@@ -535,8 +535,9 @@ fn fit_divergence<S: Space, const F: usize, V: PairVisitor<S>>(
 ///
 /// Two passes over the stencils for all columns at once (they bound the cost: the 3-D stencils
 /// are tens of megabytes): L u of every column into `laplacians`, then L(L u), the range and
-/// the filtered value into `filtered` (D values per particle each); each value is summed as one
-/// column at a time would sum it, so the columns' results do not depend on their number.
+/// the filtered value into `filtered` (one value per column per particle each); each value is
+/// summed as one column at a time would sum it, so the columns' results do not depend on their
+/// number. Panics unless there are 1 to 3 columns.
 pub(crate) fn velocity_filter<S: Space>(
     stencils: &Stencils<S>,
     diagonal: &[f64],
@@ -659,39 +660,61 @@ mod tests {
 
     /// The filter of two and of three columns at once is, bit for bit, each column filtered by
     /// the formula with the stencils' one-field Laplacian and range (L u, L(L u), the clipped
-    /// update), on the particles `active` flags only.
+    /// update, the clip acting in every column), on the particles `active` flags only.
     #[test]
     fn filter_of_several_columns_is_the_formula_on_each() {
         let p = band(0.4);
         let (st, diag) = stencils_and_diagonal(&p);
         let n = p.len();
-        let eps = 0.05;
+        let eps = 0.5;
         let active: Vec<bool> = (0..n).map(|i| i % 7 != 3).collect();
-        let field = |a: f64| -> Vec<f64> {
+        // A smooth field with a spike of 1 at one active particle of each column (whose update
+        // makes new extrema around it: the clip acts).
+        let field = |c: usize| -> Vec<f64> {
+            let a = 0.37 + 0.11 * c as f64;
+            let at = |i: usize| (p.y()[i] - 0.1).abs() + (p.x()[i] - 0.3 - 0.2 * c as f64).abs();
+            let spike = (0..n)
+                .filter(|&i| active[i])
+                .min_by(|&i, &j| at(i).total_cmp(&at(j)))
+                .unwrap();
             (0..n)
-                .map(|i| (a * i as f64).sin() + 0.3 * (2.0 * PI * p.x()[i]).cos())
+                .map(|i| {
+                    0.01 * (2.0 * PI * p.x()[i] + a).cos() + if i == spike { 1.0 } else { 0.0 }
+                })
                 .collect()
         };
-        let reference = |u: &[f64]| -> Vec<f64> {
+        // The formula, and how many values its clip changed.
+        let reference = |u: &[f64]| -> (Vec<f64>, usize) {
             let (mut lap, mut lap_lap, mut range) = (vec![0.0; n], vec![0.0; n], vec![0.0; 2 * n]);
             st.laplacian(u, &mut lap);
             st.laplacian(&lap, &mut lap_lap);
             st.range(u, &mut range);
-            (0..n)
+            let mut clipped = 0;
+            let out = (0..n)
                 .map(|i| {
                     if diag[i] == 0.0 || !active[i] {
                         return u[i];
                     }
                     let v = u[i] - eps * lap_lap[i] / (diag[i] * diag[i]);
-                    v.clamp(range[2 * i], range[2 * i + 1])
+                    let c = v.clamp(range[2 * i], range[2 * i + 1]);
+                    clipped += usize::from(c != v);
+                    c
                 })
-                .collect()
+                .collect();
+            (out, clipped)
         };
         for k in [2, 3] {
-            let mut columns: Vec<Vec<f64>> =
-                (0..k).map(|a| field(0.37 + 0.11 * a as f64)).collect();
+            let mut columns: Vec<Vec<f64>> = (0..k).map(field).collect();
             let original = columns.clone();
-            let want: Vec<Vec<f64>> = columns.iter().map(|u| reference(u)).collect();
+            let want: Vec<Vec<f64>> = columns
+                .iter()
+                .map(|u| {
+                    let (out, clipped) = reference(u);
+                    // The clip acts in every column (its bounds are compared too).
+                    assert!(clipped > 0, "no value clipped");
+                    out
+                })
+                .collect();
             let (mut a, mut b) = (Vec::new(), Vec::new());
             velocity_filter(&st, &diag, eps, &mut columns, [&mut a, &mut b], &active);
             for (c, (got, want)) in columns.iter().zip(&want).enumerate() {
