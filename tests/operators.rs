@@ -346,3 +346,58 @@ fn deficient_stencils_fall_back_and_are_counted() {
         assert!((grad[2 * i] - 2.0).abs() < 1e-10 && (grad[2 * i + 1] - 3.0).abs() < 1e-10);
     }
 }
+
+/// The gradients and Laplacians of several fields in one pass (`Stencils::gradients`,
+/// `Stencils::laplacians`) are, bit for bit, each field's `gradient` and `laplacian`, for two
+/// and three fields on the jittered band layout.
+#[test]
+fn several_fields_in_one_pass_are_each_field_alone() {
+    let particles = jittered_band(0.2, 5);
+    let n = particles.len();
+    let smoothing = Smoothing::new(particles.spacing(), 1.3).unwrap();
+    let mut st = Stencils::new();
+    let rule = MrMode::Hybrid.derivative_rule();
+    st.build(
+        &particles,
+        &smoothing,
+        rule,
+        OperatorOrder::Second,
+        &OperatorSettings::default(),
+    )
+    .unwrap();
+    let fields: Vec<Vec<f64>> = (0..3)
+        .map(|f| {
+            (0..n)
+                .map(|i| (0.7 * particles.x()[i] + 0.3 * f as f64).sin() * particles.y()[i])
+                .collect()
+        })
+        .collect();
+    let alone: Vec<(Vec<f64>, Vec<f64>)> = fields
+        .iter()
+        .map(|phi| {
+            let (mut g, mut l) = (vec![0.0; 2 * n], vec![0.0; n]);
+            st.gradient(phi, &mut g);
+            st.laplacian(phi, &mut l);
+            (g, l)
+        })
+        .collect();
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let check = |k: usize, g: &[f64], l: &[f64]| {
+        for (f, (ga, la)) in alone.iter().take(k).enumerate() {
+            let g_f: Vec<f64> = (0..n)
+                .flat_map(|i| [g[2 * (k * i + f)], g[2 * (k * i + f) + 1]])
+                .collect();
+            let l_f: Vec<f64> = (0..n).map(|i| l[k * i + f]).collect();
+            assert_eq!(bits(&g_f), bits(ga), "{k} fields: gradient of field {f}");
+            assert_eq!(bits(&l_f), bits(la), "{k} fields: Laplacian of field {f}");
+        }
+    };
+    let (mut g, mut l) = (vec![0.0; 4 * n], vec![0.0; 2 * n]);
+    st.gradients([&fields[0], &fields[1]], &mut g);
+    st.laplacians([&fields[0], &fields[1]], &mut l);
+    check(2, &g, &l);
+    let (mut g, mut l) = (vec![0.0; 6 * n], vec![0.0; 3 * n]);
+    st.gradients([&fields[0], &fields[1], &fields[2]], &mut g);
+    st.laplacians([&fields[0], &fields[1], &fields[2]], &mut l);
+    check(3, &g, &l);
+}

@@ -453,3 +453,51 @@ fn one_layer_sheet_falls_back_finitely() {
     println!("one-layer sheet: projection error {worst:.1e}");
     assert!(worst <= 1e-10, "{worst:e}");
 }
+
+/// The gradients and Laplacians of the three velocity-like fields in one pass
+/// (`Stencils::gradients`, `Stencils::laplacians`) are, bit for bit, each field's `gradient`
+/// and `laplacian` on a jittered 3-D band set.
+#[test]
+fn several_fields_in_one_pass_are_each_field_alone() {
+    let (mut pos, spacing) = band(8, (0.0, 1.0), 0.0);
+    let mut rng = Lcg(9);
+    for (p, d) in pos.chunks_mut(3).zip(&spacing) {
+        for c in p.iter_mut() {
+            *c += (2.0 * rng.next() - 1.0) * 0.2 * d;
+        }
+    }
+    let p = set(&pos, &spacing);
+    let n = p.len();
+    let st = build(
+        &p,
+        MrMode::Hybrid,
+        OperatorOrder::Second,
+        &OperatorSettings::default(),
+    );
+    let fields: Vec<Vec<f64>> = (0..3)
+        .map(|f| {
+            (0..n)
+                .map(|i| {
+                    let [x, y, z] = point(&p, i);
+                    (x + 0.4 * f as f64).cos() * y + z * z
+                })
+                .collect()
+        })
+        .collect();
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let (mut g, mut l) = (vec![0.0; 9 * n], vec![0.0; 3 * n]);
+    st.gradients([&fields[0], &fields[1], &fields[2]], &mut g);
+    st.laplacians([&fields[0], &fields[1], &fields[2]], &mut l);
+    for (f, phi) in fields.iter().enumerate() {
+        let (mut ga, mut la) = (vec![0.0; 3 * n], vec![0.0; n]);
+        st.gradient(phi, &mut ga);
+        st.laplacian(phi, &mut la);
+        let g_f: Vec<f64> = (0..n)
+            .flat_map(|i| (0..3).map(move |a| (i, a)))
+            .map(|(i, a)| g[3 * (3 * i + f) + a])
+            .collect();
+        let l_f: Vec<f64> = (0..n).map(|i| l[3 * i + f]).collect();
+        assert_eq!(bits(&g_f), bits(&ga), "gradient of field {f}");
+        assert_eq!(bits(&l_f), bits(&la), "Laplacian of field {f}");
+    }
+}

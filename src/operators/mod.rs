@@ -566,6 +566,44 @@ impl<S: Space> Stencils<S> {
         });
     }
 
+    /// The gradients of the `K` fields into `out`, K D values per particle (particle i's
+    /// gradient of field f at K D i + D f .. + D), in one pass over the stencils: each as
+    /// [`Stencils::gradient`] sums it (the same bits).
+    ///
+    /// Panics when K is 0 or a length does not match the stencils.
+    pub fn gradients<const K: usize>(&self, fields: [&[f64]; K], out: &mut [f64]) {
+        assert!(K > 0, "at least one field");
+        for phi in fields {
+            assert_eq!(
+                phi.len(),
+                self.len(),
+                "field length must match the stencils"
+            );
+        }
+        let width = K * S::D;
+        assert_eq!(
+            out.len(),
+            width * self.len(),
+            "output length must match the stencils"
+        );
+        self.for_each_row(out, width, |i, cols, c, _, g| {
+            let at_i: [f64; K] = std::array::from_fn(|f| fields[f][i]);
+            let mut acc = [[0.0; 3]; K];
+            for (&j, c) in cols.iter().zip(c) {
+                let j = j as usize;
+                for f in 0..K {
+                    let d = fields[f][j] - at_i[f];
+                    for a in 0..S::D {
+                        acc[f][a] += c[a] * d;
+                    }
+                }
+            }
+            for (f, acc) in acc.iter().enumerate() {
+                g[S::D * f..S::D * (f + 1)].copy_from_slice(&acc[..S::D]);
+            }
+        });
+    }
+
     /// The Laplacians of the `K` fields into `out`, K values per particle (particle i's at
     /// K i .. K i + K), in one pass over the stencils: each as [`Stencils::laplacian`] sums it
     /// (the same bits).

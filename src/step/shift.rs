@@ -33,8 +33,9 @@ use crate::walls::keep_clear;
 #[derive(Debug, Default)]
 pub(crate) struct ShiftWork<S: Space> {
     terms: Vec<[S::Vector; 3]>,
-    /// Gradients of the D velocity components (D values per particle each).
-    grad: S::Columns,
+    /// Gradients of the D velocity components, D D values per particle (component c's at
+    /// D D i + D c).
+    grad: Vec<f64>,
     /// Hessians of u and v (second-order velocity correction only).
     hess: S::Columns,
     /// Particles whose shift is kept tangential to the free surface (empty without one).
@@ -124,9 +125,12 @@ pub(crate) fn shift<S: Space>(
                 *near = found;
             });
     }
-    for (grad, u) in work.grad.as_mut().iter_mut().zip(flight.u_new.as_ref()) {
-        grad.resize(S::D * n, 0.0);
-        derivative.gradient(u, grad);
+    // The D components' gradients in one pass over the stencils.
+    work.grad.resize(S::D * S::D * n, 0.0);
+    let u = flight.u_new.as_ref();
+    match S::D {
+        2 => derivative.gradients([&u[0], &u[1]], &mut work.grad),
+        _ => derivative.gradients([&u[0], &u[1], &u[2]], &mut work.grad),
     }
     if sh.velocity_correction_order >= 2 {
         for (hess, u) in work.hess.as_mut().iter_mut().zip(flight.u_new.as_ref()) {
@@ -202,7 +206,7 @@ fn apply<S: Space>(
         0.0
     };
     let x = flight.star.coords_mut();
-    let (grad, hess) = (work.grad.as_ref(), work.hess.as_ref());
+    let (grad, hess) = (&work.grad[..], work.hess.as_ref());
     let width = S::HESSIAN.len();
     for i in (0..n).filter(|&i| input.is_fluid(i)) {
         let s = if sh.global_speed {
@@ -235,13 +239,13 @@ fn apply<S: Space>(
             x[k][i] += dr[k];
         }
         if sh.velocity_correction_order >= 1 {
-            for c in 0..S::D {
-                let g = &grad[c][S::D * i..S::D * (i + 1)];
+            let gradients = &grad[S::D * S::D * i..S::D * S::D * (i + 1)];
+            for (u, g) in u.iter_mut().zip(gradients.chunks_exact(S::D)) {
                 let mut change = g[0] * dr[0];
                 for k in 1..S::D {
                     change += g[k] * dr[k];
                 }
-                u[c][i] += change;
+                u[i] += change;
             }
         }
         if sh.velocity_correction_order >= 2 {
