@@ -573,19 +573,10 @@ impl<S: Space> Stencils<S> {
     /// Panics when K is 0 or a length does not match the stencils.
     pub fn gradients<const K: usize>(&self, fields: [&[f64]; K], out: &mut [f64]) {
         assert!(K > 0, "at least one field");
-        for phi in fields {
-            assert_eq!(
-                phi.len(),
-                self.len(),
-                "field length must match the stencils"
-            );
-        }
         let width = K * S::D;
-        assert_eq!(
-            out.len(),
-            width * self.len(),
-            "output length must match the stencils"
-        );
+        for phi in fields {
+            self.check(phi, out, width);
+        }
         self.for_each_row(out, width, |i, cols, c, _, g| {
             let at_i: [f64; K] = std::array::from_fn(|f| fields[f][i]);
             let mut acc = [[0.0; 3]; K];
@@ -612,17 +603,8 @@ impl<S: Space> Stencils<S> {
     pub fn laplacians<const K: usize>(&self, fields: [&[f64]; K], out: &mut [f64]) {
         assert!(K > 0, "at least one field");
         for phi in fields {
-            assert_eq!(
-                phi.len(),
-                self.len(),
-                "field length must match the stencils"
-            );
+            self.check(phi, out, K);
         }
-        assert_eq!(
-            out.len(),
-            K * self.len(),
-            "output length must match the stencils"
-        );
         self.for_each_row(out, K, |i, cols, c, _, l| {
             let at_i: [f64; K] = std::array::from_fn(|a| fields[a][i]);
             let mut sums = [0.0; K];
