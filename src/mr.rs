@@ -135,6 +135,12 @@ impl Smoothing {
         self.h_min
     }
 
+    /// Whether every particle has the same smoothing length (h_min = h_large): then both rules
+    /// give every pair the same h_ij, bit for bit (0.5 (h + h) = h), and the same pairs.
+    pub fn is_uniform(&self) -> bool {
+        self.h_min == self.h_large
+    }
+
     /// h_ij for a pair under a rule.
     #[inline]
     pub fn pair(&self, rule: SmoothingRule, i: usize, j: usize) -> f64 {

@@ -170,6 +170,27 @@ pub fn grid_pairs<'a, S: Space>(
     })
 }
 
+/// [`grid_pairs`] restricted to the neighbours `marked` flags (one flag per particle):
+/// [`MarkedPairs`] of the grid rebuilt and marked at the particles' positions.
+pub fn marked_grid_pairs<'a, S: Space>(
+    rule: SmoothingRule,
+    grid: &'a mut CellGrid<S>,
+    particles: &'a ParticleSet<S>,
+    smoothing: &'a Smoothing,
+    marked: &[bool],
+) -> Result<MarkedPairs<'a, S>> {
+    grid.rebuild(particles, smoothing, rule)?;
+    grid.mark(marked);
+    Ok(MarkedPairs {
+        pairs: GridPairs {
+            grid,
+            particles,
+            smoothing,
+            rule,
+        },
+    })
+}
+
 /// Visits the neighbours of a particle at the particles' current positions (for kernel sums and
 /// list-free operators).
 pub trait PairVisitor<S: Space = D2>: Sync {
@@ -216,6 +237,23 @@ impl<S: Space> PairVisitor<S> for GridPairs<'_, S> {
     fn visit<G: FnMut(Neighbour<S>)>(&self, i: usize, f: G) {
         self.grid
             .visit(self.particles, self.smoothing, self.rule, i, f);
+    }
+}
+
+/// The pairs of a [`CellGrid`] built at the current positions and marked
+/// ([`CellGrid::mark`]): [`GridPairs`] restricted to the marked neighbours, in the same order,
+/// without testing the unmarked candidates.
+#[derive(Debug, Clone, Copy)]
+pub struct MarkedPairs<'a, S: Space = D2> {
+    /// The pairs of the marked grid.
+    pub pairs: GridPairs<'a, S>,
+}
+
+impl<S: Space> PairVisitor<S> for MarkedPairs<'_, S> {
+    #[inline]
+    fn visit<G: FnMut(Neighbour<S>)>(&self, i: usize, f: G) {
+        let p = &self.pairs;
+        p.grid.visit_marked(p.particles, p.smoothing, p.rule, i, f);
     }
 }
 
@@ -270,6 +308,9 @@ pub struct CellGrid<S: Space = D2> {
     /// Each particle's cell (during a rebuild).
     particle_cell: Vec<usize>,
     fill: Vec<usize>,
+    /// One bit per cell-order slot: the particles [`CellGrid::mark`] flagged (bit k of word w:
+    /// slot 64 w + k), padded by a word; empty until marked after each rebuild.
+    marks: Vec<u64>,
 }
 
 /// One block of a cell run's candidates tested side by side: separations, distances and,
@@ -424,6 +465,7 @@ impl<S: Space> CellGrid<S> {
             size *= 2.0;
         }
         let ncell = S::product(&self.cells);
+        self.marks.clear();
         self.cell_start.clear();
         self.cell_start.resize(ncell + 1, 0);
         // Each particle's local coordinates and cell, in parallel (the costly part: the
@@ -520,6 +562,81 @@ impl<S: Space> CellGrid<S> {
         smoothing: &Smoothing,
         rule: SmoothingRule,
         i: usize,
+        visit: F,
+    ) {
+        self.visit_with(particles, smoothing, rule, i, None, visit);
+    }
+
+    /// Flags particles for [`CellGrid::visit_marked`] (`marked[i]`, one per particle), until
+    /// the next rebuild.
+    pub fn mark(&mut self, marked: &[bool]) {
+        let n = self.index.len();
+        assert_eq!(marked.len(), n, "one flag per particle of the grid");
+        self.marks.clear();
+        self.marks.resize(n / 64 + 2, 0);
+        for (slot, &i) in self.index.iter().enumerate() {
+            self.marks[slot / 64] |= u64::from(marked[i]) << (slot % 64);
+        }
+    }
+
+    /// [`CellGrid::visit`] restricted to the neighbours [`CellGrid::mark`] flagged: the same
+    /// neighbours with the same separations in the same order, less the unflagged ones, whose
+    /// candidates are not tested (a block of candidates with none flagged is skipped whole).
+    ///
+    /// Panics when the grid was rebuilt since it was last marked.
+    #[inline]
+    pub fn visit_marked<F: FnMut(Neighbour<S>)>(
+        &self,
+        particles: &ParticleSet<S>,
+        smoothing: &Smoothing,
+        rule: SmoothingRule,
+        i: usize,
+        visit: F,
+    ) {
+        assert!(
+            !self.marks.is_empty() || self.index.is_empty(),
+            "the grid was rebuilt since it was marked"
+        );
+        self.visit_with(particles, smoothing, rule, i, Some(&self.marks), visit);
+    }
+
+    /// The flags of the [`VISIT_BATCH`] slots from `start` (bit k: slot start + k).
+    #[inline]
+    fn marked_slots(marks: &[u64], start: usize) -> u32 {
+        let (word, shift) = (start / 64, start % 64);
+        let mut bits = marks[word] >> shift;
+        if shift + VISIT_BATCH > 64 {
+            bits |= marks[word + 1] << (64 - shift);
+        }
+        (bits as u32) & (u32::MAX >> (32 - VISIT_BATCH))
+    }
+
+    /// Whether any of the slots first..last is flagged.
+    #[inline]
+    fn any_marked(marks: &[u64], first: usize, last: usize) -> bool {
+        if first >= last {
+            return false;
+        }
+        let (w0, w1) = (first / 64, (last - 1) / 64);
+        // The bits from `first` in the first word, those below `last` in the last one.
+        let low = u64::MAX << (first % 64);
+        let high = u64::MAX >> (63 - (last - 1) % 64);
+        if w0 == w1 {
+            return marks[w0] & low & high != 0;
+        }
+        marks[w0] & low != 0 || marks[w0 + 1..w1].iter().any(|&w| w != 0) || marks[w1] & high != 0
+    }
+
+    /// The body of [`CellGrid::visit`] and [`CellGrid::visit_marked`] (`marks`: only the
+    /// flagged slots).
+    #[inline(always)]
+    fn visit_with<F: FnMut(Neighbour<S>)>(
+        &self,
+        particles: &ParticleSet<S>,
+        smoothing: &Smoothing,
+        rule: SmoothingRule,
+        i: usize,
+        marks: Option<&[u64]>,
         mut visit: F,
     ) {
         debug_assert_eq!(self.rule, Some(rule), "grid built for another rule");
@@ -612,6 +729,9 @@ impl<S: Space> CellGrid<S> {
                     }
                     let (from, to) = (base + a as usize, base + b as usize);
                     let (first, last) = (self.cell_start[from], self.cell_start[to + 1]);
+                    if marks.is_some_and(|m| !Self::any_marked(m, first, last)) {
+                        continue;
+                    }
                     // The candidates are tested a block at a time without a branch, side by
                     // side in vector registers, into a mask of those inside the squared
                     // cut-off; only the mask's set bits are visited, in scan order (about half
@@ -621,8 +741,13 @@ impl<S: Space> CellGrid<S> {
                     while start < last {
                         let len = VISIT_BATCH.min(last - start);
                         let valid = u32::MAX >> (32 - len);
+                        let wanted = marks.map_or(valid, |m| Self::marked_slots(m, start) & valid);
+                        if wanted == 0 {
+                            start += len;
+                            continue;
+                        }
                         let mut inside =
-                            self.test_block(start, valid, &at_i, cut_of, avx2, &mut test) & valid;
+                            self.test_block(start, valid, &at_i, cut_of, avx2, &mut test) & wanted;
                         while inside != 0 {
                             let k = inside.trailing_zeros() as usize;
                             inside &= inside - 1;
@@ -1079,6 +1204,92 @@ mod tests {
         }
         check(&carried_set::<D2>(24));
         check(&carried_set::<D3>(10));
+    }
+
+    /// `any_marked` and `marked_slots` against the flags slot by slot, over ranges within one
+    /// word, across one boundary and across several words.
+    #[test]
+    fn marked_ranges_are_the_flags() {
+        let n = 300;
+        for every in [1usize, 5, 71, 0] {
+            let flags: Vec<bool> = (0..n)
+                .map(|k| every > 0 && (k * 13 + 4) % every == 0)
+                .collect();
+            let mut marks = vec![0u64; n / 64 + 2];
+            for (k, &f) in flags.iter().enumerate() {
+                marks[k / 64] |= u64::from(f) << (k % 64);
+            }
+            for first in 0..n {
+                for last in first..=n.min(first + 200) {
+                    let expected = flags[first..last].iter().any(|&f| f);
+                    assert_eq!(
+                        CellGrid::<D2>::any_marked(&marks, first, last),
+                        expected,
+                        "{first}..{last}, every {every}"
+                    );
+                }
+                let bits = CellGrid::<D2>::marked_slots(&marks, first);
+                for k in 0..VISIT_BATCH {
+                    let flag = flags.get(first + k).copied().unwrap_or(false);
+                    assert_eq!(bits >> k & 1 == 1, flag, "slot {first} + {k}");
+                }
+            }
+        }
+    }
+
+    /// The marked visit is the full visit with the unmarked neighbours left out: the same
+    /// neighbours, separations and distances bit for bit, in the same order, for sparse and
+    /// dense marks (blocks with none, one or many marked), both rules, 2-D and 3-D, periodic
+    /// sets with particles carried whole turns and a set without a box; a grid rebuilt after
+    /// its marks refuses the marked visit.
+    #[test]
+    fn the_marked_visit_is_the_visit_restricted_to_the_marked() {
+        fn check<S: Space>(p: &ParticleSet<S>) {
+            let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+            let n = p.len();
+            for rule in [SmoothingRule::Large, SmoothingRule::PairMean] {
+                let mut grid = CellGrid::<S>::empty();
+                grid.rebuild(p, &s, rule).unwrap();
+                // Every particle, every third, every 97th, none.
+                for every in [1usize, 3, 97, 0] {
+                    let marked: Vec<bool> = (0..n)
+                        .map(|j| every > 0 && (j * 7 + 2) % every == 0)
+                        .collect();
+                    grid.mark(&marked);
+                    let mut kept = 0;
+                    for i in 0..n {
+                        let key = |nb: Neighbour<S>| {
+                            let mut k = vec![nb.j as u64, nb.r.to_bits()];
+                            k.extend((0..S::D).map(|d| nb.dx[d].to_bits()));
+                            k
+                        };
+                        let mut expected = Vec::new();
+                        grid.visit(p, &s, rule, i, |nb| {
+                            if marked[nb.j] {
+                                expected.push(key(nb));
+                            }
+                        });
+                        let mut found = Vec::new();
+                        grid.visit_marked(p, &s, rule, i, |nb| found.push(key(nb)));
+                        assert_eq!(found, expected, "neighbours of {i}, every {every}");
+                        kept += found.len();
+                    }
+                    // Marks of every third particle or more keep pairs; none are kept only when
+                    // nothing is marked.
+                    assert_eq!(kept == 0, every == 0, "every {every}: {kept} pairs");
+                }
+                grid.rebuild(p, &s, rule).unwrap();
+                let stale = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    grid.visit_marked(p, &s, rule, 0, |_| {})
+                }));
+                assert!(stale.is_err(), "a rebuilt grid's marks are gone");
+            }
+        }
+        check(&carried_set::<D2>(24));
+        check(&carried_set::<D3>(10));
+        let mut open = carried_set::<D2>(20);
+        open.set_periodic(None);
+        check(&open);
     }
 
     /// A periodic axis barely wider than the reach (the scan covers every slab of it) keeps

@@ -173,6 +173,12 @@ impl<S: Space> WallGeometry<S> {
         self.surface[i]
     }
 
+    /// Whether each particle is a surface-layer wall particle (one flag per particle; empty
+    /// without walls).
+    pub fn surface_flags(&self) -> &[bool] {
+        &self.surface
+    }
+
     /// The outward unit normal at a surface-layer wall particle (zero elsewhere).
     #[inline]
     pub fn normal(&self, i: usize) -> S::Vector {

@@ -142,7 +142,7 @@ pub(crate) fn check_finite<S: Space>(flight: &InFlight<S>) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mr::{Smoothing, SmoothingRule};
+    use crate::mr::Smoothing;
     use crate::particles::ParticleSet;
     use crate::step::{Rules, SolverSettings};
 
@@ -152,12 +152,7 @@ mod tests {
             .unwrap();
         let smoothing = Smoothing::new(p.spacing(), 1.3).unwrap();
         let settings = SolverSettings::default();
-        let rules = Rules {
-            derivative: SmoothingRule::PairMean,
-            viscous: SmoothingRule::PairMean,
-            source: SmoothingRule::Large,
-            shifting: SmoothingRule::Large,
-        };
+        let rules = Rules::HYBRID;
         let input = StepInput::without_walls(&p, &smoothing, &settings, rules, 0.01);
         f(&input)
     }

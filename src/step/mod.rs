@@ -160,6 +160,17 @@ pub(crate) struct Rules {
     pub shifting: SmoothingRule,
 }
 
+#[cfg(test)]
+impl Rules {
+    /// The hybrid mode's rules without overrides (the phases' unit tests).
+    pub(crate) const HYBRID: Rules = Rules {
+        derivative: SmoothingRule::PairMean,
+        viscous: SmoothingRule::PairMean,
+        source: SmoothingRule::Large,
+        shifting: SmoothingRule::Large,
+    };
+}
+
 /// What every phase of one step reads.
 pub(crate) struct StepInput<'a, S: Space = D2> {
     /// The particles at r^n.

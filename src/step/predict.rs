@@ -251,12 +251,7 @@ mod tests {
         };
         let smoothing = Smoothing::new(particles.spacing(), 1.3).unwrap();
         let dt = 1e-3;
-        let rules = Rules {
-            derivative: SmoothingRule::PairMean,
-            viscous: SmoothingRule::PairMean,
-            source: SmoothingRule::Large,
-            shifting: SmoothingRule::Large,
-        };
+        let rules = Rules::HYBRID;
         let input = StepInput::without_walls(&particles, &smoothing, &settings, rules, dt);
         let mut work = PredictWork::default();
         let mut flight = InFlight::default();

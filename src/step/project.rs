@@ -15,7 +15,7 @@ use super::{kinetic_energy, InFlight, SourceForm, StepInput};
 use crate::error::Result;
 use crate::free_surface::{flag_surface, position_divergence};
 use crate::mr::SmoothingRule;
-use crate::neighbours::{grid_pairs, CellGrid, OnlyPairs, PairVisitor};
+use crate::neighbours::{grid_pairs, marked_grid_pairs, CellGrid, OnlyPairs, PairVisitor};
 use crate::operators::{fused_derivatives, FallbackReport, OperatorOrder, Stencils};
 use crate::particles::ParticleSet;
 use crate::ppe::{Boundaries, PpeMatrix, PpeReport, PpeSolverKind, PpeWork};
@@ -158,8 +158,10 @@ fn near_surface<S: Space>(
         return Ok(());
     }
     let star = &flight.star;
-    let pairs = grid_pairs(SmoothingRule::Large, grid, star, input.smoothing)?;
     let (surface, h) = (&flight.surface, input.smoothing.h());
+    // Only the flagged neighbours count: their pairs alone are tested.
+    let rule = SmoothingRule::Large;
+    let pairs = marked_grid_pairs(rule, grid, star, input.smoothing, surface)?;
     work.near_surface.resize(star.len(), false);
     work.near_surface
         .par_iter_mut()
@@ -167,7 +169,7 @@ fn near_surface<S: Space>(
         .for_each(|(i, near)| {
             *near = input.is_fluid(i) && {
                 let mut found = surface[i];
-                pairs.visit(i, |nb| found |= surface[nb.j] && nb.r < radius * h[i]);
+                pairs.visit(i, |nb| found |= nb.r < radius * h[i]);
                 found
             };
         });
@@ -231,7 +233,13 @@ pub(crate) fn build<S: Space>(
         ..Built::default()
     };
     work.divergence.resize(n, 0.0);
-    if rules.source == rules.derivative && s.source_form == SourceForm::HighOrder {
+    // Where every smoothing length is the same the source rule's pairs and kernels are the
+    // derivative rule's, bit for bit: the derivative stencils' divergence is the source fit's
+    // (the same least-squares fit, applied as stencil rows), unless some rows are capped at
+    // first order near a free surface, where the source keeps its own second-order fit.
+    let same_pairs = rules.source == rules.derivative
+        || (input.smoothing.is_uniform() && !work.near_surface.iter().any(|&f| f));
+    if same_pairs && s.source_form == SourceForm::HighOrder {
         let u: Vec<&[f64]> = flight.u_star.as_ref().iter().map(|c| &c[..]).collect();
         work.derivative.divergence(&u, &mut work.divergence);
         built.source_rule = work.derivative.rule();
@@ -413,7 +421,11 @@ pub(crate) fn correct<S: Space>(
     }
     if !input.fluid.is_empty() {
         if s.wall_gap > 0.0 {
-            let pairs = grid_pairs(input.rules.derivative, grid, &flight.star, input.smoothing)?;
+            // Only the surface-layer wall particles among the neighbours act: the others'
+            // candidates are not tested (the same pairs in the same order).
+            let surface = input.walls.surface_flags();
+            let rule = input.rules.derivative;
+            let pairs = marked_grid_pairs(rule, grid, &flight.star, input.smoothing, surface)?;
             stop_approach(
                 &flight.star,
                 input.particles.coords(),
@@ -729,6 +741,78 @@ mod tests {
                 assert!(got.iter().zip(&original[c]).any(|(g, u)| g != u));
             }
         }
+    }
+
+    /// The hybrid's source (rule Large) on a uniform layout is the derivative stencils' (pair
+    /// mean) divergence bit for bit, and that equals the source's own list-free fit up to the
+    /// rounding of the two evaluation orders; on the two-resolution band layout, where the two
+    /// rules are different operators, the source keeps its own fit bit for bit.
+    #[test]
+    fn uniform_layouts_take_the_source_from_the_derivative_stencils() {
+        use crate::step::{Rules, SolverSettings};
+        let m = 24;
+        let d = 1.0 / m as f64;
+        let (mut pos, mut spacing) = (Vec::new(), Vec::new());
+        for j in 0..m {
+            for i in 0..m {
+                // A slightly perturbed lattice, so that the moment matrices are not all alike.
+                let wobble = 0.05 * d * ((7 * i + 3 * j) as f64).sin();
+                pos.extend([(i as f64 + 0.5) * d + wobble, (j as f64 + 0.5) * d - wobble]);
+                spacing.push(d);
+            }
+        }
+        let mut lattice = ParticleSet::new();
+        lattice.add(&pos, &spacing).unwrap();
+        lattice.set_periodic(Some(PeriodicBox::new([0.0, 0.0], [1.0, 1.0]).unwrap()));
+        let settings = SolverSettings::default();
+        let rules = Rules::HYBRID;
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut differences = Vec::new();
+        for (p, uniform) in [(lattice, true), (band(0.4), false)] {
+            let n = p.len();
+            let smoothing = Smoothing::new(p.spacing(), 1.3).unwrap();
+            assert_eq!(smoothing.is_uniform(), uniform);
+            let input = StepInput::without_walls(&p, &smoothing, &settings, rules, 1e-3);
+            let (x, y) = (p.x(), p.y());
+            let u: Vec<f64> = (0..n)
+                .map(|i| (2.0 * PI * x[i]).sin() * (2.0 * PI * y[i]).cos())
+                .collect();
+            let v: Vec<f64> = (0..n).map(|i| 0.5 * (2.0 * PI * y[i]).sin()).collect();
+            let mut flight = InFlight {
+                star: p.clone(),
+                u_star: [u.clone(), v.clone()],
+                ..InFlight::default()
+            };
+            let (mut work, mut grid) = (ProjectWork::default(), CellGrid::new());
+            let built = build(
+                &input,
+                &[u.clone(), v.clone()],
+                &mut flight,
+                &mut work,
+                &mut grid,
+            )
+            .unwrap();
+            let mut stencils = vec![0.0; n];
+            work.derivative.divergence(&[&u, &v], &mut stencils);
+            let (mut own, mut rows) = (Vec::new(), Vec::new());
+            let columns = [u.clone(), v.clone()];
+            source_divergence(&input, &p, &columns, &[], &mut own, &mut rows, &mut grid).unwrap();
+            let scale = own.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            let difference =
+                (0..n).fold(0.0f64, |a, i| a.max((own[i] - stencils[i]).abs())) / scale;
+            differences.push(difference);
+            if uniform {
+                assert_eq!(built.source_rule, Some(SmoothingRule::PairMean));
+                assert_eq!(bits(&work.divergence), bits(&stencils));
+            } else {
+                assert_eq!(built.source_rule, Some(SmoothingRule::Large));
+                assert_eq!(bits(&work.divergence), bits(&own));
+            }
+        }
+        // Of the largest divergence: measured 3.9e-16 on the lattice (rounding), 8.8e-3 on the
+        // band layout (the two rules' truncation errors).
+        assert!(differences[0] < 4e-15, "{differences:?}");
+        assert!(differences[1] > 1e-3, "{differences:?}");
     }
 
     /// eps = 0 leaves the velocity bitwise unchanged.

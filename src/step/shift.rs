@@ -23,7 +23,9 @@ use super::{InFlight, ShiftingSettings, StepInput};
 use crate::error::Result;
 use crate::kernel::ScaledKernel;
 use crate::mr::{Smoothing, SmoothingRule};
-use crate::neighbours::{grid_pairs, CellGrid, OnlyPairs, PairVisitor};
+use crate::neighbours::{
+    grid_pairs, marked_grid_pairs, CellGrid, GridPairs, MarkedPairs, OnlyPairs, PairVisitor,
+};
 use crate::operators::Stencils;
 use crate::particles::ParticleSet;
 use crate::space::Space;
@@ -42,6 +44,8 @@ pub(crate) struct ShiftWork<S: Space> {
     near_surface: Vec<bool>,
     /// The displacements that keep fluid particles clear of the walls.
     clearance: Vec<S::Vector>,
+    /// The neighbours the free-surface test reads (flagged and usable).
+    surface_neighbours: Vec<bool>,
 }
 
 /// Which terms of the shift [`shifting_terms`] computes besides the concentration gradient.
@@ -111,7 +115,22 @@ pub(crate) fn shift<S: Space>(
     }
     work.near_surface.clear();
     if flight.surface.iter().any(|&f| f) {
-        let (surface, h) = (&flight.surface, input.smoothing.h());
+        let (surface, usable) = (&flight.surface, &flight.usable);
+        // Only the flagged usable neighbours count: the grid marked with them visits those
+        // pairs of the terms' pass in its order, without testing the other candidates.
+        work.surface_neighbours.clear();
+        work.surface_neighbours
+            .extend((0..n).map(|j| surface[j] && (usable.is_empty() || usable[j])));
+        grid.mark(&work.surface_neighbours);
+        let pairs = MarkedPairs {
+            pairs: GridPairs {
+                grid,
+                particles: &flight.star,
+                smoothing: input.smoothing,
+                rule,
+            },
+        };
+        let h = input.smoothing.h();
         work.near_surface.resize(n, false);
         work.near_surface
             .par_iter_mut()
@@ -120,7 +139,7 @@ pub(crate) fn shift<S: Space>(
                 // Only the fluid's entries are read (walls do not shift).
                 let mut found = surface[i];
                 if input.is_fluid(i) {
-                    pairs.visit(i, |nb| found |= surface[nb.j] && nb.r < 2.0 * h[i]);
+                    pairs.visit(i, |nb| found |= nb.r < 2.0 * h[i]);
                 }
                 *near = found;
             });
@@ -158,7 +177,16 @@ pub(crate) fn keep_clear_of_walls<S: Space>(
     if input.fluid.is_empty() || gap <= 0.0 {
         return Ok(0);
     }
-    let pairs = grid_pairs(input.rules.derivative, grid, &flight.star, input.smoothing)?;
+    // Only the surface-layer wall particles among the neighbours act: the others' candidates
+    // are not tested (the same pairs in the same order).
+    let surface = input.walls.surface_flags();
+    let pairs = marked_grid_pairs(
+        input.rules.derivative,
+        grid,
+        &flight.star,
+        input.smoothing,
+        surface,
+    )?;
     let moved = keep_clear(
         &flight.star,
         input.walls,
