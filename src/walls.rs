@@ -173,8 +173,8 @@ impl<S: Space> WallGeometry<S> {
         self.surface[i]
     }
 
-    /// Whether each particle is a surface-layer wall particle (one flag per particle; empty
-    /// without walls).
+    /// Whether each particle is a surface-layer wall particle: one flag per particle of the set
+    /// the geometry was made for (all false without walls).
     pub fn surface_flags(&self) -> &[bool] {
         &self.surface
     }

@@ -233,16 +233,17 @@ pub(crate) fn build<S: Space>(
         ..Built::default()
     };
     work.divergence.resize(n, 0.0);
-    // Where every smoothing length is the same the source rule's pairs and kernels are the
-    // derivative rule's, bit for bit: the derivative stencils' divergence is the source fit's
-    // (the same least-squares fit, applied as stencil rows), unless some rows are capped at
-    // first order near a free surface, where the source keeps its own second-order fit.
+    // Where every smoothing length is the same the two rules' pairs and kernels are the same,
+    // bit for bit: the derivative stencils' divergence is the source fit's (the same
+    // least-squares fit, applied as stencil rows), unless some fluid particle is flagged near
+    // a free surface, where the stencils' rows may be capped at first order and the source
+    // keeps its own second-order fit. The source's rule is reported as set (the two coincide).
     let same_pairs = rules.source == rules.derivative
         || (input.smoothing.is_uniform() && !work.near_surface.iter().any(|&f| f));
     if same_pairs && s.source_form == SourceForm::HighOrder {
         let u: Vec<&[f64]> = flight.u_star.as_ref().iter().map(|c| &c[..]).collect();
         work.derivative.divergence(&u, &mut work.divergence);
-        built.source_rule = work.derivative.rule();
+        built.source_rule = Some(rules.source);
     } else if s.source_form == SourceForm::HighOrder {
         // The source's divergence is used once: fitted list-free on a grid at r*.
         let u = flight.u_star.as_ref();
@@ -745,8 +746,10 @@ mod tests {
 
     /// The hybrid's source (rule Large) on a uniform layout is the derivative stencils' (pair
     /// mean) divergence bit for bit, and that equals the source's own list-free fit up to the
-    /// rounding of the two evaluation orders; on the two-resolution band layout, where the two
-    /// rules are different operators, the source keeps its own fit bit for bit.
+    /// rounding of the two evaluation orders. The source keeps its own fit bit for bit on the
+    /// two-resolution band layout, where the two rules are different operators, and on a
+    /// uniform block with a free surface, where particles near it are flagged for first-order
+    /// rows; with that flagging off (radius 0) the block shares the stencils again.
     #[test]
     fn uniform_layouts_take_the_source_from_the_derivative_stencils() {
         use crate::step::{Rules, SolverSettings};
@@ -761,18 +764,31 @@ mod tests {
                 spacing.push(d);
             }
         }
-        let mut lattice = ParticleSet::new();
-        lattice.add(&pos, &spacing).unwrap();
+        let mut block = ParticleSet::new();
+        block.add(&pos, &spacing).unwrap();
+        let mut lattice = block.clone();
         lattice.set_periodic(Some(PeriodicBox::new([0.0, 0.0], [1.0, 1.0]).unwrap()));
-        let settings = SolverSettings::default();
-        let rules = Rules::HYBRID;
+        let flagging = SolverSettings::default();
+        assert!(flagging.surface_first_order_radius > 0.0);
+        let unflagged = SolverSettings {
+            surface_first_order_radius: 0.0,
+            ..SolverSettings::default()
+        };
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         let mut differences = Vec::new();
-        for (p, uniform) in [(lattice, true), (band(0.4), false)] {
+        // (particles, free surface, settings, whether the source shares the stencils)
+        let cases = [
+            (lattice, false, &flagging, true),
+            (band(0.4), false, &flagging, false),
+            (block.clone(), true, &flagging, false),
+            (block, true, &unflagged, true),
+        ];
+        for (c, (p, free_surface, settings, shares)) in cases.into_iter().enumerate() {
             let n = p.len();
             let smoothing = Smoothing::new(p.spacing(), 1.3).unwrap();
-            assert_eq!(smoothing.is_uniform(), uniform);
-            let input = StepInput::without_walls(&p, &smoothing, &settings, rules, 1e-3);
+            assert_eq!(smoothing.is_uniform(), c != 1);
+            let mut input = StepInput::without_walls(&p, &smoothing, settings, Rules::HYBRID, 1e-3);
+            input.free_surface = free_surface;
             let (x, y) = (p.x(), p.y());
             let u: Vec<f64> = (0..n)
                 .map(|i| (2.0 * PI * x[i]).sin() * (2.0 * PI * y[i]).cos())
@@ -792,6 +808,15 @@ mod tests {
                 &mut grid,
             )
             .unwrap();
+            // The flagging acts where it should: the free surface is found, and particles near
+            // it are flagged only with the radius.
+            assert_eq!(flight.surface.iter().any(|&f| f), free_surface, "case {c}");
+            let flagged = work.near_surface.iter().any(|&f| f);
+            assert_eq!(
+                flagged,
+                free_surface && settings.surface_first_order_radius > 0.0
+            );
+            assert_eq!(built.source_rule, Some(SmoothingRule::Large), "case {c}");
             let mut stencils = vec![0.0; n];
             work.derivative.divergence(&[&u, &v], &mut stencils);
             let (mut own, mut rows) = (Vec::new(), Vec::new());
@@ -801,18 +826,17 @@ mod tests {
             let difference =
                 (0..n).fold(0.0f64, |a, i| a.max((own[i] - stencils[i]).abs())) / scale;
             differences.push(difference);
-            if uniform {
-                assert_eq!(built.source_rule, Some(SmoothingRule::PairMean));
-                assert_eq!(bits(&work.divergence), bits(&stencils));
-            } else {
-                assert_eq!(built.source_rule, Some(SmoothingRule::Large));
-                assert_eq!(bits(&work.divergence), bits(&own));
-            }
+            let expected = if shares { &stencils } else { &own };
+            assert_eq!(bits(&work.divergence), bits(expected), "case {c}");
         }
-        // Of the largest divergence: measured 3.9e-16 on the lattice (rounding), 8.8e-3 on the
-        // band layout (the two rules' truncation errors).
+        // Of the largest divergence, measured: 3.9e-16 on the lattice and 1.5e-15 on the block
+        // without flagging (rounding; the block's edge rows are less well conditioned), 8.8e-3
+        // on the band layout (the two rules' truncation errors), 7.3e-2 on the flagged block
+        // (the stencils' first-order rows near the surface, which the source does not take).
         assert!(differences[0] < 4e-15, "{differences:?}");
         assert!(differences[1] > 1e-3, "{differences:?}");
+        assert!(differences[2] > 1e-2, "{differences:?}");
+        assert!(differences[3] < 1.5e-14, "{differences:?}");
     }
 
     /// eps = 0 leaves the velocity bitwise unchanged.
