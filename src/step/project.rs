@@ -667,6 +667,19 @@ mod tests {
         (st, ppe.diagonal().to_vec())
     }
 
+    /// The filter of one velocity column on every particle.
+    fn filter_column(st: &Stencils, diag: &[f64], eps: f64, u: &mut Vec<f64>) {
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        velocity_filter(
+            st,
+            diag,
+            eps,
+            std::slice::from_mut(u),
+            [&mut a, &mut b],
+            &[],
+        );
+    }
+
     fn norm(v: &[f64]) -> f64 {
         v.iter().map(|x| x * x).sum::<f64>().sqrt()
     }
@@ -846,15 +859,7 @@ mod tests {
         let (st, diag) = stencils_and_diagonal(&p);
         let u0: Vec<f64> = (0..p.len()).map(|i| (i as f64 * 0.37).sin()).collect();
         let mut u = u0.clone();
-        let (mut a, mut b) = (Vec::new(), Vec::new());
-        velocity_filter(
-            &st,
-            &diag,
-            0.0,
-            std::slice::from_mut(&mut u),
-            [&mut a, &mut b],
-            &[],
-        );
+        filter_column(&st, &diag, 0.0, &mut u);
         assert_eq!(
             u.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
             u0.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
@@ -883,15 +888,7 @@ mod tests {
         };
         let checker: Vec<f64> = (0..n).map(sign).collect();
         let mut u = checker.clone();
-        let (mut a, mut b) = (Vec::new(), Vec::new());
-        velocity_filter(
-            &st,
-            &diag,
-            eps,
-            std::slice::from_mut(&mut u),
-            [&mut a, &mut b],
-            &[],
-        );
+        filter_column(&st, &diag, eps, &mut u);
         // Independent eigenvalue of a coarse particle in the middle of its region (y = 0.1)
         // and of a fine one (y = 0.5): lambda = sum_j c_ij (s_j - s_i) / s_i.
         for target_y in [0.1, 0.5] {
@@ -928,14 +925,7 @@ mod tests {
             .map(|i| (2.0 * PI * p.x()[i]).cos() * (2.0 * PI * p.y()[i]).sin())
             .collect();
         let mut u = tg.clone();
-        velocity_filter(
-            &st,
-            &diag,
-            eps,
-            std::slice::from_mut(&mut u),
-            [&mut a, &mut b],
-            &[],
-        );
+        filter_column(&st, &diag, eps, &mut u);
         let change: Vec<f64> = u.iter().zip(&tg).map(|(a, b)| a - b).collect();
         let min_diag = diag.iter().map(|d| d.abs()).fold(f64::INFINITY, f64::min);
         let bound = eps * (8.0 * PI * PI / min_diag).powi(2);
@@ -975,15 +965,7 @@ mod tests {
         let undershoots = (0..n).filter(|&i| unclipped[i] < range[2 * i]).count();
         assert!(undershoots > 0, "the spike's update makes no new minimum");
         let mut u = u0.clone();
-        let (mut a, mut b) = (Vec::new(), Vec::new());
-        velocity_filter(
-            &st,
-            &diag,
-            eps,
-            std::slice::from_mut(&mut u),
-            [&mut a, &mut b],
-            &[],
-        );
+        filter_column(&st, &diag, eps, &mut u);
         for i in 0..n {
             let expected = unclipped[i].clamp(range[2 * i], range[2 * i + 1]);
             assert!((u[i] - expected).abs() < 1e-14, "{i}: {} {expected}", u[i]);
