@@ -311,6 +311,82 @@ pub struct CellGrid<S: Space = D2> {
     /// One bit per cell-order slot: the particles [`CellGrid::mark`] flagged (bit k of word w:
     /// slot 64 w + k), padded by a word; empty until marked after each rebuild.
     marks: Vec<u64>,
+    /// Under the pair mean on a layout of several smoothing lengths: per cell, the largest h of
+    /// the particles in the cells any neighbour of a particle in it can lie in (empty
+    /// otherwise: every reach is then h_i + h_large).
+    reach_h: Vec<f64>,
+    /// The maximum filter's output for one axis of `reach_h`.
+    reach_scratch: Vec<f64>,
+}
+
+/// One axis of a grid's cells laid out in a flat array (x fastest): `stride` cells between
+/// neighbours along it, `n` cells along it; the window of a maximum filter along it reaches
+/// `radius` cells either side, wrapped where the axis is periodic.
+#[derive(Debug, Clone, Copy)]
+struct Axis {
+    stride: usize,
+    n: usize,
+    radius: usize,
+    periodic: bool,
+}
+
+/// `out[c]` = the largest `values` in the window of cell c along `axis` (the cells at most
+/// `radius` steps away along it, wrapped where it is periodic, the whole line where the window
+/// covers it; cut at the ends otherwise); `out` starts at zero. The window is taken as whole
+/// shifted slices (contiguous runs of the array), so that the maxima vectorise.
+fn window_maximum(values: &[f64], out: &mut [f64], axis: Axis) {
+    let Axis {
+        stride,
+        n,
+        radius,
+        periodic,
+    } = axis;
+    // The shifts of the window along the axis, once each (a periodic window that covers the
+    // line takes every shift once).
+    let (low, high) = if periodic && 2 * radius + 1 >= n {
+        (0, n as isize - 1)
+    } else {
+        (-(radius as isize), radius as isize)
+    };
+    let max_into = |out: &mut [f64], from: &[f64]| {
+        for (o, &v) in out.iter_mut().zip(from) {
+            *o = o.max(v);
+        }
+    };
+    let span = stride * n;
+    for (line_out, line_in) in out.chunks_mut(span).zip(values.chunks(span)) {
+        for shift in low..=high {
+            if stride == 1 {
+                // Along the contiguous axis: out[x] takes values[x + shift], wrapped or cut.
+                let s = shift.unsigned_abs().min(n);
+                if periodic {
+                    let s = shift.rem_euclid(n as isize) as usize;
+                    max_into(&mut line_out[..n - s], &line_in[s..]);
+                    max_into(&mut line_out[n - s..], &line_in[..s]);
+                } else if shift >= 0 {
+                    max_into(&mut line_out[..n - s], &line_in[s..]);
+                } else {
+                    max_into(&mut line_out[s..], &line_in[..n - s]);
+                }
+            } else {
+                // Along another axis: row y (stride cells) takes row y + shift.
+                for y in 0..n {
+                    let from = y as isize + shift;
+                    let from = if periodic {
+                        from.rem_euclid(n as isize) as usize
+                    } else if (0..n as isize).contains(&from) {
+                        from as usize
+                    } else {
+                        continue;
+                    };
+                    max_into(
+                        &mut line_out[y * stride..(y + 1) * stride],
+                        &line_in[from * stride..(from + 1) * stride],
+                    );
+                }
+            }
+        }
+    }
 }
 
 /// One block of a cell run's candidates tested side by side: separations, distances and,
@@ -524,7 +600,67 @@ impl<S: Space> CellGrid<S> {
             gather(column, coords);
         }
         gather(&mut self.h, smoothing.h());
+        self.reach_h.clear();
+        // A periodic axis along which a scan can take a full turn of the box is scanned in
+        // another order of cells when the reach is shorter (from cell 0 instead of from the
+        // wrapped cells): there every reach stays h_i + h_large, so that the order, and with it
+        // every sum over the neighbours, is the same whatever the reach.
+        let may_turn = (0..S::D).any(|d| {
+            self.periodic_axes[d]
+                && (2.0 * max_cut * self.inverse_cell_size[d]).floor() as usize + 2 >= self.cells[d]
+        });
+        if rule == SmoothingRule::PairMean && !smoothing.is_uniform() && !may_turn {
+            self.neighbourhood_reach(max_cut);
+        }
         Ok(())
+    }
+
+    /// Fills `reach_h`: the largest h per cell, then, along each axis in turn, the largest of
+    /// the cells within the reach of a pair (the cells closer than `max_cut` to some point of
+    /// the cell: `floor(max_cut / size) + 1` on either side, wrapped along a periodic axis).
+    /// A neighbour j of a particle i in cell c has h_j <= reach_h[c], so that i's neighbours
+    /// all lie within h_i + reach_h[c], which in a fine region away from coarse particles is
+    /// well inside h_i + h_large.
+    fn neighbourhood_reach(&mut self, max_cut: f64) {
+        let ncell = S::product(&self.cells);
+        self.reach_h.clear();
+        self.reach_h.extend((0..ncell).map(|c| {
+            let members = &self.h[self.cell_start[c]..self.cell_start[c + 1]];
+            members
+                .iter()
+                .fold(0.0, |a: f64, &b| if b > a { b } else { a })
+        }));
+        let mut stride = 1;
+        for d in 0..S::D {
+            let n = self.cells[d];
+            let radius = (max_cut * self.inverse_cell_size[d]).floor() as usize + 1;
+            self.reach_scratch.clear();
+            self.reach_scratch.resize(ncell, 0.0);
+            window_maximum(
+                &self.reach_h,
+                &mut self.reach_scratch,
+                Axis {
+                    stride,
+                    n,
+                    radius,
+                    periodic: self.periodic_axes[d],
+                },
+            );
+            std::mem::swap(&mut self.reach_h, &mut self.reach_scratch);
+            stride *= n;
+        }
+    }
+
+    /// The farthest particle i's neighbours can lie under `rule`: h_i + the largest h of the
+    /// particles around it (`reach_h`), or the smoothing's bound.
+    #[inline]
+    fn reach_of(&self, smoothing: &Smoothing, rule: SmoothingRule, i: usize) -> f64 {
+        match rule {
+            SmoothingRule::PairMean if !self.reach_h.is_empty() => {
+                smoothing.h()[i] + self.reach_h[self.particle_cell[i]]
+            }
+            _ => smoothing.max_cutoff_of(rule, i),
+        }
     }
 
     /// The rule the grid was built for.
@@ -554,7 +690,7 @@ impl<S: Space> CellGrid<S> {
     /// Calls `visit` for every neighbour of particle i (r_ij < 2 h_ij under the grid's rule),
     /// in a fixed order: cell layers bottom to top (3-D), rows bottom to top, cells left to
     /// right, particles in a cell by index. Only the cells the sphere (circle) of i's largest
-    /// cut-off touches are scanned.
+    /// cut-off touches are scanned (under the pair mean, h_i plus the largest h around i).
     #[inline]
     pub fn visit<F: FnMut(Neighbour<S>)>(
         &self,
@@ -640,7 +776,7 @@ impl<S: Space> CellGrid<S> {
         mut visit: F,
     ) {
         debug_assert_eq!(self.rule, Some(rule), "grid built for another rule");
-        let reach = smoothing.max_cutoff_of(rule, i);
+        let reach = self.reach_of(smoothing, rule, i);
         let local = self.local[i];
         let at_i = particles.position(i);
         let hi = smoothing.h()[i];
@@ -1330,6 +1466,158 @@ mod tests {
             PeriodicBox::with_axes([false, true], [0.0; 2], [1.0, 6.0 * d]).unwrap(),
         ));
         assert_pairs_are_exact(&p, SmoothingRule::Large);
+    }
+
+    /// Two spacings in the unit square or cube, lightly jittered: fine (d / 2) where x <
+    /// `fine_below`, coarse (d) elsewhere; periodic along every axis or not.
+    fn two_region_set<S: Space>(
+        per_axis: usize,
+        fine_below: f64,
+        periodic: bool,
+    ) -> ParticleSet<S> {
+        let (mut pos, mut sp) = (Vec::new(), Vec::new());
+        for (spacing, fine) in [
+            (1.0 / per_axis as f64, false),
+            (0.5 / per_axis as f64, true),
+        ] {
+            let along = (1.0 / spacing).round() as usize;
+            for k in 0..along.pow(S::D as u32) {
+                let mut c = [0usize; 3];
+                let mut rest = k;
+                for a in c.iter_mut().take(S::D) {
+                    *a = rest % along;
+                    rest /= along;
+                }
+                let x = (c[0] as f64 + 0.5) * spacing;
+                if (x < fine_below) != fine {
+                    continue;
+                }
+                for (a, &ca) in c.iter().enumerate().take(S::D) {
+                    let jitter = 0.1 * spacing * (0.73 * k as f64 + 1.7 * a as f64).sin();
+                    pos.push((ca as f64 + 0.5) * spacing + jitter);
+                }
+                sp.push(spacing);
+            }
+        }
+        let mut p = ParticleSet::<S>::empty();
+        p.add(&pos, &sp).unwrap();
+        if periodic {
+            p.set_periodic(Some(
+                PeriodicBox::new(S::vector(|_| 0.0), S::vector(|_| 1.0)).unwrap(),
+            ));
+        }
+        p
+    }
+
+    /// Under the pair mean on a set of two spacings, every neighbour of a particle lies within
+    /// its reach h_i + reach_h (the largest h around it), which is 2 h_i for fine particles
+    /// away from the coarse ones (less than h_i + h_large: the lever), and the visit yields the
+    /// neighbours, separations and distances of the visit with the reach h_i + h_large in the
+    /// same order, bit for bit (2-D and 3-D, periodic or not).
+    #[test]
+    fn the_pair_mean_reach_covers_every_neighbour_and_keeps_the_visit() {
+        fn check<S: Space>(p: &ParticleSet<S>) {
+            let rule = SmoothingRule::PairMean;
+            let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+            let mut grid = CellGrid::<S>::empty();
+            grid.rebuild(p, &s, rule).unwrap();
+            assert!(!grid.reach_h.is_empty(), "the reach per cell is built");
+            let mut wide = grid.clone();
+            wide.reach_h.clear();
+            let max_cut = 2.0 * s.h_large();
+            // A fine particle farther than this from every coarse one along some axis has only
+            // fine particles in the cells its window of reach_h spans (floor(max_cut / size) +
+            // 1 cells on either side of its own).
+            let cell = (0..S::D).map(|d| grid.cell_size[d]).fold(0.0, f64::max);
+            let clear = ((max_cut / cell).floor() + 2.0) * cell;
+            let h_fine = s.h_min();
+            let mut tight = 0;
+            for i in 0..p.len() {
+                let reach = grid.reach_of(&s, rule, i);
+                assert!(reach <= s.max_cutoff_of(rule, i), "reach of {i}");
+                let mut nearest_coarse = f64::INFINITY;
+                for j in (0..p.len()).filter(|&j| j != i) {
+                    let dx = p.separation(i, j);
+                    let r = S::norm2(&dx).sqrt();
+                    if r < s.cutoff(rule, i, j) {
+                        assert!(
+                            r < reach,
+                            "neighbour {j} of {i} at {r} beyond the reach {reach}"
+                        );
+                    }
+                    if s.h()[j] > h_fine {
+                        let along = (0..S::D).map(|d| dx[d].abs()).fold(0.0, f64::max);
+                        nearest_coarse = nearest_coarse.min(along);
+                    }
+                }
+                if s.h()[i] == h_fine && nearest_coarse > clear {
+                    assert_eq!(
+                        reach,
+                        2.0 * h_fine,
+                        "fine particle {i} away from coarse ones"
+                    );
+                    tight += 1;
+                }
+                let record = |g: &CellGrid<S>| {
+                    let mut seen = Vec::new();
+                    g.visit(p, &s, rule, i, |nb| {
+                        seen.push(nb.j as u64);
+                        seen.extend((0..S::D).map(|d| nb.dx[d].to_bits()));
+                        seen.push(nb.r.to_bits());
+                    });
+                    seen
+                };
+                assert_eq!(record(&grid), record(&wide), "the visit of {i}");
+            }
+            assert!(tight > 0, "some fine particles have the short reach");
+        }
+        for periodic in [false, true] {
+            check(&two_region_set::<D2>(24, 0.6, periodic));
+            check(&two_region_set::<D3>(10, 0.75, periodic));
+        }
+    }
+
+    /// The window maximum along an axis of a flat array of cells is the largest value within
+    /// `radius` cells along that axis, wrapped where it is periodic and cut at the ends
+    /// otherwise, for every radius up to beyond the axis' length, along the contiguous axis
+    /// and along a strided one of a two-slab array.
+    #[test]
+    fn the_window_maximum_is_the_largest_value_in_the_window() {
+        let n = 13;
+        for stride in [1, 3] {
+            let slabs = 2;
+            let values: Vec<f64> = (0..slabs * stride * n)
+                .map(|k| 1.0 + (1.37 * k as f64).sin().abs())
+                .collect();
+            for periodic in [false, true] {
+                for radius in 0..=n {
+                    let mut out = vec![0.0; values.len()];
+                    let axis = Axis {
+                        stride,
+                        n,
+                        radius,
+                        periodic,
+                    };
+                    window_maximum(&values, &mut out, axis);
+                    for (c, &got) in out.iter().enumerate() {
+                        let (slab, y, lane) = (c / (stride * n), (c / stride) % n, c % stride);
+                        let at = |y: usize| values[slab * stride * n + y * stride + lane];
+                        let window = (y as isize - radius as isize)..=(y + radius) as isize;
+                        let expected = window
+                            .filter_map(|k| {
+                                if periodic {
+                                    Some(k.rem_euclid(n as isize) as usize)
+                                } else {
+                                    usize::try_from(k).ok().filter(|&k| k < n)
+                                }
+                            })
+                            .map(at)
+                            .fold(0.0, f64::max);
+                        assert_eq!(got, expected, "stride {stride}, cell {c}, radius {radius}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

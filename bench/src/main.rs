@@ -18,6 +18,8 @@
 //!   walls of two spacings in each mode.
 //! - `operators`: stencil build + gradient + Laplacian; `floor`: memory bandwidth and the PPE
 //!   product and stencil build against it.
+//! - `memory-order`: the Taylor-Green case after a number of steps, stepped in the run's order
+//!   of the particles against the same state sorted by cells, in turns.
 //!
 //! `--json FILE` writes every number; a configuration that fails is reported (in the table and
 //! in the JSON, with its error) and the program exits with status 1 after the others ran.
@@ -25,6 +27,7 @@
 mod dam_run;
 mod kernels;
 mod measure;
+mod memory_order;
 mod operators_3d;
 mod periodic_3d;
 mod report;
@@ -253,6 +256,9 @@ enum Command {
     /// The periodic 3-D cases (extruded Taylor-Green vortex, ABC flow) and their cost.
     #[command(name = "periodic-3d")]
     Periodic3d(periodic_3d::Periodic3d),
+    /// The particles' order in memory: a mixed state against the same state in cell order.
+    #[command(name = "memory-order")]
+    MemoryOrder(memory_order::MemoryOrder),
     /// Memory bandwidth and the PPE product and stencil build against it.
     Floor {
         #[arg(long, default_value_t = 1.0)]
@@ -302,6 +308,7 @@ fn run(command: Command) -> Result<(), String> {
     match command {
         Command::Periodic3d(c) => periodic_3d::run(c),
         Command::WorkPrecision(c) => work_precision::run(c),
+        Command::MemoryOrder(c) => memory_order::run(c),
         Command::TaylorGreen(c) => {
             let (set, d_min) = taylor_green_particles(c.scale, 0);
             let t = c.threads as usize;
