@@ -305,7 +305,7 @@ pub struct CellGrid<S: Space = D2> {
     index: Vec<usize>,
     /// Each particle's position relative to the origin (wrapped into the box when periodic).
     local: Vec<S::Vector>,
-    /// Each particle's cell (during a rebuild).
+    /// Each particle's cell (from the last rebuild; the reach of a visit reads it).
     particle_cell: Vec<usize>,
     fill: Vec<usize>,
     /// One bit per cell-order slot: the particles [`CellGrid::mark`] flagged (bit k of word w:
@@ -317,6 +317,9 @@ pub struct CellGrid<S: Space = D2> {
     reach_h: Vec<f64>,
     /// The maximum filter's output for one axis of `reach_h`.
     reach_scratch: Vec<f64>,
+    /// The absolute padding of a reach from `reach_h`: 16 ulps of the largest coordinate the
+    /// grid handles (the cell indices and the rows' gaps are rounded at that scale).
+    reach_pad: f64,
 }
 
 /// One axis of a grid's cells laid out in a flat array (x fastest): `stride` cells between
@@ -604,20 +607,32 @@ impl<S: Space> CellGrid<S> {
         // A periodic axis along which a scan can take a full turn of the box is scanned in
         // another order of cells when the reach is shorter (from cell 0 instead of from the
         // wrapped cells): there every reach stays h_i + h_large, so that the order, and with it
-        // every sum over the neighbours, is the same whatever the reach.
+        // every sum over the neighbours, is the same whatever the reach. A span of reach at
+        // most max_cut covers at most floor(2 max_cut / size) + 2 cells, one more for the
+        // rounding of its ends.
         let may_turn = (0..S::D).any(|d| {
             self.periodic_axes[d]
-                && (2.0 * max_cut * self.inverse_cell_size[d]).floor() as usize + 2 >= self.cells[d]
+                && (2.0 * max_cut * self.inverse_cell_size[d]).floor() as usize + 3 >= self.cells[d]
         });
         if rule == SmoothingRule::PairMean && !smoothing.is_uniform() && !may_turn {
             self.neighbourhood_reach(max_cut);
+            let largest = particles
+                .coords()
+                .iter()
+                .flat_map(|c| c.iter())
+                .fold(0.0, |a: f64, &x| a.max(x.abs()));
+            let frame = (0..S::D)
+                .map(|d| self.origin[d].abs() + self.cell_size[d] * self.cells[d] as f64)
+                .fold(largest, f64::max);
+            self.reach_pad = 16.0 * f64::EPSILON * frame;
         }
         Ok(())
     }
 
     /// Fills `reach_h`: the largest h per cell, then, along each axis in turn, the largest of
     /// the cells within the reach of a pair (the cells closer than `max_cut` to some point of
-    /// the cell: `floor(max_cut / size) + 1` on either side, wrapped along a periodic axis).
+    /// the cell, `floor(max_cut / size) + 1` on either side, and one more for the rounding of
+    /// the particles' cell indices; wrapped along a periodic axis).
     /// A neighbour j of a particle i in cell c has h_j <= reach_h[c], so that i's neighbours
     /// all lie within h_i + reach_h[c], which in a fine region away from coarse particles is
     /// well inside h_i + h_large.
@@ -633,7 +648,7 @@ impl<S: Space> CellGrid<S> {
         let mut stride = 1;
         for d in 0..S::D {
             let n = self.cells[d];
-            let radius = (max_cut * self.inverse_cell_size[d]).floor() as usize + 1;
+            let radius = (max_cut * self.inverse_cell_size[d]).floor() as usize + 2;
             self.reach_scratch.clear();
             self.reach_scratch.resize(ncell, 0.0);
             window_maximum(
@@ -655,11 +670,16 @@ impl<S: Space> CellGrid<S> {
     /// particles around it (`reach_h`), or the smoothing's bound.
     #[inline]
     fn reach_of(&self, smoothing: &Smoothing, rule: SmoothingRule, i: usize) -> f64 {
+        let bound = smoothing.max_cutoff_of(rule, i);
         match rule {
             SmoothingRule::PairMean if !self.reach_h.is_empty() => {
-                smoothing.h()[i] + self.reach_h[self.particle_cell[i]]
+                // A neighbour j with h_j = reach_h sits at the reach itself, where the rounding
+                // of the cell indices and of the rows' gaps could leave it outside the scan:
+                // the reach is padded by more than that rounding (never past the bound).
+                let tight = smoothing.h()[i] + self.reach_h[self.particle_cell[i]];
+                bound.min(tight * (1.0 + 1e-12) + self.reach_pad)
             }
-            _ => smoothing.max_cutoff_of(rule, i),
+            _ => bound,
         }
     }
 
@@ -1468,18 +1488,17 @@ mod tests {
         assert_pairs_are_exact(&p, SmoothingRule::Large);
     }
 
-    /// Two spacings in the unit square or cube, lightly jittered: fine (d / 2) where x <
+    /// Two spacings in the unit square or cube, lightly jittered: fine (`ratio` d) where x <
     /// `fine_below`, coarse (d) elsewhere; periodic along every axis or not.
     fn two_region_set<S: Space>(
         per_axis: usize,
+        ratio: f64,
         fine_below: f64,
         periodic: bool,
     ) -> ParticleSet<S> {
         let (mut pos, mut sp) = (Vec::new(), Vec::new());
-        for (spacing, fine) in [
-            (1.0 / per_axis as f64, false),
-            (0.5 / per_axis as f64, true),
-        ] {
+        let coarse = 1.0 / per_axis as f64;
+        for (spacing, fine) in [(coarse, false), (ratio * coarse, true)] {
             let along = (1.0 / spacing).round() as usize;
             for k in 0..along.pow(S::D as u32) {
                 let mut c = [0usize; 3];
@@ -1527,9 +1546,9 @@ mod tests {
             let max_cut = 2.0 * s.h_large();
             // A fine particle farther than this from every coarse one along some axis has only
             // fine particles in the cells its window of reach_h spans (floor(max_cut / size) +
-            // 1 cells on either side of its own).
+            // 2 cells on either side of its own).
             let cell = (0..S::D).map(|d| grid.cell_size[d]).fold(0.0, f64::max);
-            let clear = ((max_cut / cell).floor() + 2.0) * cell;
+            let clear = ((max_cut / cell).floor() + 3.0) * cell;
             let h_fine = s.h_min();
             let mut tight = 0;
             for i in 0..p.len() {
@@ -1551,10 +1570,11 @@ mod tests {
                     }
                 }
                 if s.h()[i] == h_fine && nearest_coarse > clear {
-                    assert_eq!(
-                        reach,
-                        2.0 * h_fine,
-                        "fine particle {i} away from coarse ones"
+                    // 2 h_i and the padding against rounding.
+                    let short = reach >= 2.0 * h_fine && reach <= 2.0 * h_fine * (1.0 + 1e-11);
+                    assert!(
+                        short,
+                        "fine particle {i} away from coarse ones: reach {reach}"
                     );
                     tight += 1;
                 }
@@ -1572,8 +1592,104 @@ mod tests {
             assert!(tight > 0, "some fine particles have the short reach");
         }
         for periodic in [false, true] {
-            check(&two_region_set::<D2>(24, 0.6, periodic));
-            check(&two_region_set::<D3>(10, 0.75, periodic));
+            check(&two_region_set::<D2>(24, 0.5, 0.6, periodic));
+            check(&two_region_set::<D3>(10, 0.5, 0.85, periodic));
+            // Lengths a tenth apart: every pair is near the largest cut-off, where a window
+            // one cell short would leave neighbours out.
+            check(&two_region_set::<D2>(24, 0.9, 0.6, periodic));
+        }
+    }
+
+    /// Along a periodic axis that a scan can turn fully (a box a few cut-offs long) the grid
+    /// keeps the reach h_i + h_large: forced onto such a grid, the reach from `reach_h` takes
+    /// that axis' cells in another order and so visits the same neighbours of some particles
+    /// in another order.
+    #[test]
+    fn a_box_a_scan_turns_keeps_the_bound_reach() {
+        let (mut pos, mut sp) = (Vec::new(), Vec::new());
+        let mut k = 0.0f64;
+        for a in 0..10 {
+            for b in 0..10 {
+                k += 1.0;
+                pos.extend([
+                    a as f64 + 0.1 * k.sin(),
+                    b as f64 * 1.04 + 0.1 * (1.7 * k).sin(),
+                ]);
+                sp.push(1.0);
+            }
+        }
+        pos.extend([150.0, 1.0]);
+        sp.push(2.0);
+        let mut p = ParticleSet::<D2>::empty();
+        p.add(&pos, &sp).unwrap();
+        p.set_periodic(Some(
+            PeriodicBox::with_axes([false, true], [0.0; 2], [1.0, 10.4]).unwrap(),
+        ));
+        let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+        let rule = SmoothingRule::PairMean;
+        let mut grid = CellGrid::<D2>::empty();
+        grid.rebuild(&p, &s, rule).unwrap();
+        assert!(
+            grid.reach_h.is_empty(),
+            "the bound reach on a box a scan turns"
+        );
+        let mut forced = grid.clone();
+        forced.neighbourhood_reach(2.0 * s.h_large());
+        let mut reordered = 0;
+        for i in 0..p.len() {
+            let order = |g: &CellGrid<D2>| {
+                let mut v = Vec::new();
+                g.visit(&p, &s, rule, i, |nb| v.push(nb.j));
+                v
+            };
+            let (a, b) = (order(&grid), order(&forced));
+            if a != b {
+                let (mut a, mut b) = (a, b);
+                a.sort_unstable();
+                b.sort_unstable();
+                assert_eq!(a, b, "the same neighbours of {i}");
+                reordered += 1;
+            }
+        }
+        assert!(reordered > 0, "the forced reach reorders some visits");
+    }
+
+    /// A fine pair at its cut-off across a cell boundary (found by a sweep of ulp-close
+    /// placements): the reach from `reach_h` is the pair's cut-off itself there, and without
+    /// the reach's padding the scan from i skipped j's row (j's cell index and the row's gap
+    /// are rounded differently), while j found i. With the padding both find each other.
+    #[test]
+    fn a_pair_at_the_tight_reach_is_found_from_both_sides() {
+        let d = 0.01;
+        let (mut pos, mut sp) = (
+            vec![0.03, 0.09811111111111111, 0.03, 0.1111111111111111],
+            vec![0.5 * d; 2],
+        );
+        for a in 0..100 {
+            for b in 0..100 {
+                pos.extend([0.3 + 0.6 * a as f64 / 100.0, b as f64 / 100.0]);
+                sp.push(0.5 * d);
+            }
+        }
+        pos.extend([0.6, 0.5, 0.0, 0.0]);
+        sp.extend([d, 0.5 * d]);
+        let mut p = ParticleSet::<D2>::empty();
+        p.add(&pos, &sp).unwrap();
+        p.set_periodic(Some(PeriodicBox::new([0.0, 0.0], [1.0, 1.0]).unwrap()));
+        let s = Smoothing::new(p.spacing(), 1.3).unwrap();
+        let rule = SmoothingRule::PairMean;
+        let r = D2::norm2(&p.separation(0, 1)).sqrt();
+        assert!(r < s.cutoff(rule, 0, 1), "the pair is inside its cut-off");
+        let mut grid = CellGrid::<D2>::empty();
+        grid.rebuild(&p, &s, rule).unwrap();
+        assert!(!grid.reach_h.is_empty());
+        // The reach is the pair's cut-off to rounding: the case the padding is for.
+        let tight = s.h()[0] + grid.reach_h[grid.particle_cell[0]];
+        assert!((tight - s.cutoff(rule, 0, 1)).abs() <= 4.0 * f64::EPSILON * tight);
+        for (i, j) in [(0, 1), (1, 0)] {
+            let mut found = false;
+            grid.visit(&p, &s, rule, i, |nb| found |= nb.j == j);
+            assert!(found, "{i} finds {j}");
         }
     }
 
