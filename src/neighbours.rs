@@ -361,15 +361,17 @@ fn window_maximum(values: &[f64], out: &mut [f64], axis: Axis) {
         for shift in low..=high {
             if stride == 1 {
                 // Along the contiguous axis: out[x] takes values[x + shift], wrapped or cut.
-                let s = shift.unsigned_abs().min(n);
                 if periodic {
                     let s = shift.rem_euclid(n as isize) as usize;
                     max_into(&mut line_out[..n - s], &line_in[s..]);
                     max_into(&mut line_out[n - s..], &line_in[..s]);
-                } else if shift >= 0 {
-                    max_into(&mut line_out[..n - s], &line_in[s..]);
                 } else {
-                    max_into(&mut line_out[s..], &line_in[..n - s]);
+                    let s = shift.unsigned_abs().min(n);
+                    if shift >= 0 {
+                        max_into(&mut line_out[..n - s], &line_in[s..]);
+                    } else {
+                        max_into(&mut line_out[s..], &line_in[..n - s]);
+                    }
                 }
             } else {
                 // Along another axis: row y (stride cells) takes row y + shift.
@@ -641,9 +643,7 @@ impl<S: Space> CellGrid<S> {
         self.reach_h.clear();
         self.reach_h.extend((0..ncell).map(|c| {
             let members = &self.h[self.cell_start[c]..self.cell_start[c + 1]];
-            members
-                .iter()
-                .fold(0.0, |a: f64, &b| if b > a { b } else { a })
+            members.iter().fold(0.0, |a: f64, &b| a.max(b))
         }));
         let mut stride = 1;
         for d in 0..S::D {
