@@ -644,7 +644,7 @@ mod tests {
                     .map(|(r, c)| (inv[(r, c)] - reference[(r, c)]).abs())
                     .fold(0.0, f64::max);
                 assert!(
-                    error <= 1e-14 * scale,
+                    error <= 5e-15 * scale,
                     "N {N} seed {seed}: {error:e} of {scale:e}"
                 );
             }
